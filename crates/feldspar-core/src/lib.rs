@@ -1,1 +1,51 @@
-//! placeholder
+//! # feldspar-core: the bonded-disk DEM engine
+//!
+//! The physics core of Feldspar: 2D disks of unit thickness (t = 1 m, as PFC2D), rigid wall
+//! segments, and four contact models as Itasca's PFC defines them (see
+//! `shared/reference/pfc-models.md`):
+//!
+//! * [`contact::linear`]: linear contact with the deformability method, no tension, Coulomb friction;
+//! * [`contact::pbond`]: linear parallel bond (linear part plus a cemented patch carrying force and
+//!   bending moment, tensile then Mohr-Coulomb shear failure);
+//! * [`contact::sjoint`]: smooth joint (planar interface with a fixed joint normal, bonded or
+//!   frictional with dilation, gap-based normal law);
+//! * [`contact::wall`]: particle-wall linear contact.
+//!
+//! The engine ([`Engine`]) keeps every piece of state in flat vectors of plain structs so that it can
+//! be stepped fast and saved exactly (serde). One step is, in this fixed order:
+//!
+//! 1. **motion**: per particle, gather the contact forces of the last force pass in a fixed order,
+//!    apply local damping, update velocity and position (velocity Verlet / leapfrog);
+//! 2. **walls** move at their set velocities;
+//! 3. **time** advances by `dt`;
+//! 4. **neighbour search** if any particle moved more than half the Verlet skin (or a wall and
+//!    the particles together more than the skin) since the last search;
+//! 5. **force pass**: every contact computes its force into its own slot, in parallel; bond
+//!    failures become [`BondBreak`] events, collected in contact order.
+//!
+//! Parallel work is split into fixed-size chunks and every reduction is summed chunk by chunk in
+//! index order, so the state after any number of steps is bit-identical for any number of threads.
+//! The core does no I/O.
+#![warn(missing_docs)]
+
+pub mod contact;
+pub mod energy;
+pub mod engine;
+pub mod events;
+pub mod grid;
+pub mod math;
+pub mod particles;
+pub mod reduce;
+pub mod walls;
+
+pub use contact::pbond::BondMaterial;
+pub use contact::sjoint::JointMaterial;
+pub use contact::{
+    BondProps, BondState, BondStatus, JointProps, JointState, LinearContact, LinearMaterial,
+    WallContact,
+};
+pub use energy::EnergyLedger;
+pub use engine::{Engine, EngineError, Settings};
+pub use events::{BondBreak, BondModel, FailureMode};
+pub use particles::Particles;
+pub use walls::Wall;

@@ -1,0 +1,256 @@
+//! Linear parallel bond (PFC `linearpbond`, pfc-models.md section 2).
+//!
+//! The linear model of [`super::linear`] in parallel with an elastic cement patch of radius
+//! R_bar = lambda min(R_1, R_2) (`pb_rmul`), area A = 2 R_bar t and second moment
+//! I = (2/3) R_bar^3 t (t = 1). Bond stiffness per unit area k_bar_n = E_bar* / (R_1 + R_2)
+//! (`pb_emod`), k_bar_s = k_bar_n / kappa_bar* (`pb_kratio`). Incremental update (bonded only, no
+//! activation correction, active whatever the gap):
+//!
+//! * F_n <- F_n - k_bar_n A dd_n, F_s <- F_s - k_bar_s A dd_s, M <- M - k_bar_n I dtheta.
+//!
+//! Failure, tension first (PFC `pbSMax`, `pbShearStrength`):
+//!
+//! * sigma = -F_n/A (tension positive), sigma_max = sigma + beta |M| R_bar / I (`pb_mcf` = beta);
+//!   tension if sigma_max >= sigma_c (`pb_ten`);
+//! * else tau = |F_s|/A, tau_c = c - sigma tan(phi) (`pb_coh`, `pb_fa`), with sigma capped at
+//!   sigma_c; shear if tau >= tau_c.
+//!
+//! On failure the bond force and moment vanish and the contact carries on as linear with friction.
+
+use super::linear::{linear_part, spring_energy};
+use super::{slot_at, Pair, SlotForce};
+use crate::events::FailureMode;
+use crate::math::*;
+use serde::{Deserialize, Serialize};
+
+/// Bond state code, as PFC's `pb_state`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[repr(u8)]
+pub enum BondStatus {
+    /// Never bonded (PFC `pb_state = 0`; smooth joints installed without a bond).
+    Unbonded = 0,
+    /// Intact bond (PFC `pb_state = 3`).
+    #[default]
+    Bonded = 3,
+    /// Broken in tension (1).
+    BrokenTension = 1,
+    /// Broken in shear (2).
+    BrokenShear = 2,
+}
+
+/// Constant properties of a parallel-bonded contact.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct BondProps {
+    /// End 1.
+    pub i: u32,
+    /// End 2.
+    pub j: u32,
+    /// Linear normal stiffness k_n (N/m).
+    pub kn: f64,
+    /// Linear shear stiffness k_s (N/m).
+    pub ks: f64,
+    /// Linear friction coefficient.
+    pub fric: f64,
+    /// Reference gap of the linear part g_r (m); the initial overlap at bonding.
+    pub rgap: f64,
+    /// Bond normal stiffness k_bar_n A (N/m).
+    pub kbn_a: f64,
+    /// Bond shear stiffness k_bar_s A (N/m).
+    pub kbs_a: f64,
+    /// Bond bending stiffness k_bar_n I (N m/rad).
+    pub kbn_i: f64,
+    /// Bond radius R_bar (m).
+    pub rbar: f64,
+    /// Tensile strength sigma_c (Pa).
+    pub ten: f64,
+    /// Cohesion c (Pa).
+    pub coh: f64,
+    /// tan of the friction angle phi.
+    pub tan_fa: f64,
+    /// Moment contribution factor beta in [0, 1].
+    pub mcf: f64,
+}
+
+/// Parallel-bond material parameters (PFC names), before they are applied to a contact.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct BondMaterial {
+    /// Bond effective modulus E_bar* (Pa).
+    pub pb_emod: f64,
+    /// Bond stiffness ratio kappa_bar*.
+    pub pb_kratio: f64,
+    /// Tensile strength (Pa).
+    pub pb_ten: f64,
+    /// Cohesion (Pa).
+    pub pb_coh: f64,
+    /// Friction angle (degrees).
+    pub pb_fa: f64,
+    /// Radius multiplier lambda.
+    pub pb_rmul: f64,
+    /// Moment contribution factor beta.
+    pub pb_mcf: f64,
+}
+
+impl BondProps {
+    /// Bond between particles `i`, `j` of radii `r1`, `r2`, with linear stiffnesses `(kn, ks)`,
+    /// friction `fric`, reference gap `rgap` and bond material `m` (formulas in the module docs).
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        i: u32,
+        j: u32,
+        r1: f64,
+        r2: f64,
+        kn: f64,
+        ks: f64,
+        fric: f64,
+        rgap: f64,
+        m: &BondMaterial,
+    ) -> BondProps {
+        let rbar = m.pb_rmul * r1.min(r2);
+        let area = 2.0 * rbar;
+        let inertia = 2.0 / 3.0 * rbar * rbar * rbar;
+        let kbar_n = m.pb_emod / (r1 + r2);
+        let kbn_a = kbar_n * area;
+        BondProps {
+            i,
+            j,
+            kn,
+            ks,
+            fric,
+            rgap,
+            kbn_a,
+            kbs_a: if m.pb_kratio > 0.0 {
+                kbn_a / m.pb_kratio
+            } else {
+                0.0
+            },
+            kbn_i: kbar_n * inertia,
+            rbar,
+            ten: m.pb_ten,
+            coh: m.pb_coh,
+            tan_fa: m.pb_fa.to_radians().tan(),
+            mcf: m.pb_mcf,
+        }
+    }
+
+    /// Bond area A = 2 R_bar (t = 1).
+    #[inline(always)]
+    pub fn area(&self) -> f64 {
+        2.0 * self.rbar
+    }
+
+    /// Bond second moment I = (2/3) R_bar^3.
+    #[inline(always)]
+    pub fn inertia(&self) -> f64 {
+        2.0 / 3.0 * self.rbar * self.rbar * self.rbar
+    }
+}
+
+/// Mutable state of a parallel-bonded contact.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct BondState {
+    /// Linear normal force (N).
+    pub lin_fn: f64,
+    /// Linear shear force (N).
+    pub lin_fs: f64,
+    /// Bond normal force F_bar_n (N, compression positive).
+    pub pb_fn: f64,
+    /// Bond shear force F_bar_s (N).
+    pub pb_fs: f64,
+    /// Bond bending moment M_bar (N m).
+    pub pb_m: f64,
+    /// Bonded or broken.
+    pub status: BondStatus,
+    /// Set on the step the bond breaks, cleared when the event is collected.
+    pub just_broke: bool,
+}
+
+/// Result of one parallel-bond step besides the slot.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct StepLoss {
+    /// Friction slip dissipation (J).
+    pub friction: f64,
+    /// Strain energy released by a failure this step (J).
+    pub broken: f64,
+}
+
+/// Peak stresses of a bond: (sigma_max, tau, tau_c) as defined in the module docs.
+#[inline(always)]
+pub fn bond_stresses(p: &BondProps, pb_fn: f64, pb_fs: f64, pb_m: f64) -> (f64, f64, f64) {
+    let a = p.area();
+    let sigma = -pb_fn / a;
+    let sigma_max = sigma + p.mcf * pb_m.abs() * p.rbar / p.inertia();
+    let tau = pb_fs.abs() / a;
+    let tau_c = p.coh - sigma.min(p.ten) * p.tan_fa;
+    (sigma_max, tau, tau_c)
+}
+
+/// One force-displacement step of a parallel-bonded contact (linear part plus bond).
+#[inline(always)]
+pub fn bond_step(p: &BondProps, s: &mut BondState, k: &Pair, dt: f64) -> (SlotForce, StepLoss) {
+    let g = k.geometry();
+    let (mut f, friction) = linear_part(
+        p.kn,
+        p.ks,
+        p.fric,
+        p.rgap,
+        &mut s.lin_fn,
+        &mut s.lin_fs,
+        &g,
+        dt,
+    );
+    let mut loss = StepLoss {
+        friction,
+        broken: 0.0,
+    };
+    let mut m = 0.0;
+    if s.status == BondStatus::Bonded {
+        let t = tangent(g.n);
+        let ddn = dot(g.vrel, g.n) * dt;
+        let dds = dot(g.vrel, t) * dt;
+        let dtheta = (k.w2 - k.w1) * dt;
+        s.pb_fn -= p.kbn_a * ddn;
+        s.pb_fs -= p.kbs_a * dds;
+        s.pb_m -= p.kbn_i * dtheta;
+        let (sigma_max, tau, tau_c) = bond_stresses(p, s.pb_fn, s.pb_fs, s.pb_m);
+        let mode = if sigma_max >= p.ten {
+            Some(FailureMode::Tension)
+        } else if tau >= tau_c {
+            Some(FailureMode::Shear)
+        } else {
+            None
+        };
+        match mode {
+            Some(mode) => {
+                loss.broken = bond_energy(p, s);
+                s.pb_fn = 0.0;
+                s.pb_fs = 0.0;
+                s.pb_m = 0.0;
+                s.status = match mode {
+                    FailureMode::Tension => BondStatus::BrokenTension,
+                    FailureMode::Shear => BondStatus::BrokenShear,
+                };
+                s.just_broke = true;
+            }
+            None => {
+                f[0] += s.pb_fn * g.n[0] + s.pb_fs * t[0];
+                f[1] += s.pb_fn * g.n[1] + s.pb_fs * t[1];
+                m = s.pb_m;
+            }
+        }
+    }
+    (slot_at(k, g.xc, f, m), loss)
+}
+
+/// Strain energy of the bond: F_n^2/(2 k_bar_n A) + F_s^2/(2 k_bar_s A) + M^2/(2 k_bar_n I).
+#[inline]
+pub fn bond_energy(p: &BondProps, s: &BondState) -> f64 {
+    spring_energy(s.pb_fn, p.kbn_a)
+        + spring_energy(s.pb_fs, p.kbs_a)
+        + spring_energy(s.pb_m, p.kbn_i)
+}
+
+/// Strain energy of the whole contact: linear springs plus bond.
+#[inline]
+pub fn contact_energy(p: &BondProps, s: &BondState) -> f64 {
+    spring_energy(s.lin_fn, p.kn) + spring_energy(s.lin_fs, p.ks) + bond_energy(p, s)
+}

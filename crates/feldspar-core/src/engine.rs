@@ -1,0 +1,1090 @@
+//! The engine: state, building API and the step (order in the crate docs).
+
+use crate::contact::pbond::{bond_step, contact_energy, BondMaterial};
+use crate::contact::sjoint::{joint_energy, joint_step, JointMaterial};
+use crate::contact::{
+    BondProps, BondState, BondStatus, JointProps, JointState, LinearContact, LinearMaterial, Pair,
+    SlotForce, WallContact,
+};
+use crate::energy::EnergyLedger;
+use crate::events::{BondBreak, BondModel, FailureMode};
+use crate::grid::candidate_pairs;
+use crate::math::*;
+use crate::particles::{Particles, FIX_ROTATION, FIX_TRANSLATION};
+use crate::reduce::{det_sum, n_chunks, CHUNK};
+use crate::walls::Wall;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// Numerical settings of the engine.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Settings {
+    /// Local damping coefficient alpha (PFC `damp`; fistPkg uses 0.7): F_d = -alpha |F| sign(v)
+    /// per degree of freedom.
+    pub damping: f64,
+    /// Safety factor on the critical time step.
+    pub timestep_safety: f64,
+    /// Verlet skin (m): pairs closer than R_i + R_j + skin are tracked; the search is redone when
+    /// a particle has moved more than half of it.
+    pub skin: f64,
+    /// Time step to use instead of the automatic one (s).
+    pub fixed_dt: Option<f64>,
+    /// Largest allowed overlap as a fraction of the smaller radius before the run is stopped.
+    pub max_overlap_ratio: f64,
+    /// Accumulate friction and damping dissipation and boundary work.
+    pub track_energy: bool,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            damping: 0.7,
+            timestep_safety: 0.8,
+            skin: 5e-5,
+            fixed_dt: None,
+            max_overlap_ratio: 0.5,
+            track_energy: true,
+        }
+    }
+}
+
+/// A numerical failure that stops a run, with where it happened and what to change.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EngineError {
+    /// A position, velocity or force is NaN or infinite.
+    #[error("non-finite state at particle {particle} (step {step}, time {time:.6e} s): the run went numerically unstable; lower numerics.timestep_safety, check stiffnesses (emod, pb_emod, sj_kn) for extreme values, or lower the loading rate")]
+    NonFinite {
+        /// Particle index.
+        particle: usize,
+        /// Step.
+        step: u64,
+        /// Time (s).
+        time: f64,
+    },
+    /// An overlap exceeded the allowed fraction of the radius.
+    #[error("overlap of {ratio:.3} x radius between particles {i} and {j} (step {step}, time {time:.6e} s) exceeds the limit {limit}: lower the loading rate, raise the contact stiffness (emod), or lower numerics.timestep_safety")]
+    ExcessiveOverlap {
+        /// End 1.
+        i: usize,
+        /// End 2.
+        j: usize,
+        /// Overlap / min radius.
+        ratio: f64,
+        /// Limit in force.
+        limit: f64,
+        /// Step.
+        step: u64,
+        /// Time (s).
+        time: f64,
+    },
+    /// The critical time step could not be computed (no mass or no stiffness).
+    #[error("no valid time step: {0}")]
+    NoTimestep(String),
+}
+
+/// Per-chunk partial results of a parallel pass, reduced in chunk order.
+#[derive(Clone, Copy, Debug, Default)]
+struct ChunkAcc {
+    dissipated: f64,
+    broken: f64,
+    max_val: f64,
+    flag: bool,
+}
+
+/// The DEM model: particles, walls, contacts and their state, and the step.
+///
+/// Every field that matters for the future of a run is serialisable, so a saved engine resumes
+/// bit-identically. Caches that are derived from the topology (the incidence lists) are rebuilt
+/// after loading by [`Engine::restore_caches`].
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Engine {
+    /// The particles.
+    pub particles: Particles,
+    /// Linear contact materials referenced by [`Particles::material`].
+    pub materials: Vec<LinearMaterial>,
+    /// Rigid walls.
+    pub walls: Vec<Wall>,
+    /// Parallel-bonded contacts (intact, or broken since the last neighbour search).
+    pub bonds: Vec<BondProps>,
+    /// State of each parallel-bonded contact.
+    pub bond_state: Vec<BondState>,
+    /// Smooth-joint contacts (persistent).
+    pub joints: Vec<JointProps>,
+    /// State of each smooth-joint contact.
+    pub joint_state: Vec<JointState>,
+    /// Unbonded linear contacts and candidate pairs within the skin, sorted by (i, j).
+    pub linear: Vec<LinearContact>,
+    /// Particle-wall contacts and candidates, sorted by (wall, particle).
+    pub wall_contacts: Vec<WallContact>,
+    /// Numerical settings.
+    pub settings: Settings,
+    /// Time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub step: u64,
+    /// Current time step (s).
+    pub dt: f64,
+    /// Energy terms.
+    pub energy: EnergyLedger,
+    /// Number of neighbour searches done.
+    pub rebuilds: u64,
+    slots: Vec<SlotForce>,
+    x_ref: Vec<[f64; 2]>,
+    needs_rebuild: bool,
+    events: Vec<BondBreak>,
+    #[serde(skip)]
+    inc_start: Vec<u32>,
+    #[serde(skip)]
+    inc: Vec<u32>,
+    #[serde(skip)]
+    acc: Vec<ChunkAcc>,
+}
+
+impl Engine {
+    /// An empty model.
+    pub fn new(settings: Settings) -> Engine {
+        Engine {
+            particles: Particles::default(),
+            materials: Vec::new(),
+            walls: Vec::new(),
+            bonds: Vec::new(),
+            bond_state: Vec::new(),
+            joints: Vec::new(),
+            joint_state: Vec::new(),
+            linear: Vec::new(),
+            wall_contacts: Vec::new(),
+            settings,
+            time: 0.0,
+            step: 0,
+            dt: 0.0,
+            energy: EnergyLedger::default(),
+            rebuilds: 0,
+            slots: Vec::new(),
+            x_ref: Vec::new(),
+            needs_rebuild: true,
+            events: Vec::new(),
+            inc_start: Vec::new(),
+            inc: Vec::new(),
+            acc: Vec::new(),
+        }
+    }
+
+    /// Add a linear contact material; returns its index for [`Particles::push`].
+    pub fn add_material(&mut self, m: LinearMaterial) -> u16 {
+        self.materials.push(m);
+        self.needs_rebuild = true;
+        (self.materials.len() - 1) as u16
+    }
+
+    /// Add a particle of radius `r` at `x` with material `mat` (density from the material).
+    pub fn add_particle(&mut self, x: [f64; 2], r: f64, mat: u16) -> usize {
+        self.needs_rebuild = true;
+        let rho = self.materials[mat as usize].density;
+        self.particles.push(x, r, rho, mat)
+    }
+
+    /// Add a wall; returns its index.
+    pub fn add_wall(&mut self, w: Wall) -> usize {
+        self.walls.push(w);
+        self.needs_rebuild = true;
+        self.walls.len() - 1
+    }
+
+    /// Linear stiffness (k_n, k_s, mu) of a ball-ball contact by the deformability method.
+    pub fn linear_stiffness(&self, i: usize, j: usize) -> (f64, f64, f64) {
+        let p = &self.particles;
+        LinearMaterial::stiffness(
+            &self.materials[p.material[i] as usize],
+            &self.materials[p.material[j] as usize],
+            p.r[i],
+            p.r[j],
+        )
+    }
+
+    /// Current contact gap g_c between particles i and j.
+    pub fn gap(&self, i: usize, j: usize) -> f64 {
+        let p = &self.particles;
+        norm(sub(p.x[j], p.x[i])) - p.r[i] - p.r[j]
+    }
+
+    /// Install a parallel bond between `i` and `j` (fistPkg `_mpAssignPBbond`): if the disks
+    /// overlap, the reference gap takes the current gap so the linear spring starts unloaded.
+    pub fn add_bond(&mut self, i: usize, j: usize, m: &BondMaterial) -> usize {
+        let (kn, ks, fric) = self.linear_stiffness(i, j);
+        let rgap = self.gap(i, j).min(0.0);
+        let (a, b) = (i.min(j), i.max(j));
+        let p = &self.particles;
+        self.bonds.push(BondProps::new(
+            a as u32, b as u32, p.r[a], p.r[b], kn, ks, fric, rgap, m,
+        ));
+        self.bond_state.push(BondState::default());
+        self.needs_rebuild = true;
+        self.bonds.len() - 1
+    }
+
+    /// Install a smooth joint between `i` and `j` with joint normal `normal` (it is flipped to
+    /// agree with the centre line). The joint starts from zero force; `carry_force` instead
+    /// sets the joint gap so that its normal force equals `carry_force` (N, PFC `sj_setforce`).
+    pub fn add_joint(
+        &mut self,
+        i: usize,
+        j: usize,
+        normal: [f64; 2],
+        m: &JointMaterial,
+        carry_force: f64,
+    ) -> usize {
+        let (a, b) = (i.min(j), i.max(j));
+        let p = &self.particles;
+        let d = sub(p.x[b], p.x[a]);
+        let nc = [d[0] / norm(d), d[1] / norm(d)];
+        let props = JointProps::new(a as u32, b as u32, p.r[a], p.r[b], nc, normal, m);
+        let gap = if props.kn_a > 0.0 {
+            -carry_force / props.kn_a
+        } else {
+            0.0
+        };
+        self.joints.push(props);
+        self.joint_state.push(JointState {
+            gap,
+            fn_: carry_force,
+            status: if m.bonded {
+                BondStatus::Bonded
+            } else {
+                BondStatus::Unbonded
+            },
+            ..Default::default()
+        });
+        self.needs_rebuild = true;
+        self.joints.len() - 1
+    }
+
+    /// Remove all bonds, joints and contact histories (e.g. before installing the final bonds).
+    pub fn clear_contacts(&mut self) {
+        self.bonds.clear();
+        self.bond_state.clear();
+        self.joints.clear();
+        self.joint_state.clear();
+        self.linear.clear();
+        self.wall_contacts.clear();
+        self.needs_rebuild = true;
+    }
+
+    /// Ask for a neighbour search before the next step (after editing particles or contacts).
+    pub fn invalidate(&mut self) {
+        self.needs_rebuild = true;
+    }
+
+    /// Number of contacts of every kind: bonds, joints, linear candidates, wall candidates.
+    pub fn contact_count(&self) -> usize {
+        self.bonds.len() + self.joints.len() + self.linear.len() + self.wall_contacts.len()
+    }
+
+    /// Number of intact parallel bonds.
+    pub fn intact_bonds(&self) -> usize {
+        self.bond_state
+            .iter()
+            .filter(|s| s.status == BondStatus::Bonded)
+            .count()
+    }
+
+    /// Number of intact smooth-joint bonds.
+    pub fn intact_joints(&self) -> usize {
+        self.joint_state
+            .iter()
+            .filter(|s| s.status == BondStatus::Bonded)
+            .count()
+    }
+
+    /// Bond failures since the last call, in contact order within each step.
+    pub fn take_events(&mut self) -> Vec<BondBreak> {
+        std::mem::take(&mut self.events)
+    }
+
+    /// Rebuild the topology-derived caches after deserialising a saved engine.
+    pub fn restore_caches(&mut self) {
+        self.build_incidence();
+    }
+
+    /// Bring the model up to date (neighbour search, time step, forces) without moving it.
+    pub fn prepare(&mut self) -> Result<(), EngineError> {
+        if self.needs_rebuild || self.inc_start.len() != self.particles.len() + 1 {
+            self.rebuild()?;
+            self.force_pass();
+        }
+        Ok(())
+    }
+
+    /// Take `n` steps.
+    pub fn cycle(&mut self, n: u64) -> Result<(), EngineError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    /// One step: motion, walls, time, neighbour search if needed, forces.
+    pub fn step(&mut self) -> Result<(), EngineError> {
+        self.prepare()?;
+        let max_disp = self.motion_pass()?;
+        let dt = self.dt;
+        let track = self.settings.track_energy;
+        let mut wall_move: f64 = 0.0;
+        for w in &mut self.walls {
+            let d = [w.velocity[0] * dt, w.velocity[1] * dt];
+            if track {
+                w.work -= 0.5 * dot(w.force, d);
+            }
+            w.p0 = [w.p0[0] + d[0], w.p0[1] + d[1]];
+            w.p1 = [w.p1[0] + d[0], w.p1[1] + d[1]];
+            w.moved += norm(d);
+            wall_move = wall_move.max(w.moved);
+        }
+        self.time += dt;
+        self.step += 1;
+        let skin = self.settings.skin;
+        if 2.0 * max_disp > skin || max_disp + wall_move > skin {
+            self.rebuild()?;
+        }
+        self.force_pass();
+        if track {
+            for w in &mut self.walls {
+                let d = [w.velocity[0] * dt, w.velocity[1] * dt];
+                w.work -= 0.5 * dot(w.force, d);
+            }
+            self.energy.boundary_work = self.walls.iter().map(|w| w.work).sum();
+        }
+        self.check_overlap()
+    }
+
+    fn check_overlap(&self) -> Result<(), EngineError> {
+        let limit = self.settings.max_overlap_ratio;
+        let worst = self.acc.iter().map(|a| a.max_val).fold(0.0, f64::max);
+        if worst <= limit {
+            return Ok(());
+        }
+        // locate it (rare path)
+        let p = &self.particles;
+        let ratio = |i: u32, j: u32, rgap: f64| {
+            let (i, j) = (i as usize, j as usize);
+            (rgap - (norm(sub(p.x[j], p.x[i])) - p.r[i] - p.r[j])) / p.r[i].min(p.r[j])
+        };
+        let mut best = (0, 0, 0.0);
+        for c in &self.linear {
+            let r = ratio(c.i, c.j, c.rgap);
+            if r > best.2 {
+                best = (c.i as usize, c.j as usize, r);
+            }
+        }
+        for c in &self.bonds {
+            let r = ratio(c.i, c.j, c.rgap);
+            if r > best.2 {
+                best = (c.i as usize, c.j as usize, r);
+            }
+        }
+        for c in &self.wall_contacts {
+            let r = (c.rgap
+                - WallContact::gap(
+                    &self.walls[c.wall as usize],
+                    p.x[c.p as usize],
+                    p.r[c.p as usize],
+                ))
+                / p.r[c.p as usize];
+            if r > best.2 {
+                best = (c.p as usize, c.p as usize, r);
+            }
+        }
+        Err(EngineError::ExcessiveOverlap {
+            i: best.0,
+            j: best.1,
+            ratio: best.2.max(worst),
+            limit,
+            step: self.step,
+            time: self.time,
+        })
+    }
+
+    /// Motion pass: gather forces per particle in incidence order, damp, integrate. Returns the
+    /// largest displacement since the last neighbour search.
+    fn motion_pass(&mut self) -> Result<f64, EngineError> {
+        let dt = self.dt;
+        let alpha = self.settings.damping;
+        let nchunk = n_chunks(self.particles.len());
+        self.acc
+            .resize(self.acc.len().max(nchunk), ChunkAcc::default());
+        let x_ref = &self.x_ref;
+        let p = &mut self.particles;
+        let acc = &mut self.acc[..nchunk];
+        let (mass, inertia, fixity) = (&p.mass, &p.inertia, &p.fixity);
+        p.x.par_chunks_mut(CHUNK)
+            .zip(p.v.par_chunks_mut(CHUNK))
+            .zip(p.w.par_chunks_mut(CHUNK))
+            .zip(p.force.par_chunks(CHUNK))
+            .zip(p.torque.par_chunks(CHUNK))
+            .zip(acc.par_iter_mut())
+            .enumerate()
+            .for_each(|(c, (((((xs, vs), ws), fs), ts), a))| {
+                let mut damp_work = 0.0;
+                let mut max_d2: f64 = 0.0;
+                let mut bad = false;
+                for k in 0..xs.len() {
+                    let i = c * CHUNK + k;
+                    let f = fs[k];
+                    let t = ts[k];
+                    let fix = fixity[i];
+                    if fix & FIX_TRANSLATION == 0 {
+                        let inv_m = 1.0 / mass[i];
+                        for d in 0..2 {
+                            let v0 = vs[k][d];
+                            let fd = -alpha * f[d].abs() * sign(v0);
+                            let v1 = v0 + (f[d] + fd) * inv_m * dt;
+                            damp_work -= fd * 0.5 * (v0 + v1) * dt;
+                            vs[k][d] = v1;
+                        }
+                    }
+                    if fix & FIX_ROTATION == 0 {
+                        let w0 = ws[k];
+                        let td = -alpha * t.abs() * sign(w0);
+                        let w1 = w0 + (t + td) / inertia[i] * dt;
+                        damp_work -= td * 0.5 * (w0 + w1) * dt;
+                        ws[k] = w1;
+                    }
+                    xs[k][0] += vs[k][0] * dt;
+                    xs[k][1] += vs[k][1] * dt;
+                    let dx = xs[k][0] - x_ref[i][0];
+                    let dy = xs[k][1] - x_ref[i][1];
+                    let d2 = dx * dx + dy * dy;
+                    if !(d2.is_finite() && ws[k].is_finite()) {
+                        bad = true;
+                    }
+                    max_d2 = max_d2.max(d2);
+                }
+                *a = ChunkAcc {
+                    dissipated: damp_work,
+                    broken: 0.0,
+                    max_val: max_d2,
+                    flag: bad,
+                };
+            });
+        let mut max_d2: f64 = 0.0;
+        for a in acc.iter() {
+            if self.settings.track_energy {
+                self.energy.damping += a.dissipated;
+            }
+            max_d2 = max_d2.max(a.max_val);
+        }
+        if acc.iter().any(|a| a.flag) {
+            let p = &self.particles;
+            let particle = (0..p.len())
+                .find(|&i| {
+                    !(p.x[i][0].is_finite()
+                        && p.x[i][1].is_finite()
+                        && p.v[i][0].is_finite()
+                        && p.v[i][1].is_finite()
+                        && p.w[i].is_finite())
+                })
+                .unwrap_or(0);
+            return Err(EngineError::NonFinite {
+                particle,
+                step: self.step,
+                time: self.time,
+            });
+        }
+        Ok(max_d2.sqrt())
+    }
+
+    /// Force pass: every contact writes its slot; bond failures become events.
+    fn force_pass(&mut self) {
+        let dt = self.dt;
+        let (nb, nj, nl, nw) = (
+            self.bonds.len(),
+            self.joints.len(),
+            self.linear.len(),
+            self.wall_contacts.len(),
+        );
+        let (cb, cj, cl, cw) = (n_chunks(nb), n_chunks(nj), n_chunks(nl), n_chunks(nw));
+        let total = cb + cj + cl + cw;
+        if self.acc.len() < total {
+            self.acc.resize(total, ChunkAcc::default());
+        }
+        self.slots.resize(nb + nj + nl + nw, SlotForce::default());
+        let p = &self.particles;
+        let (acc_b, rest) = self.acc[..total].split_at_mut(cb);
+        let (acc_j, rest) = rest.split_at_mut(cj);
+        let (acc_l, acc_w) = rest.split_at_mut(cl);
+        let (s_b, rest) = self.slots.split_at_mut(nb);
+        let (s_j, rest) = rest.split_at_mut(nj);
+        let (s_l, s_w) = rest.split_at_mut(nl);
+        let pair = |i: u32, j: u32| {
+            let (i, j) = (i as usize, j as usize);
+            Pair {
+                x1: p.x[i],
+                x2: p.x[j],
+                v1: p.v[i],
+                v2: p.v[j],
+                w1: p.w[i],
+                w2: p.w[j],
+                r1: p.r[i],
+                r2: p.r[j],
+            }
+        };
+        let overlap_ratio = |k: &Pair, rgap: f64| {
+            let d = sub(k.x2, k.x1);
+            let ov = rgap + k.r1 + k.r2 - norm(d);
+            ov / k.r1.min(k.r2)
+        };
+        let walls = &self.walls;
+        rayon::scope(|sc| {
+            sc.spawn(|_| {
+                self.bonds
+                    .par_chunks(CHUNK)
+                    .zip(self.bond_state.par_chunks_mut(CHUNK))
+                    .zip(s_b.par_chunks_mut(CHUNK))
+                    .zip(acc_b.par_iter_mut())
+                    .for_each(|(((props, states), outs), a)| {
+                        let mut r = ChunkAcc::default();
+                        for ((pr, st), out) in props.iter().zip(states.iter_mut()).zip(outs) {
+                            let k = pair(pr.i, pr.j);
+                            let (slot, loss) = bond_step(pr, st, &k, dt);
+                            *out = slot;
+                            r.dissipated += loss.friction;
+                            r.broken += loss.broken;
+                            r.flag |= st.just_broke;
+                            if st.lin_fn > 0.0 {
+                                r.max_val = r.max_val.max(overlap_ratio(&k, pr.rgap));
+                            }
+                        }
+                        *a = r;
+                    });
+            });
+            sc.spawn(|_| {
+                self.joints
+                    .par_chunks(CHUNK)
+                    .zip(self.joint_state.par_chunks_mut(CHUNK))
+                    .zip(s_j.par_chunks_mut(CHUNK))
+                    .zip(acc_j.par_iter_mut())
+                    .for_each(|(((props, states), outs), a)| {
+                        let mut r = ChunkAcc::default();
+                        for ((pr, st), out) in props.iter().zip(states.iter_mut()).zip(outs) {
+                            let k = pair(pr.i, pr.j);
+                            let (slot, diss, broken) = joint_step(pr, st, &k, dt);
+                            *out = slot;
+                            r.dissipated += diss;
+                            r.broken += broken;
+                            r.flag |= st.just_broke;
+                        }
+                        *a = r;
+                    });
+            });
+            sc.spawn(|_| {
+                self.linear
+                    .par_chunks_mut(CHUNK)
+                    .zip(s_l.par_chunks_mut(CHUNK))
+                    .zip(acc_l.par_iter_mut())
+                    .for_each(|((cs, outs), a)| {
+                        let mut r = ChunkAcc::default();
+                        for (c, out) in cs.iter_mut().zip(outs) {
+                            let k = pair(c.i, c.j);
+                            let (slot, diss) = c.step(&k, dt);
+                            *out = slot;
+                            r.dissipated += diss;
+                            if c.fn_ > 0.0 {
+                                r.max_val = r.max_val.max(overlap_ratio(&k, c.rgap));
+                            }
+                        }
+                        *a = r;
+                    });
+            });
+            sc.spawn(|_| {
+                self.wall_contacts
+                    .par_chunks_mut(CHUNK)
+                    .zip(s_w.par_chunks_mut(CHUNK))
+                    .zip(acc_w.par_iter_mut())
+                    .for_each(|((cs, outs), a)| {
+                        let mut r = ChunkAcc::default();
+                        for (c, out) in cs.iter_mut().zip(outs) {
+                            let i = c.p as usize;
+                            let (slot, diss) =
+                                c.step(&walls[c.wall as usize], p.x[i], p.v[i], p.w[i], p.r[i], dt);
+                            *out = slot;
+                            r.dissipated += diss;
+                            if c.fn_ > 0.0 {
+                                r.max_val = r.max_val.max(c.fn_ / c.kn / p.r[i]);
+                            }
+                        }
+                        *a = r;
+                    });
+            });
+        });
+        // sequential, ordered reductions
+        let track = self.settings.track_energy;
+        for a in &self.acc[..total] {
+            if track {
+                self.energy.friction += a.dissipated;
+                self.energy.bond_break += a.broken;
+            }
+        }
+        for w in &mut self.walls {
+            w.force = [0.0; 2];
+        }
+        for (c, s) in self.wall_contacts.iter().zip(&self.slots[nb + nj + nl..]) {
+            let w = &mut self.walls[c.wall as usize];
+            w.force[0] -= s.f[0];
+            w.force[1] -= s.f[1];
+        }
+        self.gather();
+        if self.acc[..cb].iter().any(|a| a.flag) {
+            self.collect_bond_events(cb);
+        }
+        if self.acc[cb..cb + cj].iter().any(|a| a.flag) {
+            self.collect_joint_events(cb, cj);
+        }
+    }
+
+    /// Sum the slots acting on each particle, in incidence (slot) order, into
+    /// [`Particles::force`] and [`Particles::torque`].
+    fn gather(&mut self) {
+        let slots = &self.slots;
+        let inc_start = &self.inc_start;
+        let inc = &self.inc;
+        let p = &mut self.particles;
+        p.force
+            .par_chunks_mut(CHUNK)
+            .zip(p.torque.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (fs, ts))| {
+                for k in 0..fs.len() {
+                    let i = c * CHUNK + k;
+                    let mut f = [0.0; 2];
+                    let mut t = 0.0;
+                    for &e in &inc[inc_start[i] as usize..inc_start[i + 1] as usize] {
+                        let s = &slots[(e >> 1) as usize];
+                        if e & 1 == 1 {
+                            f[0] += s.f[0];
+                            f[1] += s.f[1];
+                            t += s.t2;
+                        } else {
+                            f[0] -= s.f[0];
+                            f[1] -= s.f[1];
+                            t += s.t1;
+                        }
+                    }
+                    fs[k] = f;
+                    ts[k] = t;
+                }
+            });
+    }
+
+    fn collect_bond_events(&mut self, cb: usize) {
+        for c in 0..cb {
+            if !self.acc[c].flag {
+                continue;
+            }
+            for k in c * CHUNK..((c + 1) * CHUNK).min(self.bonds.len()) {
+                if !self.bond_state[k].just_broke {
+                    continue;
+                }
+                self.bond_state[k].just_broke = false;
+                let b = self.bonds[k];
+                let g = self.pair(b.i, b.j).geometry();
+                self.events.push(BondBreak {
+                    step: self.step,
+                    time: self.time,
+                    position: g.xc,
+                    i: b.i,
+                    j: b.j,
+                    normal: g.n,
+                    mode: if self.bond_state[k].status == BondStatus::BrokenTension {
+                        FailureMode::Tension
+                    } else {
+                        FailureMode::Shear
+                    },
+                    model: BondModel::ParallelBond,
+                    size: 2.0 * b.rbar,
+                    energy: 0.0,
+                });
+            }
+        }
+    }
+
+    fn collect_joint_events(&mut self, cb: usize, cj: usize) {
+        for c in 0..cj {
+            if !self.acc[cb + c].flag {
+                continue;
+            }
+            for k in c * CHUNK..((c + 1) * CHUNK).min(self.joints.len()) {
+                if !self.joint_state[k].just_broke {
+                    continue;
+                }
+                self.joint_state[k].just_broke = false;
+                let jp = self.joints[k];
+                let g = self.pair(jp.i, jp.j).geometry();
+                self.events.push(BondBreak {
+                    step: self.step,
+                    time: self.time,
+                    position: g.xc,
+                    i: jp.i,
+                    j: jp.j,
+                    normal: jp.nj,
+                    mode: if self.joint_state[k].status == BondStatus::BrokenTension {
+                        FailureMode::Tension
+                    } else {
+                        FailureMode::Shear
+                    },
+                    model: BondModel::SmoothJoint,
+                    size: 2.0 * jp.radius,
+                    energy: 0.0,
+                });
+            }
+        }
+    }
+
+    /// Kinematics of the pair (i, j).
+    pub fn pair(&self, i: u32, j: u32) -> Pair {
+        let p = &self.particles;
+        let (i, j) = (i as usize, j as usize);
+        Pair {
+            x1: p.x[i],
+            x2: p.x[j],
+            v1: p.v[i],
+            v2: p.v[j],
+            w1: p.w[i],
+            w2: p.w[j],
+            r1: p.r[i],
+            r2: p.r[j],
+        }
+    }
+
+    /// Neighbour search: drop broken bonds into the linear list, find candidate pairs and wall
+    /// candidates, carry over contact histories, rebuild the incidence lists and the time step.
+    fn rebuild(&mut self) -> Result<(), EngineError> {
+        self.rebuilds += 1;
+        let n = self.particles.len();
+        // 1. broken bonds leave the bond list; their linear part carries on.
+        let mut carried: Vec<LinearContact> = Vec::new();
+        if self
+            .bond_state
+            .iter()
+            .any(|s| s.status != BondStatus::Bonded)
+        {
+            let mut keep_p = Vec::with_capacity(self.bonds.len());
+            let mut keep_s = Vec::with_capacity(self.bonds.len());
+            for (p, s) in self.bonds.iter().zip(&self.bond_state) {
+                if s.status == BondStatus::Bonded {
+                    keep_p.push(*p);
+                    keep_s.push(*s);
+                } else {
+                    carried.push(LinearContact {
+                        i: p.i,
+                        j: p.j,
+                        kn: p.kn,
+                        ks: p.ks,
+                        fric: p.fric,
+                        rgap: p.rgap,
+                        fn_: s.lin_fn,
+                        fs: s.lin_fs,
+                    });
+                }
+            }
+            self.bonds = keep_p;
+            self.bond_state = keep_s;
+        }
+        carried.extend(self.linear.iter().copied());
+        carried.sort_unstable_by_key(|c| (c.i, c.j));
+        // 2. permanent partners (bonds and joints) are excluded from the search.
+        let mut pstart = vec![0u32; n + 1];
+        for b in &self.bonds {
+            pstart[b.i as usize + 1] += 1;
+        }
+        for jt in &self.joints {
+            pstart[jt.i as usize + 1] += 1;
+        }
+        for i in 0..n {
+            pstart[i + 1] += pstart[i];
+        }
+        let mut fill = pstart.clone();
+        let mut partners = vec![0u32; pstart[n] as usize];
+        for (a, b) in self
+            .bonds
+            .iter()
+            .map(|b| (b.i, b.j))
+            .chain(self.joints.iter().map(|j| (j.i, j.j)))
+        {
+            partners[fill[a as usize] as usize] = b;
+            fill[a as usize] += 1;
+        }
+        let skin = self.settings.skin;
+        let pairs = candidate_pairs(&self.particles.x, &self.particles.r, skin, |i, j| {
+            partners[pstart[i as usize] as usize..pstart[i as usize + 1] as usize].contains(&j)
+        });
+        // 3. merge histories
+        let mut linear = Vec::with_capacity(pairs.len());
+        let mut k = 0;
+        for &(i, j) in &pairs {
+            while k < carried.len() && (carried[k].i, carried[k].j) < (i, j) {
+                k += 1;
+            }
+            if k < carried.len() && (carried[k].i, carried[k].j) == (i, j) {
+                linear.push(carried[k]);
+            } else {
+                let (kn, ks, fric) = self.linear_stiffness(i as usize, j as usize);
+                linear.push(LinearContact {
+                    i,
+                    j,
+                    kn,
+                    ks,
+                    fric,
+                    rgap: 0.0,
+                    fn_: 0.0,
+                    fs: 0.0,
+                });
+            }
+        }
+        self.linear = linear;
+        // 4. wall candidates
+        let mut old = std::mem::take(&mut self.wall_contacts);
+        old.sort_unstable_by_key(|c| (c.wall, c.p));
+        let mut wc = Vec::new();
+        let p = &self.particles;
+        for (wi, w) in self.walls.iter().enumerate() {
+            let near: Vec<u32> = (0..n as u32)
+                .into_par_iter()
+                .filter(|&i| WallContact::gap(w, p.x[i as usize], p.r[i as usize]) < skin)
+                .collect();
+            for i in near {
+                let key = (wi as u32, i);
+                match old.binary_search_by_key(&key, |c| (c.wall, c.p)) {
+                    Ok(pos) => wc.push(old[pos]),
+                    Err(_) => wc.push(WallContact::new(i, wi as u32, w, p.r[i as usize])),
+                }
+            }
+        }
+        self.wall_contacts = wc;
+        for w in &mut self.walls {
+            w.moved = 0.0;
+        }
+        self.x_ref.clone_from(&self.particles.x);
+        self.build_incidence();
+        if let Some(dt) = self.settings.fixed_dt {
+            self.dt = dt;
+        } else {
+            self.dt = self.critical_timestep()? * self.settings.timestep_safety;
+        }
+        self.needs_rebuild = false;
+        Ok(())
+    }
+
+    /// Incidence lists: for each particle the slots that act on it, in slot order.
+    fn build_incidence(&mut self) {
+        let n = self.particles.len();
+        let mut start = vec![0u32; n + 1];
+        let ends = self.contact_ends();
+        for &(a, b) in &ends {
+            if a != u32::MAX {
+                start[a as usize + 1] += 1;
+            }
+            start[b as usize + 1] += 1;
+        }
+        for i in 0..n {
+            start[i + 1] += start[i];
+        }
+        let mut fill = start.clone();
+        let mut inc = vec![0u32; start[n] as usize];
+        for (s, &(a, b)) in ends.iter().enumerate() {
+            if a != u32::MAX {
+                inc[fill[a as usize] as usize] = (s as u32) << 1;
+                fill[a as usize] += 1;
+            }
+            inc[fill[b as usize] as usize] = ((s as u32) << 1) | 1;
+            fill[b as usize] += 1;
+        }
+        self.inc_start = start;
+        self.inc = inc;
+        self.slots
+            .resize(self.contact_count(), SlotForce::default());
+    }
+
+    /// (end 1, end 2) of every slot in slot order; end 1 of a wall contact is `u32::MAX`.
+    fn contact_ends(&self) -> Vec<(u32, u32)> {
+        self.bonds
+            .iter()
+            .map(|c| (c.i, c.j))
+            .chain(self.joints.iter().map(|c| (c.i, c.j)))
+            .chain(self.linear.iter().map(|c| (c.i, c.j)))
+            .chain(self.wall_contacts.iter().map(|c| (u32::MAX, c.p)))
+            .collect()
+    }
+
+    /// Critical time step: min over particles of sqrt(m / k_t) and sqrt(I / k_r), with k_t the
+    /// sum over the particle's contacts of max(k_n, k_s) (linear plus bond or joint) and k_r the
+    /// sum of k_s R^2 plus the bond bending stiffness k_bar_n I (pfc-models.md section 5.5).
+    pub fn critical_timestep(&self) -> Result<f64, EngineError> {
+        let n = self.particles.len();
+        let p = &self.particles;
+        let mut kt = vec![0.0; n];
+        let mut kr = vec![0.0; n];
+        let mut add = |i: usize, kn: f64, ks: f64, kb: f64| {
+            kt[i] += kn.max(ks);
+            kr[i] += ks * p.r[i] * p.r[i] + kb;
+        };
+        for b in &self.bonds {
+            let (kn, ks) = (b.kn + b.kbn_a, b.ks + b.kbs_a);
+            add(b.i as usize, kn, ks, b.kbn_i);
+            add(b.j as usize, kn, ks, b.kbn_i);
+        }
+        for jt in &self.joints {
+            add(jt.i as usize, jt.kn_a, jt.ks_a, 0.0);
+            add(jt.j as usize, jt.kn_a, jt.ks_a, 0.0);
+        }
+        for c in &self.linear {
+            add(c.i as usize, c.kn, c.ks, 0.0);
+            add(c.j as usize, c.kn, c.ks, 0.0);
+        }
+        for c in &self.wall_contacts {
+            add(c.p as usize, c.kn, c.ks, 0.0);
+        }
+        let mut dt = f64::INFINITY;
+        for i in 0..n {
+            if kt[i] > 0.0 {
+                dt = dt.min((p.mass[i] / kt[i]).sqrt());
+            }
+            if kr[i] > 0.0 {
+                dt = dt.min((p.inertia[i] / kr[i]).sqrt());
+            }
+        }
+        if dt.is_finite() && dt > 0.0 {
+            return Ok(dt);
+        }
+        // no contacts at all: use the stiffest possible contact of the smallest particle
+        let emax = self.materials.iter().map(|m| m.emod).fold(0.0, f64::max);
+        let mut dt = f64::INFINITY;
+        for i in 0..n {
+            if emax > 0.0 {
+                dt = dt.min((p.mass[i] / (2.0 * emax)).sqrt());
+            }
+        }
+        if dt.is_finite() && dt > 0.0 {
+            Ok(dt)
+        } else {
+            Err(EngineError::NoTimestep(
+                "no particle has mass and stiffness; set numerics.fixed_dt or add materials".into(),
+            ))
+        }
+    }
+
+    /// Kinetic energy sum(m v^2/2 + I w^2/2) (J).
+    pub fn kinetic_energy(&self) -> f64 {
+        let p = &self.particles;
+        det_sum(p.len(), |i| {
+            0.5 * p.mass[i] * dot(p.v[i], p.v[i]) + 0.5 * p.inertia[i] * p.w[i] * p.w[i]
+        })
+    }
+
+    /// Strain energy stored in all springs, bonds and joints (J).
+    pub fn strain_energy(&self) -> f64 {
+        let b = det_sum(self.bonds.len(), |k| {
+            contact_energy(&self.bonds[k], &self.bond_state[k])
+        });
+        let j = det_sum(self.joints.len(), |k| {
+            joint_energy(&self.joints[k], &self.joint_state[k])
+        });
+        let l = det_sum(self.linear.len(), |k| self.linear[k].strain_energy());
+        let w = det_sum(self.wall_contacts.len(), |k| {
+            let c = &self.wall_contacts[k];
+            crate::contact::linear::spring_energy(c.fn_, c.kn)
+                + crate::contact::linear::spring_energy(c.fs, c.ks)
+        });
+        b + j + l + w
+    }
+
+    /// The energy ledger with the kinetic and strain snapshots filled in.
+    pub fn energy(&self) -> EnergyLedger {
+        let mut e = self.energy;
+        e.kinetic = self.kinetic_energy();
+        e.strain = self.strain_energy();
+        e
+    }
+
+    /// Ratio of the mean unbalanced force to the mean contact force over free particles (PFC's
+    /// "average ratio"); 0 when no contact carries force.
+    pub fn mean_force_ratio(&self) -> f64 {
+        let p = &self.particles;
+        let unbal = det_sum(p.len(), |i| {
+            if p.fixity[i] & FIX_TRANSLATION == 0 {
+                norm(p.force[i])
+            } else {
+                0.0
+            }
+        });
+        let s = &self.slots;
+        let contact = det_sum(s.len(), |k| norm(s[k].f));
+        let active = det_sum(s.len(), |k| if s[k].f != [0.0; 2] { 1.0 } else { 0.0 });
+        let free = det_sum(p.len(), |i| {
+            if p.fixity[i] & FIX_TRANSLATION == 0 {
+                1.0
+            } else {
+                0.0
+            }
+        });
+        if contact == 0.0 || free == 0.0 {
+            return 0.0;
+        }
+        (unbal / free) / (contact / active)
+    }
+
+    /// Force of the last force pass in slot order (bonds, joints, linear, walls).
+    pub fn slots(&self) -> &[SlotForce] {
+        &self.slots
+    }
+
+    /// A hash of every position, velocity, spin and contact force (FNV-1a over the bit patterns).
+    pub fn state_hash(&self) -> u64 {
+        let mut h: u64 = 0xcbf29ce484222325;
+        let mut eat = |v: f64| {
+            for b in v.to_bits().to_le_bytes() {
+                h ^= b as u64;
+                h = h.wrapping_mul(0x100000001b3);
+            }
+        };
+        let p = &self.particles;
+        for i in 0..p.len() {
+            eat(p.x[i][0]);
+            eat(p.x[i][1]);
+            eat(p.v[i][0]);
+            eat(p.v[i][1]);
+            eat(p.w[i]);
+        }
+        for s in &self.slots {
+            eat(s.f[0]);
+            eat(s.f[1]);
+            eat(s.t1);
+            eat(s.t2);
+        }
+        h
+    }
+
+    /// Number of contacts (slots) acting on each particle with a non-zero force.
+    pub fn coordination(&self) -> Vec<u32> {
+        let n = self.particles.len();
+        let mut c = vec![0u32; n];
+        for (s, (a, b)) in self.slots.iter().zip(self.contact_ends()) {
+            if s.f != [0.0; 2] {
+                if a != u32::MAX {
+                    c[a as usize] += 1;
+                }
+                c[b as usize] += 1;
+            }
+        }
+        c
+    }
+}
+
+#[inline(always)]
+fn sign(v: f64) -> f64 {
+    if v > 0.0 {
+        1.0
+    } else if v < 0.0 {
+        -1.0
+    } else {
+        0.0
+    }
+}
