@@ -309,7 +309,9 @@ impl Engine {
     pub fn prepare(&mut self) -> Result<(), EngineError> {
         if self.needs_rebuild || self.inc_start.len() != self.particles.len() + 1 {
             self.rebuild()?;
-            self.force_pass();
+            // nothing has moved since the last force pass: refresh the forces with zero
+            // displacement increments, or the current velocities would be counted twice
+            self.force_pass(0.0);
         }
         Ok(())
     }
@@ -345,7 +347,7 @@ impl Engine {
         if 2.0 * max_disp > skin || max_disp + wall_move > skin {
             self.rebuild()?;
         }
-        self.force_pass();
+        self.force_pass(dt);
         if track {
             for w in &mut self.walls {
                 let d = [w.velocity[0] * dt, w.velocity[1] * dt];
@@ -492,9 +494,9 @@ impl Engine {
         Ok(max_d2.sqrt())
     }
 
-    /// Force pass: every contact writes its slot; bond failures become events.
-    fn force_pass(&mut self) {
-        let dt = self.dt;
+    /// Force pass: every contact writes its slot; bond failures become events. The relative
+    /// displacement increments are the current velocities times `dt` (0 when nothing moved).
+    fn force_pass(&mut self, dt: f64) {
         let (nb, nj, nl, nw) = (
             self.bonds.len(),
             self.joints.len(),
@@ -700,7 +702,7 @@ impl Engine {
                     },
                     model: BondModel::ParallelBond,
                     size: 2.0 * b.rbar,
-                    energy: 0.0,
+                    energy: self.bond_state[k].break_energy,
                 });
             }
         }
@@ -732,7 +734,7 @@ impl Engine {
                     },
                     model: BondModel::SmoothJoint,
                     size: 2.0 * jp.radius,
-                    energy: 0.0,
+                    energy: self.joint_state[k].break_energy,
                 });
             }
         }

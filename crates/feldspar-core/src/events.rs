@@ -42,6 +42,8 @@ pub struct BondBreak {
     pub model: BondModel,
     /// Crack size: the bond width 2 R_bar (m).
     pub size: f64,
-    /// Strain energy stored in the bond when it broke (J).
+    /// Strain energy released by the failure (J), the same amount the energy ledger adds to
+    /// `bond_break`: the bond's strain energy for a parallel bond; for a smooth joint what its
+    /// springs held before the failure less what they still hold under the unbonded law.
     pub energy: f64,
 }

@@ -34,6 +34,7 @@ pub mod engine;
 pub mod events;
 pub mod grid;
 pub mod math;
+pub mod measure;
 pub mod particles;
 pub mod reduce;
 pub mod walls;

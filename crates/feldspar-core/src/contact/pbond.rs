@@ -162,6 +162,9 @@ pub struct BondState {
     pub status: BondStatus,
     /// Set on the step the bond breaks, cleared when the event is collected.
     pub just_broke: bool,
+    /// Strain energy the bond held when it broke (J); 0 while intact.
+    #[serde(default)]
+    pub break_energy: f64,
 }
 
 /// Result of one parallel-bond step besides the slot.
@@ -222,6 +225,7 @@ pub fn bond_step(p: &BondProps, s: &mut BondState, k: &Pair, dt: f64) -> (SlotFo
         match mode {
             Some(mode) => {
                 loss.broken = bond_energy(p, s);
+                s.break_energy = loss.broken;
                 s.pb_fn = 0.0;
                 s.pb_fs = 0.0;
                 s.pb_m = 0.0;

@@ -129,6 +129,10 @@ pub struct JointState {
     pub status: BondStatus,
     /// Set on the step the bond breaks, cleared when the event is collected.
     pub just_broke: bool,
+    /// Strain energy released when the bond broke (J): what the springs held before the
+    /// failure less what they still hold after it; 0 while intact.
+    #[serde(default)]
+    pub break_energy: f64,
     /// Sliding in the last step (PFC `sj_slip`).
     pub slip: bool,
 }
@@ -201,6 +205,7 @@ pub fn joint_step(p: &JointProps, s: &mut JointState, k: &Pair, dt: f64) -> (Slo
     if broken > 0.0 {
         // the failure released what the springs held beyond what they still hold
         broken -= joint_energy(p, s);
+        s.break_energy = broken;
         diss = 0.0;
     }
     let f = [

@@ -1,0 +1,449 @@
+//! From the file as written to the fully resolved [`Config`]: the material preset, the defaults
+//! and the shape-dependent rules. Range checks are in `validate.rs`.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use crate::error::{ErrorKind, Fault};
+use crate::raw::{RawConfig, RawMineral, RawSmoothJoint};
+use crate::types::{
+    Config, GrainsConfig, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig, OutputConfig,
+    Packing, Resolution, Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig,
+    TestKind, MATERIALS,
+};
+
+/// One mineral of a preset, in the units of the study's Table 1.
+struct Row {
+    name: &'static str,
+    fraction: f64,
+    /// kg/m3
+    density: f64,
+    /// GPa
+    emod: f64,
+    kratio: f64,
+    fric: f64,
+    /// GPa
+    pb_emod: f64,
+    pb_kratio: f64,
+    /// MPa
+    pb_ten: f64,
+    /// MPa
+    pb_coh: f64,
+    /// degrees
+    pb_fa: f64,
+    pb_rmul: f64,
+    pb_mcf: f64,
+}
+
+/// The Alashan granite minerals (Zhou et al. 2017, Table 1, and the area fractions of the
+/// rock). Biotite stands for biotite plus hornblende, as in the study. The calibration model
+/// uses one grain size for all minerals, so no per-mineral sizes are set.
+const ALASHAN_MINERALS: [Row; 4] = [
+    Row {
+        name: "quartz",
+        fraction: 0.25,
+        density: 2600.0,
+        emod: 60.0,
+        kratio: 1.0,
+        fric: 0.8,
+        pb_emod: 60.0,
+        pb_kratio: 1.0,
+        pb_ten: 50.0,
+        pb_coh: 90.0,
+        pb_fa: 50.0,
+        pb_rmul: 1.0,
+        pb_mcf: 0.2,
+    },
+    Row {
+        name: "alkali_feldspar",
+        fraction: 0.50,
+        density: 2650.0,
+        emod: 45.0,
+        kratio: 2.0,
+        fric: 0.8,
+        pb_emod: 45.0,
+        pb_kratio: 2.0,
+        pb_ten: 45.0,
+        pb_coh: 113.0,
+        pb_fa: 48.0,
+        pb_rmul: 1.0,
+        pb_mcf: 0.2,
+    },
+    Row {
+        name: "plagioclase",
+        fraction: 0.15,
+        density: 2650.0,
+        emod: 40.0,
+        kratio: 2.0,
+        fric: 0.8,
+        pb_emod: 40.0,
+        pb_kratio: 2.0,
+        pb_ten: 45.0,
+        pb_coh: 113.0,
+        pb_fa: 48.0,
+        pb_rmul: 1.0,
+        pb_mcf: 0.2,
+    },
+    Row {
+        name: "biotite",
+        fraction: 0.10,
+        density: 2850.0,
+        emod: 23.0,
+        kratio: 3.0,
+        fric: 0.8,
+        pb_emod: 23.0,
+        pb_kratio: 3.0,
+        pb_ten: 40.0,
+        pb_coh: 125.0,
+        pb_fa: 45.0,
+        pb_rmul: 1.0,
+        pb_mcf: 0.2,
+    },
+];
+
+/// A mineral with every property optional, in SI units.
+#[derive(Debug, Default, Clone, Copy)]
+struct PartialMineral {
+    fraction: Option<f64>,
+    density: Option<f64>,
+    emod: Option<f64>,
+    kratio: Option<f64>,
+    fric: Option<f64>,
+    pb_emod: Option<f64>,
+    pb_kratio: Option<f64>,
+    pb_ten: Option<f64>,
+    pb_coh: Option<f64>,
+    pb_fa: Option<f64>,
+    pb_rmul: Option<f64>,
+    pb_mcf: Option<f64>,
+    min_diameter: Option<f64>,
+    max_diameter: Option<f64>,
+}
+
+impl PartialMineral {
+    fn from_row(r: &Row) -> Self {
+        PartialMineral {
+            fraction: Some(r.fraction),
+            density: Some(r.density),
+            emod: Some(r.emod * 1e9),
+            kratio: Some(r.kratio),
+            fric: Some(r.fric),
+            pb_emod: Some(r.pb_emod * 1e9),
+            pb_kratio: Some(r.pb_kratio),
+            pb_ten: Some(r.pb_ten * 1e6),
+            pb_coh: Some(r.pb_coh * 1e6),
+            pb_fa: Some(r.pb_fa),
+            pb_rmul: Some(r.pb_rmul),
+            pb_mcf: Some(r.pb_mcf),
+            min_diameter: None,
+            max_diameter: None,
+        }
+    }
+
+    /// The file's values over the preset's.
+    fn overlay(self, raw: &RawMineral) -> Self {
+        PartialMineral {
+            fraction: raw.fraction.map(|q| q.0).or(self.fraction),
+            density: raw.density.map(|q| q.0).or(self.density),
+            emod: raw.emod.map(|q| q.0).or(self.emod),
+            kratio: raw.kratio.map(|q| q.0).or(self.kratio),
+            fric: raw.fric.map(|q| q.0).or(self.fric),
+            pb_emod: raw.pb_emod.map(|q| q.0).or(self.pb_emod),
+            pb_kratio: raw.pb_kratio.map(|q| q.0).or(self.pb_kratio),
+            pb_ten: raw.pb_ten.map(|q| q.0).or(self.pb_ten),
+            pb_coh: raw.pb_coh.map(|q| q.0).or(self.pb_coh),
+            pb_fa: raw.pb_fa.map(|q| q.0).or(self.pb_fa),
+            pb_rmul: raw.pb_rmul.map(|q| q.0).or(self.pb_rmul),
+            pb_mcf: raw.pb_mcf.map(|q| q.0).or(self.pb_mcf),
+            min_diameter: raw.min_diameter.map(|q| q.0).or(self.min_diameter),
+            max_diameter: raw.max_diameter.map(|q| q.0).or(self.max_diameter),
+        }
+    }
+
+    fn finish(self, name: &str, why: &str) -> Result<MineralConfig, Fault> {
+        let need = |v: Option<f64>, field: &str| {
+            v.ok_or_else(|| {
+                Fault::new(
+                    ErrorKind::Missing,
+                    format!("minerals.{name}.{field}"),
+                    format!("missing value; {why}, so [minerals.{name}] needs {field}"),
+                )
+            })
+        };
+        Ok(MineralConfig {
+            fraction: need(self.fraction, "fraction")?,
+            density: need(self.density, "density")?,
+            emod: need(self.emod, "emod")?,
+            kratio: need(self.kratio, "kratio")?,
+            fric: need(self.fric, "fric")?,
+            pb_emod: need(self.pb_emod, "pb_emod")?,
+            pb_kratio: need(self.pb_kratio, "pb_kratio")?,
+            pb_ten: need(self.pb_ten, "pb_ten")?,
+            pb_coh: need(self.pb_coh, "pb_coh")?,
+            pb_fa: need(self.pb_fa, "pb_fa")?,
+            pb_rmul: need(self.pb_rmul, "pb_rmul")?,
+            pb_mcf: need(self.pb_mcf, "pb_mcf")?,
+            min_diameter: self.min_diameter,
+            max_diameter: self.max_diameter,
+        })
+    }
+}
+
+/// The Alashan smooth joint (Table 1): factors 0.5 / 0.8, 10 MPa, 60 MPa, 40 deg, 0.8; the study
+/// gives no dilation angle or radius multiplier, so PFC's defaults 0 and 1 are used.
+fn alashan_smooth_joint() -> SmoothJointConfig {
+    SmoothJointConfig {
+        sj_kn_factor: 0.5,
+        sj_ks_factor: 0.8,
+        stiffness_reading: StiffnessReading::A,
+        sj_ten: 10e6,
+        sj_coh: 60e6,
+        sj_fa: 40.0,
+        sj_fric: 0.8,
+        sj_da: 0.0,
+        sj_rmul: 1.0,
+    }
+}
+
+/// PFC's property defaults of the smooth-joint model (all 0, `sj_rmul` 1); used only where no
+/// grain boundaries exist, so nothing reads them.
+fn pfc_default_smooth_joint() -> SmoothJointConfig {
+    SmoothJointConfig {
+        sj_kn_factor: 0.0,
+        sj_ks_factor: 0.0,
+        stiffness_reading: StiffnessReading::A,
+        sj_ten: 0.0,
+        sj_coh: 0.0,
+        sj_fa: 0.0,
+        sj_fric: 0.0,
+        sj_da: 0.0,
+        sj_rmul: 1.0,
+    }
+}
+
+fn smooth_joint(
+    raw: Option<RawSmoothJoint>,
+    preset: Option<SmoothJointConfig>,
+    grains_enabled: bool,
+) -> Result<SmoothJointConfig, Fault> {
+    let base = match preset {
+        Some(p) => p,
+        None => {
+            if grains_enabled {
+                let raw = raw.clone().unwrap_or_default();
+                let fields = [
+                    ("sj_kn_factor", raw.sj_kn_factor.is_some()),
+                    ("sj_ks_factor", raw.sj_ks_factor.is_some()),
+                    ("sj_ten", raw.sj_ten.is_some()),
+                    ("sj_coh", raw.sj_coh.is_some()),
+                    ("sj_fa", raw.sj_fa.is_some()),
+                    ("sj_fric", raw.sj_fric.is_some()),
+                    ("sj_da", raw.sj_da.is_some()),
+                    ("sj_rmul", raw.sj_rmul.is_some()),
+                ];
+                if let Some((field, _)) = fields.iter().find(|(_, given)| !given) {
+                    return Err(Fault::new(
+                        ErrorKind::Missing,
+                        format!("smooth_joint.{field}"),
+                        format!(
+                            "missing value; with material = \"none\" and grains enabled, \
+                             [smooth_joint] needs {field} (or set grains.enabled = false)"
+                        ),
+                    )
+                    .near("material"));
+                }
+            }
+            pfc_default_smooth_joint()
+        }
+    };
+    let Some(raw) = raw else {
+        return Ok(base);
+    };
+    Ok(SmoothJointConfig {
+        sj_kn_factor: raw.sj_kn_factor.map_or(base.sj_kn_factor, |q| q.0),
+        sj_ks_factor: raw.sj_ks_factor.map_or(base.sj_ks_factor, |q| q.0),
+        stiffness_reading: raw.stiffness_reading.unwrap_or(base.stiffness_reading),
+        sj_ten: raw.sj_ten.map_or(base.sj_ten, |q| q.0),
+        sj_coh: raw.sj_coh.map_or(base.sj_coh, |q| q.0),
+        sj_fa: raw.sj_fa.map_or(base.sj_fa, |q| q.0),
+        sj_fric: raw.sj_fric.map_or(base.sj_fric, |q| q.0),
+        sj_da: raw.sj_da.map_or(base.sj_da, |q| q.0),
+        sj_rmul: raw.sj_rmul.map_or(base.sj_rmul, |q| q.0),
+    })
+}
+
+/// Resolves the file as written into a complete configuration (not yet range-checked).
+pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
+    let seed = match raw.seed {
+        None => 1,
+        Some(s) => u64::try_from(s.0).map_err(|_| {
+            Fault::new(
+                ErrorKind::OutOfRange,
+                "seed",
+                format!("{} is out of range: the seed must be >= 0", s.0),
+            )
+        })?,
+    };
+
+    let material = raw
+        .material
+        .clone()
+        .unwrap_or_else(|| "alashan-granite".to_string());
+    let is_alashan = match material.as_str() {
+        "alashan-granite" => true,
+        "none" => false,
+        other => {
+            let mut allowed: Vec<String> = MATERIALS.iter().map(|m| format!("\"{m}\"")).collect();
+            allowed.push("\"none\"".into());
+            return Err(Fault::new(
+                ErrorKind::InvalidValue,
+                "material",
+                format!(
+                    "unknown material {other:?}; use {}",
+                    crate::units::or_list(allowed.iter().map(String::as_str))
+                ),
+            ));
+        }
+    };
+
+    // [test] first: the default shape depends on the test.
+    let t = raw.test;
+    let kind = t.kind.unwrap_or(TestKind::Ucs);
+
+    // [specimen]
+    let s = raw.specimen;
+    let shape = s.shape.unwrap_or(if kind == TestKind::Bts {
+        Shape::Disk
+    } else {
+        Shape::Rectangle
+    });
+    let resolution = s.resolution.unwrap_or(Resolution::Quick);
+    let specimen = SpecimenConfig {
+        shape,
+        resolution,
+        rmin: s.rmin.map_or(resolution.rmin(), |q| q.0),
+        rmax_ratio: if shape == Shape::Lattice {
+            1.0
+        } else {
+            s.rmax_ratio.map_or(1.55, |q| q.0)
+        },
+        width: s.width.map_or(0.04, |q| q.0),
+        height: s.height.map_or(0.08, |q| q.0),
+        diameter: s.diameter.map_or(0.04, |q| q.0),
+        installation_stress: s.installation_stress.map_or(0.1e6, |q| q.0),
+        packing: s.packing.unwrap_or(Packing::GrainScaling),
+        load: s.load.map(PathBuf::from),
+    };
+
+    // [grains]
+    let g = raw.grains;
+    let (min_diameter, max_diameter) = match g.preset {
+        Some(p) => p.diameters(),
+        None => (
+            g.min_diameter.map_or(3e-3, |q| q.0),
+            g.max_diameter.map_or(5e-3, |q| q.0),
+        ),
+    };
+    let grains = GrainsConfig {
+        enabled: g.enabled.unwrap_or(shape != Shape::Lattice),
+        preset: g.preset,
+        min_diameter,
+        max_diameter,
+    };
+
+    // [minerals.*]: the preset's minerals, each key of the file over them.
+    let mut partial: BTreeMap<&'static str, PartialMineral> = BTreeMap::new();
+    if is_alashan {
+        for row in &ALASHAN_MINERALS {
+            partial.insert(row.name, PartialMineral::from_row(row));
+        }
+    }
+    for (name, m) in raw.minerals.into_list() {
+        let base = partial.get(name).copied().unwrap_or_default();
+        partial.insert(name, base.overlay(&m));
+    }
+    if partial.is_empty() {
+        return Err(Fault::new(
+            ErrorKind::Missing,
+            "minerals",
+            format!(
+                "no minerals; material = \"none\" gives no preset, so at least one \
+                 [minerals.<name>] table is needed (names: {})",
+                crate::units::or_list(crate::MINERAL_NAMES.iter().copied())
+            ),
+        )
+        .near("material"));
+    }
+    let mut minerals = BTreeMap::new();
+    for (name, m) in partial {
+        let why = if is_alashan {
+            format!("the preset \"{material}\" has no {name}")
+        } else {
+            "material = \"none\" gives no preset".to_string()
+        };
+        minerals.insert(name.to_string(), m.finish(name, &why)?);
+    }
+
+    // [smooth_joint]
+    let smooth_joint = smooth_joint(
+        raw.smooth_joint,
+        is_alashan.then(alashan_smooth_joint),
+        grains.enabled,
+    )?;
+
+    // [test]
+    let loading_rate = match (t.loading_rate, t.strain_rate) {
+        (Some(_), Some(_)) => {
+            return Err(Fault::new(
+                ErrorKind::Conflict,
+                "test.strain_rate",
+                "give either test.loading_rate (platen velocity) or test.strain_rate, not both",
+            ))
+        }
+        (Some(v), None) => LoadingRate::PlatenVelocity(v.0),
+        (None, Some(r)) => LoadingRate::StrainRate(r.0),
+        (None, None) => LoadingRate::PlatenVelocity(0.01),
+    };
+    let largest_emod = minerals
+        .values()
+        .map(|m| m.emod)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let test = TestConfig {
+        kind,
+        loading_rate,
+        seating_stress: t.seating_stress.map_or(0.1e6, |q| q.0),
+        stop_fraction: t.stop_fraction.map_or(0.8, |q| q.0),
+        max_strain: t.max_strain.map_or(0.02, |q| q.0),
+        platen_emod: t.platen_emod.map_or(largest_emod, |q| q.0),
+        platen_fric: t.platen_fric.map_or(0.0, |q| q.0),
+        modulus_method: t.modulus_method.unwrap_or(ModulusMethod::Secant50),
+        adaptive_rate: t.adaptive_rate.unwrap_or(true),
+    };
+
+    let n = raw.numerics;
+    let numerics = NumericsConfig {
+        damping: n.damping.map_or(0.7, |q| q.0),
+        timestep_safety: n.timestep_safety.map_or(0.8, |q| q.0),
+        skin: n.skin.map_or(0.5, |q| q.0),
+        energy: n.energy.unwrap_or(true),
+    };
+
+    let o = raw.output;
+    let output = OutputConfig {
+        png: o.png.unwrap_or(true),
+        vtk: o.vtk.unwrap_or(true),
+        checkpoint_interval: o.checkpoint_interval.map_or(300.0, |q| q.0),
+    };
+
+    Ok(Config {
+        seed,
+        material,
+        specimen,
+        grains,
+        minerals,
+        smooth_joint,
+        test,
+        numerics,
+        output,
+    })
+}

@@ -1,0 +1,414 @@
+//! The fully resolved configuration: plain `f64` fields in SI units (angles in degrees, as PFC
+//! stores them), enums for the choices, every default and preset value filled in.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+use serde::{Deserialize, Serialize};
+
+/// The mineral names a `[minerals.<name>]` table may use, in Feldspar's fixed order (the order of
+/// [`Config::minerals_in_order`] and of mineral ids).
+pub const MINERAL_NAMES: [&str; 7] = [
+    "quartz",
+    "alkali_feldspar",
+    "plagioclase",
+    "biotite",
+    "hornblende",
+    "muscovite",
+    "calcite",
+];
+
+/// The built-in material presets that `material = "..."` may name (besides `"none"`).
+pub const MATERIALS: [&str; 1] = ["alashan-granite"];
+
+/// A complete, validated job configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Seed of every random draw (packing, grain structure, mineral placement). Default 1;
+    /// 0 to 2^63-1 (TOML integers are signed 64-bit).
+    pub seed: u64,
+    /// The material preset the minerals and smooth joints were filled from: `"alashan-granite"`
+    /// (default) or `"none"` (everything given in the file).
+    pub material: String,
+    /// The specimen: shape, particle sizes, genesis.
+    pub specimen: SpecimenConfig,
+    /// The grain structure overlaid on the particles.
+    pub grains: GrainsConfig,
+    /// Micro-properties per mineral, keyed by mineral name (one of [`MINERAL_NAMES`]).
+    pub minerals: BTreeMap<String, MineralConfig>,
+    /// The bonded smooth joints on every grain boundary.
+    pub smooth_joint: SmoothJointConfig,
+    /// The laboratory test to run.
+    pub test: TestConfig,
+    /// Numerical settings of the time stepping.
+    pub numerics: NumericsConfig,
+    /// What is written to disk.
+    pub output: OutputConfig,
+}
+
+/// Specimen shape.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"rectangle\", \"disk\" or \"lattice\""
+)]
+pub enum Shape {
+    /// A `width` x `height` rectangle of randomly packed disks (UCS).
+    Rectangle,
+    /// A disk of `diameter`, carved from a packed rectangle (Brazilian test).
+    Disk,
+    /// A `width` x `height` regular triangular lattice of equal disks of radius `rmin`
+    /// (verification against closed-form elasticity).
+    Lattice,
+}
+
+/// Particle resolution preset; sets `rmin` unless `rmin` is given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", expecting = "one of \"quick\" or \"paper\"")]
+pub enum Resolution {
+    /// `rmin` = 0.4 mm: about 16 times fewer particles than the paper (about 3,500 disks in a
+    /// 40 x 80 mm specimen); minutes per test.
+    Quick,
+    /// `rmin` = 0.1 mm, as in the study (about 55,560 disks in 40 x 80 mm).
+    Paper,
+}
+
+impl Resolution {
+    /// The minimum particle radius this resolution stands for, in m.
+    pub fn rmin(self) -> f64 {
+        match self {
+            Resolution::Quick => 0.4e-3,
+            Resolution::Paper => 0.1e-3,
+        }
+    }
+}
+
+/// How the specimen is packed to the installation stress (PFC `pk_procCode`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"grain_scaling\" or \"boundary_contraction\""
+)]
+pub enum Packing {
+    /// Radii are scaled until the mean stress reaches the installation stress (fistPkg
+    /// `pk_procCode = 1`).
+    GrainScaling,
+    /// Servo-controlled walls move in until the installation stress is reached
+    /// (`pk_procCode = 0`).
+    BoundaryContraction,
+}
+
+/// The specimen: its shape, size, particle sizes and genesis.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SpecimenConfig {
+    /// Shape. Default `Rectangle` (`Disk` when `test.kind = "bts"`).
+    pub shape: Shape,
+    /// Resolution preset that gave `rmin` (kept for the record). Default `Quick`.
+    pub resolution: Resolution,
+    /// Minimum particle radius, m, > 0. Resolved: the file's `rmin`, else `resolution`'s value
+    /// (quick 0.4 mm, paper 0.1 mm).
+    pub rmin: f64,
+    /// Rmax/Rmin, >= 1; radii are uniform in [rmin, rmin * rmax_ratio]. Default 1.55
+    /// (the study); always 1 for a lattice (equal radii rmin).
+    pub rmax_ratio: f64,
+    /// Width (x), m, > 0, for rectangle and lattice. Default 0.04 (40 mm).
+    pub width: f64,
+    /// Height (y, loading axis), m, > 0, for rectangle and lattice. Default 0.08 (80 mm).
+    pub height: f64,
+    /// Diameter of a disk specimen, m, > 0. Default 0.04 (40 mm).
+    pub diameter: f64,
+    /// Isotropic locked-in stress of genesis (PFC `pk_Pm`), Pa, > 0. Default 1e5 (0.1 MPa).
+    pub installation_stress: f64,
+    /// Packing procedure. Default `GrainScaling`.
+    pub packing: Packing,
+    /// A saved specimen to load instead of generating one. Default none. A relative path is
+    /// kept as written (relative to the working directory of the run).
+    pub load: Option<PathBuf>,
+}
+
+impl SpecimenConfig {
+    /// The maximum particle radius, m.
+    pub fn rmax(&self) -> f64 {
+        self.rmin * self.rmax_ratio
+    }
+
+    /// The specimen length along the loading axis, m: the height, or the diameter of a disk.
+    pub fn loaded_length(&self) -> f64 {
+        match self.shape {
+            Shape::Disk => self.diameter,
+            Shape::Rectangle | Shape::Lattice => self.height,
+        }
+    }
+}
+
+/// A grain-size series of the study (Section 5); the preset sets `min_diameter`/`max_diameter`.
+///
+/// The study gives only the mean diameters (A 1.0, B 1.2, C 2.0, D 2.8, E 4.0 mm) and that the
+/// spread widens from A to E; the ranges here are Feldspar's reading, chosen to have those means
+/// and a spread (max/min) growing from A to E: A 0.9-1.1, B 1.0-1.4, C 1.6-2.4, D 2.2-3.4,
+/// E 3.0-5.0 mm (E is the calibration model, the default).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(expecting = "one of \"A\", \"B\", \"C\", \"D\" or \"E\"")]
+pub enum GrainPreset {
+    /// Mean 1.0 mm: 0.9-1.1 mm.
+    A,
+    /// Mean 1.2 mm: 1.0-1.4 mm.
+    B,
+    /// Mean 2.0 mm: 1.6-2.4 mm.
+    C,
+    /// Mean 2.8 mm: 2.2-3.4 mm.
+    D,
+    /// Mean 4.0 mm: 3.0-5.0 mm.
+    E,
+}
+
+impl GrainPreset {
+    /// (min, max) grain diameter in m.
+    pub fn diameters(self) -> (f64, f64) {
+        match self {
+            GrainPreset::A => (0.9e-3, 1.1e-3),
+            GrainPreset::B => (1.0e-3, 1.4e-3),
+            GrainPreset::C => (1.6e-3, 2.4e-3),
+            GrainPreset::D => (2.2e-3, 3.4e-3),
+            GrainPreset::E => (3.0e-3, 5.0e-3),
+        }
+    }
+}
+
+/// The grain structure (Potyondy's disk-packing GBM).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GrainsConfig {
+    /// Whether a grain structure is built (smooth joints on grain boundaries). Default true
+    /// (false for a lattice).
+    pub enabled: bool,
+    /// The grain-size series that set the diameters, if one was named. Default none.
+    pub preset: Option<GrainPreset>,
+    /// Minimum grain diameter, m, > 0. Default 0.003 (3 mm); set by `preset` if given.
+    pub min_diameter: f64,
+    /// Maximum grain diameter, m, >= `min_diameter`. Default 0.005 (5 mm); set by `preset`.
+    pub max_diameter: f64,
+}
+
+/// Micro-properties of one mineral (intra-grain linear parallel bonds), PFC names.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MineralConfig {
+    /// Area fraction of the specimen, in [0, 1]; the fractions of all minerals sum to 1
+    /// (within 1e-6).
+    pub fraction: f64,
+    /// Particle density, kg/m3, > 0.
+    pub density: f64,
+    /// Linear contact effective modulus E* (`emod`), Pa, > 0.
+    pub emod: f64,
+    /// Linear contact normal-to-shear stiffness ratio kn/ks (`kratio`), > 0.
+    pub kratio: f64,
+    /// Linear contact friction coefficient (`fric`), >= 0.
+    pub fric: f64,
+    /// Parallel-bond effective modulus Ē* (`pb_emod`), Pa, > 0.
+    pub pb_emod: f64,
+    /// Parallel-bond stiffness ratio k̄n/k̄s (`pb_kratio`), > 0.
+    pub pb_kratio: f64,
+    /// Parallel-bond tensile strength σ̄c (`pb_ten`), Pa, >= 0; infinite = never breaks in
+    /// tension.
+    pub pb_ten: f64,
+    /// Parallel-bond cohesion c̄ (`pb_coh`), Pa, >= 0; infinite = never breaks in shear.
+    pub pb_coh: f64,
+    /// Parallel-bond friction angle φ̄ (`pb_fa`), degrees, in [0, 90).
+    pub pb_fa: f64,
+    /// Parallel-bond radius multiplier λ̄ (`pb_rmul`), > 0.
+    pub pb_rmul: f64,
+    /// Moment-contribution factor β̄ (`pb_mcf`), in [0, 1].
+    pub pb_mcf: f64,
+    /// Minimum grain diameter of this mineral, m, > 0; none = `grains.min_diameter`.
+    pub min_diameter: Option<f64>,
+    /// Maximum grain diameter of this mineral, m, >= its minimum; none = `grains.max_diameter`.
+    pub max_diameter: Option<f64>,
+}
+
+/// Which reference stiffness the smooth-joint stiffness factors multiply (pfc-models.md §4).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(expecting = "one of \"A\" or \"B\"")]
+pub enum StiffnessReading {
+    /// (A) `sj_kn = sj_kn_factor * k̄n` with k̄n = Ē*/(R1+R2), the parallel-bond stiffness per
+    /// area the contact would have inside a grain (mean of the two minerals' values).
+    A,
+    /// (B) the reference is the total stiffness per bond area of a bonded intra-grain contact,
+    /// k̄n + kn/Ā.
+    B,
+}
+
+/// Bonded smooth joints on grain boundaries, PFC names; one set for every boundary.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SmoothJointConfig {
+    /// Normal stiffness factor on the reference stiffness (see `stiffness_reading`),
+    /// dimensionless, > 0 (>= 0 when grains are disabled).
+    pub sj_kn_factor: f64,
+    /// Shear stiffness factor on the reference stiffness, dimensionless, > 0 (>= 0 when grains
+    /// are disabled).
+    pub sj_ks_factor: f64,
+    /// Reading of the stiffness factors. Default `A`.
+    pub stiffness_reading: StiffnessReading,
+    /// Bond tensile strength (`sj_ten`), Pa, >= 0; infinite = unbreakable in tension.
+    pub sj_ten: f64,
+    /// Bond cohesion (`sj_coh`), Pa, >= 0; infinite = unbreakable in shear.
+    pub sj_coh: f64,
+    /// Bond friction angle (`sj_fa`), degrees, in [0, 90).
+    pub sj_fa: f64,
+    /// Friction coefficient of the unbonded joint (`sj_fric`), >= 0.
+    pub sj_fric: f64,
+    /// Dilation angle (`sj_da`), degrees, in [0, 90).
+    pub sj_da: f64,
+    /// Radius multiplier (`sj_rmul`), > 0.
+    pub sj_rmul: f64,
+}
+
+/// The laboratory test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(
+    rename_all = "lowercase",
+    expecting = "one of \"ucs\", \"bts\" or \"none\""
+)]
+pub enum TestKind {
+    /// Unconfined compression between two platens.
+    Ucs,
+    /// Brazilian (diametral compression) test of a disk.
+    Bts,
+    /// No test: build (and save) the specimen only.
+    None,
+}
+
+/// How fast the platens move.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LoadingRate {
+    /// Speed of each platen, m/s, > 0 (`test.loading_rate`).
+    PlatenVelocity(f64),
+    /// Axial strain rate, 1/s, > 0 (`test.strain_rate`); each platen moves at
+    /// ½ · rate · loaded length (fistPkg `ct_eRate`).
+    StrainRate(f64),
+}
+
+impl LoadingRate {
+    /// The speed of each platen, m/s, for a specimen of `loaded_length` m along the load.
+    pub fn platen_velocity(&self, loaded_length: f64) -> f64 {
+        match *self {
+            LoadingRate::PlatenVelocity(v) => v,
+            LoadingRate::StrainRate(rate) => 0.5 * rate * loaded_length,
+        }
+    }
+
+    /// The axial strain rate, 1/s, for a specimen of `loaded_length` m (both platens move).
+    pub fn strain_rate(&self, loaded_length: f64) -> f64 {
+        match *self {
+            LoadingRate::PlatenVelocity(v) => 2.0 * v / loaded_length,
+            LoadingRate::StrainRate(rate) => rate,
+        }
+    }
+}
+
+/// How Young's modulus is read from the stress-strain curve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(expecting = "one of \"secant50\", \"tangent50\" or \"linear_fit\"")]
+pub enum ModulusMethod {
+    /// Secant from the origin to 50 % of the peak stress.
+    #[serde(rename = "secant50")]
+    Secant50,
+    /// Tangent at 50 % of the peak stress.
+    #[serde(rename = "tangent50")]
+    Tangent50,
+    /// Least-squares line between 10 % and 50 % of the peak stress.
+    #[serde(rename = "linear_fit")]
+    LinearFit,
+}
+
+/// The test and its control.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TestConfig {
+    /// Which test. Default `Ucs`.
+    pub kind: TestKind,
+    /// Platen speed or strain rate. Default `PlatenVelocity(0.01)` (0.01 m/s, the study).
+    pub loading_rate: LoadingRate,
+    /// Seating stress the platens are servoed to before loading, Pa, >= 0. Default 1e5
+    /// (0.1 MPa). For a Brazilian test the seating force per unit thickness is this stress
+    /// times the diameter.
+    pub seating_stress: f64,
+    /// Stop when, after the peak, the stress (force for bts) drops below this fraction of the
+    /// peak; in (0, 1). Default 0.8.
+    pub stop_fraction: f64,
+    /// Stop at this axial strain in any case, > 0. Default 0.02.
+    pub max_strain: f64,
+    /// Effective modulus E* of the grain-platen contacts, Pa, > 0. Default: the largest mineral
+    /// `emod`.
+    pub platen_emod: f64,
+    /// Friction coefficient of the grain-platen contacts, >= 0. Default 0 (frictionless).
+    pub platen_fric: f64,
+    /// How Young's modulus is measured. Default `Secant50`.
+    pub modulus_method: ModulusMethod,
+    /// Whether the loading rate may be raised while the response is elastic and lowered near
+    /// the peak. Default true.
+    pub adaptive_rate: bool,
+}
+
+/// Numerical settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NumericsConfig {
+    /// Local damping coefficient α, in [0, 1). Default 0.7 (fistPkg).
+    pub damping: f64,
+    /// Safety factor on the critical time step, in (0, 1]. Default 0.8.
+    pub timestep_safety: f64,
+    /// Verlet-list skin as a fraction of `rmin`, > 0. Default 0.5.
+    pub skin: f64,
+    /// Whether energy terms (strain, kinetic, damping, friction, bond) are tracked. Default true.
+    pub energy: bool,
+}
+
+/// Output settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputConfig {
+    /// Whether PNG figures are drawn. Default true.
+    pub png: bool,
+    /// Whether VTK files are written. Default true.
+    pub vtk: bool,
+    /// Wall-clock seconds between checkpoints, > 0. Default 300.
+    pub checkpoint_interval: f64,
+}
+
+impl Config {
+    /// The minimum particle radius, m (the resolved `specimen.rmin`).
+    pub fn rmin(&self) -> f64 {
+        self.specimen.rmin
+    }
+
+    /// The minerals in Feldspar's fixed order ([`MINERAL_NAMES`]), with their names.
+    pub fn minerals_in_order(&self) -> Vec<(&'static str, &MineralConfig)> {
+        MINERAL_NAMES
+            .iter()
+            .filter_map(|name| self.minerals.get(*name).map(|m| (*name, m)))
+            .collect()
+    }
+
+    /// The (min, max) grain diameter of a mineral, m: its own sizes where given, else the
+    /// `[grains]` sizes. None if the mineral is not in the configuration.
+    pub fn grain_diameters(&self, mineral: &str) -> Option<(f64, f64)> {
+        self.minerals.get(mineral).map(|m| {
+            (
+                m.min_diameter.unwrap_or(self.grains.min_diameter),
+                m.max_diameter.unwrap_or(self.grains.max_diameter),
+            )
+        })
+    }
+
+    /// The speed of each platen, m/s (a strain rate converted with the loaded length).
+    pub fn platen_velocity(&self) -> f64 {
+        self.test
+            .loading_rate
+            .platen_velocity(self.specimen.loaded_length())
+    }
+}

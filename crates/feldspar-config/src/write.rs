@@ -1,0 +1,239 @@
+//! Writing a resolved configuration back as a job file: every value spelled out, plain SI
+//! numbers, one comment per value with its unit.
+
+use std::fmt::Write as _;
+
+use crate::types::{
+    Config, GrainPreset, LoadingRate, ModulusMethod, Packing, Resolution, StiffnessReading,
+    TestKind,
+};
+use crate::validate::shape_name;
+
+/// A float as TOML: the shortest text that reads back as the same `f64`.
+fn num(x: f64) -> String {
+    if x.is_nan() {
+        "nan".into()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf" } else { "-inf" }.into()
+    } else {
+        format!("{x:?}")
+    }
+}
+
+fn string(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}
+
+struct W(String);
+
+impl W {
+    fn header(&mut self, name: &str) {
+        let _ = write!(self.0, "\n[{name}]\n");
+    }
+
+    fn raw(&mut self, key: &str, value: &str, comment: &str) {
+        let line = format!("{key} = {value}");
+        if comment.is_empty() {
+            let _ = writeln!(self.0, "{line}");
+        } else {
+            let _ = writeln!(self.0, "{line:<32} # {comment}");
+        }
+    }
+
+    fn f(&mut self, key: &str, x: f64, comment: &str) {
+        self.raw(key, &num(x), comment);
+    }
+
+    fn s(&mut self, key: &str, v: &str, comment: &str) {
+        self.raw(key, &string(v), comment);
+    }
+
+    fn b(&mut self, key: &str, v: bool, comment: &str) {
+        self.raw(key, if v { "true" } else { "false" }, comment);
+    }
+}
+
+fn resolution(r: Resolution) -> &'static str {
+    match r {
+        Resolution::Quick => "quick",
+        Resolution::Paper => "paper",
+    }
+}
+
+fn packing(p: Packing) -> &'static str {
+    match p {
+        Packing::GrainScaling => "grain_scaling",
+        Packing::BoundaryContraction => "boundary_contraction",
+    }
+}
+
+fn preset(p: GrainPreset) -> &'static str {
+    match p {
+        GrainPreset::A => "A",
+        GrainPreset::B => "B",
+        GrainPreset::C => "C",
+        GrainPreset::D => "D",
+        GrainPreset::E => "E",
+    }
+}
+
+fn reading(r: StiffnessReading) -> &'static str {
+    match r {
+        StiffnessReading::A => "A",
+        StiffnessReading::B => "B",
+    }
+}
+
+fn test_kind(k: TestKind) -> &'static str {
+    match k {
+        TestKind::Ucs => "ucs",
+        TestKind::Bts => "bts",
+        TestKind::None => "none",
+    }
+}
+
+fn modulus(m: ModulusMethod) -> &'static str {
+    match m {
+        ModulusMethod::Secant50 => "secant50",
+        ModulusMethod::Tangent50 => "tangent50",
+        ModulusMethod::LinearFit => "linear_fit",
+    }
+}
+
+impl Config {
+    /// The configuration as a job file that spells out every value (defaults and preset values
+    /// included) as plain SI numbers (angles in degrees). Loading it gives back an equal
+    /// `Config`.
+    pub fn to_toml_string(&self) -> String {
+        let mut w = W(String::new());
+        w.0.push_str(
+            "# Feldspar job file, fully resolved: every value spelled out, SI units (angles in deg).\n",
+        );
+        w.raw("seed", &self.seed.to_string(), "random seed");
+        w.s("material", &self.material, "preset the minerals came from");
+
+        let s = &self.specimen;
+        w.header("specimen");
+        w.s("shape", shape_name(s.shape), "rectangle | disk | lattice");
+        w.s(
+            "resolution",
+            resolution(s.resolution),
+            "quick | paper (rmin below wins)",
+        );
+        w.f("rmin", s.rmin, "m, minimum particle radius");
+        w.f("rmax_ratio", s.rmax_ratio, "Rmax/Rmin");
+        w.f("width", s.width, "m");
+        w.f("height", s.height, "m");
+        w.f("diameter", s.diameter, "m (disk)");
+        w.f("installation_stress", s.installation_stress, "Pa (pk_Pm)");
+        w.s(
+            "packing",
+            packing(s.packing),
+            "grain_scaling | boundary_contraction",
+        );
+        if let Some(p) = &s.load {
+            w.s("load", &p.to_string_lossy(), "saved specimen to load");
+        }
+
+        let g = &self.grains;
+        w.header("grains");
+        w.b("enabled", g.enabled, "grain structure with smooth joints");
+        if let Some(p) = g.preset {
+            w.s(
+                "preset",
+                preset(p),
+                "grain-size series (sets the diameters)",
+            );
+        }
+        w.f("min_diameter", g.min_diameter, "m");
+        w.f("max_diameter", g.max_diameter, "m");
+
+        for (name, m) in self.minerals_in_order() {
+            w.header(&format!("minerals.{name}"));
+            w.f("fraction", m.fraction, "area fraction");
+            w.f("density", m.density, "kg/m3");
+            w.f("emod", m.emod, "Pa, contact E*");
+            w.f("kratio", m.kratio, "kn/ks");
+            w.f("fric", m.fric, "friction coefficient");
+            w.f("pb_emod", m.pb_emod, "Pa, parallel-bond modulus");
+            w.f("pb_kratio", m.pb_kratio, "parallel-bond kn/ks");
+            w.f("pb_ten", m.pb_ten, "Pa, bond tensile strength");
+            w.f("pb_coh", m.pb_coh, "Pa, bond cohesion");
+            w.f("pb_fa", m.pb_fa, "deg, bond friction angle");
+            w.f("pb_rmul", m.pb_rmul, "bond radius multiplier");
+            w.f("pb_mcf", m.pb_mcf, "moment-contribution factor");
+            if let Some(d) = m.min_diameter {
+                w.f("min_diameter", d, "m, grain size of this mineral");
+            }
+            if let Some(d) = m.max_diameter {
+                w.f("max_diameter", d, "m, grain size of this mineral");
+            }
+        }
+        // Minerals under names outside the fixed list cannot pass validation; written anyway so
+        // that nothing is lost silently.
+        for (name, m) in &self.minerals {
+            if crate::MINERAL_NAMES.contains(&name.as_str()) {
+                continue;
+            }
+            w.header(&format!("minerals.{}", string(name)));
+            w.f("fraction", m.fraction, "");
+        }
+
+        let j = &self.smooth_joint;
+        w.header("smooth_joint");
+        w.f(
+            "sj_kn_factor",
+            j.sj_kn_factor,
+            "on the reference normal stiffness",
+        );
+        w.f(
+            "sj_ks_factor",
+            j.sj_ks_factor,
+            "on the reference shear stiffness",
+        );
+        w.s("stiffness_reading", reading(j.stiffness_reading), "A | B");
+        w.f("sj_ten", j.sj_ten, "Pa, bond tensile strength");
+        w.f("sj_coh", j.sj_coh, "Pa, bond cohesion");
+        w.f("sj_fa", j.sj_fa, "deg, bond friction angle");
+        w.f("sj_fric", j.sj_fric, "friction coefficient");
+        w.f("sj_da", j.sj_da, "deg, dilation angle");
+        w.f("sj_rmul", j.sj_rmul, "radius multiplier");
+
+        let t = &self.test;
+        w.header("test");
+        w.s("kind", test_kind(t.kind), "ucs | bts | none");
+        match t.loading_rate {
+            LoadingRate::PlatenVelocity(v) => w.f("loading_rate", v, "m/s, each platen"),
+            LoadingRate::StrainRate(r) => w.f("strain_rate", r, "1/s"),
+        }
+        w.f("seating_stress", t.seating_stress, "Pa");
+        w.f("stop_fraction", t.stop_fraction, "of peak, post-peak");
+        w.f("max_strain", t.max_strain, "axial strain limit");
+        w.f("platen_emod", t.platen_emod, "Pa");
+        w.f("platen_fric", t.platen_fric, "friction coefficient");
+        w.s(
+            "modulus_method",
+            modulus(t.modulus_method),
+            "secant50 | tangent50 | linear_fit",
+        );
+        w.b("adaptive_rate", t.adaptive_rate, "");
+
+        let n = &self.numerics;
+        w.header("numerics");
+        w.f("damping", n.damping, "local damping");
+        w.f(
+            "timestep_safety",
+            n.timestep_safety,
+            "on the critical time step",
+        );
+        w.f("skin", n.skin, "Verlet skin, fraction of rmin");
+        w.b("energy", n.energy, "track energy terms");
+
+        let o = &self.output;
+        w.header("output");
+        w.b("png", o.png, "");
+        w.b("vtk", o.vtk, "");
+        w.f("checkpoint_interval", o.checkpoint_interval, "s");
+        w.0
+    }
+}

@@ -1,0 +1,164 @@
+//! Error messages: one line, file, key, allowed values, line and column.
+
+use feldspar_config::{default_config, parse_str, ConfigError, ErrorKind, Location};
+
+fn err(text: &str) -> ConfigError {
+    parse_str(text, "jobs/x.toml", &[]).unwrap_err()
+}
+
+#[test]
+fn syntax_errors_give_line_and_column() {
+    let e = err("seed = 1\n[specimen\nwidth = 1\n");
+    assert!(matches!(e, ConfigError::Syntax { .. }));
+    let m = e.to_string();
+    assert!(m.starts_with("jobs/x.toml: TOML syntax error: "), "{m}");
+    assert!(m.contains("(line 2, column"), "{m}");
+    assert!(!m.contains('\n'));
+
+    let e = err("a = \"unterminated\n");
+    assert!(
+        matches!(e.location(), Location::File { line: 1, .. }),
+        "{e}"
+    );
+}
+
+#[test]
+fn columns_count_characters() {
+    // "µ" is two bytes; the column of the value must count it as one character.
+    let e = err("[minerals.quartz]\n\"µ\" = 1\n");
+    assert_eq!(e.location(), &Location::File { line: 2, column: 1 });
+    let e = err("[specimen]\nwidth     =   \"5 µs\"\n");
+    assert_eq!(
+        e.location(),
+        &Location::File {
+            line: 2,
+            column: 15
+        }
+    );
+    assert_eq!(e.key(), Some("specimen.width"));
+}
+
+#[test]
+fn kinds() {
+    assert_eq!(
+        err("[specimen]\nfoo = 1\n").kind(),
+        Some(ErrorKind::UnknownKey)
+    );
+    assert_eq!(
+        err("[specimen]\nwidth = []\n").kind(),
+        Some(ErrorKind::WrongType)
+    );
+    assert_eq!(
+        err("[specimen]\nwidth = \"1 s\"\n").kind(),
+        Some(ErrorKind::InvalidValue)
+    );
+    assert_eq!(
+        err("[specimen]\nwidth = -1\n").kind(),
+        Some(ErrorKind::OutOfRange)
+    );
+    assert_eq!(
+        err("material = \"none\"\n").kind(),
+        Some(ErrorKind::Missing)
+    );
+    assert_eq!(
+        err("[test]\nloading_rate = 1\nstrain_rate = 1\n").kind(),
+        Some(ErrorKind::Conflict)
+    );
+}
+
+#[test]
+fn range_errors_point_at_the_value() {
+    let e = err("[test]\nkind = \"ucs\"\nstop_fraction = 0\n");
+    assert_eq!(
+        e.to_string(),
+        "jobs/x.toml: key test.stop_fraction: 0 is out of range: must be in (0, 1) (line 3, column 17)"
+    );
+    let e = err("[test]\nstop_fraction = 1\n");
+    assert!(
+        e.to_string()
+            .contains("1 is out of range: must be in (0, 1)"),
+        "{e}"
+    );
+}
+
+#[test]
+fn missing_values_point_at_the_table() {
+    let text =
+        "material = \"none\"\n[grains]\nenabled = false\n\n[minerals.quartz]\nfraction = 1\n";
+    let e = err(text);
+    assert_eq!(e.key(), Some("minerals.quartz.density"));
+    assert_eq!(e.location(), &Location::File { line: 5, column: 1 });
+}
+
+#[test]
+fn fraction_sum_is_stated() {
+    let e = err("[minerals.quartz]\nfraction = 0.2\n");
+    let m = e.to_string();
+    assert!(
+        m.contains("the mineral fractions sum to 0.95, not 1 (within 1e-6)"),
+        "{m}"
+    );
+    assert!(
+        m.contains("quartz 0.2 + alkali_feldspar 0.5 + plagioclase 0.15 + biotite 0.1"),
+        "{m}"
+    );
+    // within 1e-6 is fine
+    parse_str("[minerals.quartz]\nfraction = 0.2500005\n", "x", &[]).unwrap();
+}
+
+#[test]
+fn material_none_and_grains_disabled_needs_no_smooth_joint() {
+    let text = "material = \"none\"\n[grains]\nenabled = false\n[minerals.calcite]\n\
+        fraction = 1\ndensity = 2710\nemod = \"35 GPa\"\nkratio = 2\nfric = 0.6\n\
+        pb_emod = \"35 GPa\"\npb_kratio = 2\npb_ten = \"20 MPa\"\npb_coh = \"40 MPa\"\n\
+        pb_fa = 30\npb_rmul = 1\npb_mcf = 0.5\n";
+    let c = parse_str(text, "x", &[]).unwrap();
+    assert_eq!(c.smooth_joint.sj_rmul, 1.0);
+    assert_eq!(c.test.platen_emod, 35e9);
+    // with grains enabled, [smooth_joint] is required
+    let e = parse_str(text, "x.toml", &["grains.enabled=true".into()]).unwrap_err();
+    assert_eq!(e.key(), Some("smooth_joint.sj_kn_factor"));
+}
+
+#[test]
+fn validate_on_a_config_built_in_code() {
+    let mut c = default_config();
+    c.validate().unwrap();
+    c.numerics.damping = 1.0;
+    let e = c.validate().unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "key numerics.damping: 1 is out of range: must be in [0, 1)"
+    );
+    let mut c = default_config();
+    c.minerals
+        .insert("granite".into(), c.minerals["quartz"].clone());
+    assert!(c
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("unknown mineral \"granite\""));
+    let mut c = default_config();
+    c.specimen.rmin = 0.02;
+    assert!(c.validate().unwrap_err().to_string().contains("do not fit"));
+    let mut c = default_config();
+    c.seed = u64::MAX;
+    assert!(c.validate().is_err());
+}
+
+#[test]
+fn preset_beats_sizes_and_per_mineral_sizes_beat_grains() {
+    let c = parse_str(
+        "[grains]\npreset = \"C\"\nmin_diameter = \"9 mm\"\n[minerals.quartz]\nmax_diameter = \"2 mm\"\n",
+        "x",
+        &[],
+    )
+    .unwrap();
+    assert_eq!(
+        (c.grains.min_diameter, c.grains.max_diameter),
+        (1.6e-3, 2.4e-3)
+    );
+    assert_eq!(c.grain_diameters("quartz"), Some((1.6e-3, 2e-3)));
+    assert_eq!(c.grain_diameters("biotite"), Some((1.6e-3, 2.4e-3)));
+    assert_eq!(c.grain_diameters("calcite"), None);
+}

@@ -1,0 +1,135 @@
+//! The built-in examples and the default configuration.
+
+use feldspar_config::{
+    default_config, examples, parse_str, GrainPreset, LoadingRate, Resolution, Shape, TestKind,
+};
+
+fn example(name: &str) -> &'static str {
+    examples()
+        .iter()
+        .find(|e| e.0 == name)
+        .unwrap_or_else(|| panic!("no example {name}"))
+        .2
+}
+
+#[test]
+fn alashan_ucs_spells_out_the_defaults() {
+    let c = parse_str(example("alashan-ucs"), "alashan-ucs.toml", &[]).unwrap();
+    assert_eq!(c, default_config());
+    let empty = parse_str("", "empty.toml", &[]).unwrap();
+    assert_eq!(c, empty);
+}
+
+#[test]
+fn default_config_is_the_study() {
+    let c = default_config();
+    assert_eq!(c.seed, 1);
+    assert_eq!(c.material, "alashan-granite");
+    assert_eq!(c.specimen.shape, Shape::Rectangle);
+    assert_eq!(c.specimen.resolution, Resolution::Quick);
+    assert_eq!(c.rmin(), 0.4e-3);
+    assert_eq!(c.specimen.rmax_ratio, 1.55);
+    assert_eq!((c.specimen.width, c.specimen.height), (0.04, 0.08));
+    assert_eq!(c.specimen.installation_stress, 0.1e6);
+    assert!(c.grains.enabled);
+    assert_eq!((c.grains.min_diameter, c.grains.max_diameter), (3e-3, 5e-3));
+    let names: Vec<&str> = c.minerals_in_order().iter().map(|m| m.0).collect();
+    assert_eq!(
+        names,
+        ["quartz", "alkali_feldspar", "plagioclase", "biotite"]
+    );
+    let q = &c.minerals["quartz"];
+    assert_eq!(
+        (q.fraction, q.density, q.emod, q.kratio, q.fric),
+        (0.25, 2600.0, 60e9, 1.0, 0.8)
+    );
+    assert_eq!(
+        (q.pb_emod, q.pb_kratio, q.pb_ten, q.pb_coh),
+        (60e9, 1.0, 50e6, 90e6)
+    );
+    assert_eq!((q.pb_fa, q.pb_rmul, q.pb_mcf), (50.0, 1.0, 0.2));
+    let b = &c.minerals["biotite"];
+    assert_eq!(
+        (b.fraction, b.density, b.emod, b.kratio),
+        (0.10, 2850.0, 23e9, 3.0)
+    );
+    assert_eq!((b.pb_ten, b.pb_coh, b.pb_fa), (40e6, 125e6, 45.0));
+    let f = &c.minerals["alkali_feldspar"];
+    assert_eq!(
+        (f.fraction, f.emod, f.pb_coh, f.pb_fa),
+        (0.5, 45e9, 113e6, 48.0)
+    );
+    let j = &c.smooth_joint;
+    assert_eq!((j.sj_kn_factor, j.sj_ks_factor), (0.5, 0.8));
+    assert_eq!(
+        (j.sj_ten, j.sj_coh, j.sj_fa, j.sj_fric),
+        (10e6, 60e6, 40.0, 0.8)
+    );
+    assert_eq!((j.sj_da, j.sj_rmul), (0.0, 1.0));
+    assert_eq!(c.test.kind, TestKind::Ucs);
+    assert_eq!(c.test.loading_rate, LoadingRate::PlatenVelocity(0.01));
+    assert_eq!(c.test.platen_emod, 60e9, "largest mineral emod");
+    assert_eq!(c.test.stop_fraction, 0.8);
+    assert_eq!(c.numerics.damping, 0.7);
+    assert_eq!(c.output.checkpoint_interval, 300.0);
+    assert_eq!(c.platen_velocity(), 0.01);
+    c.validate().unwrap();
+}
+
+#[test]
+fn alashan_bts_is_a_disk() {
+    let c = parse_str(example("alashan-bts"), "alashan-bts.toml", &[]).unwrap();
+    assert_eq!(c.test.kind, TestKind::Bts);
+    assert_eq!(c.specimen.shape, Shape::Disk);
+    assert_eq!(c.specimen.diameter, 0.04);
+    assert_eq!(c.specimen.loaded_length(), 0.04);
+}
+
+#[test]
+fn lattice_example_is_one_unbreakable_mineral_without_grains() {
+    let c = parse_str(example("lattice-ucs"), "lattice-ucs.toml", &[]).unwrap();
+    assert_eq!(c.material, "none");
+    assert_eq!(c.specimen.shape, Shape::Lattice);
+    assert_eq!(c.specimen.rmax_ratio, 1.0);
+    assert!(!c.grains.enabled);
+    assert_eq!(c.minerals.len(), 1);
+    let m = c.minerals.values().next().unwrap();
+    assert_eq!(m.fraction, 1.0);
+    assert!(m.pb_ten.is_infinite() && m.pb_coh.is_infinite());
+    assert_eq!(c.test.loading_rate, LoadingRate::StrainRate(0.05));
+    // each platen: half the strain rate times the height
+    assert!((c.platen_velocity() - 0.5 * 0.05 * 0.08).abs() < 1e-15);
+}
+
+#[test]
+fn paper_and_series_examples() {
+    let c = parse_str(example("alashan-ucs-paper"), "p.toml", &[]).unwrap();
+    assert_eq!(c.rmin(), 0.1e-3);
+    assert_eq!(c.output.checkpoint_interval, 600.0);
+    let c = parse_str(example("grain-series-a"), "a.toml", &[]).unwrap();
+    assert_eq!(c.grains.preset, Some(GrainPreset::A));
+    assert_eq!(
+        (c.grains.min_diameter, c.grains.max_diameter),
+        (0.9e-3, 1.1e-3)
+    );
+}
+
+#[test]
+fn grain_presets_have_the_study_means_and_widening_spread() {
+    let means = [1.0e-3, 1.2e-3, 2.0e-3, 2.8e-3, 4.0e-3];
+    let presets = [
+        GrainPreset::A,
+        GrainPreset::B,
+        GrainPreset::C,
+        GrainPreset::D,
+        GrainPreset::E,
+    ];
+    let mut last_ratio = 1.0;
+    for (p, mean) in presets.iter().zip(means) {
+        let (lo, hi) = p.diameters();
+        assert!(((lo + hi) / 2.0 - mean).abs() < 1e-12, "{p:?}");
+        assert!(hi / lo > last_ratio, "{p:?}: spread must widen from A to E");
+        last_ratio = hi / lo;
+    }
+    assert_eq!(GrainPreset::E.diameters(), (3e-3, 5e-3));
+}

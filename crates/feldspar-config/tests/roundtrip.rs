@@ -1,0 +1,153 @@
+//! `to_toml_string` writes every value, and loading the output gives back an equal Config.
+
+use feldspar_config::{
+    default_config, examples, parse_str, LoadingRate, ModulusMethod, Shape, StiffnessReading,
+};
+
+fn round_trip(text: &str, origin: &str, overrides: &[String]) {
+    let config = parse_str(text, origin, overrides).unwrap();
+    let written = config.to_toml_string();
+    let again = parse_str(&written, "written.toml", &[])
+        .unwrap_or_else(|e| panic!("{origin}: {e}\n{written}"));
+    assert_eq!(config, again, "{origin}\n{written}");
+    // writing again gives the same text
+    assert_eq!(written, again.to_toml_string());
+}
+
+#[test]
+fn examples_round_trip() {
+    for (name, _, text) in examples() {
+        round_trip(text, name, &[]);
+    }
+}
+
+#[test]
+fn overridden_configs_round_trip() {
+    let sets: &[&[&str]] = &[
+        &["specimen.rmin=0.1 mm", "test.strain_rate=0.5 1/s"],
+        &[
+            "test.kind=bts",
+            "specimen.diameter=50 mm",
+            "grains.preset=B",
+        ],
+        &[
+            "smooth_joint.stiffness_reading=B",
+            "test.modulus_method=linear_fit",
+        ],
+        &[
+            "specimen.load=some dir/spécimen \"1\".bin",
+            "seed=9007199254740993",
+        ],
+        &[
+            "minerals.quartz.min_diameter=1 mm",
+            "minerals.quartz.max_diameter=4mm",
+        ],
+        &["minerals.quartz.pb_ten=inf", "smooth_joint.sj_coh=inf"],
+        &["specimen.shape=lattice", "grains.enabled=true"],
+        &[
+            "specimen.installation_stress=0.3e-1 MPa",
+            "specimen.rmin=0.123456789 mm",
+        ],
+    ];
+    for set in sets {
+        let set: Vec<String> = set.iter().map(|s| s.to_string()).collect();
+        round_trip("", "overrides", &set);
+    }
+}
+
+#[test]
+fn written_form_spells_out_every_value() {
+    let text = default_config().to_toml_string();
+    for key in [
+        "seed = ",
+        "material = ",
+        "[specimen]",
+        "shape = ",
+        "resolution = ",
+        "rmin = ",
+        "rmax_ratio = ",
+        "width = ",
+        "height = ",
+        "diameter = ",
+        "installation_stress = ",
+        "packing = ",
+        "[grains]",
+        "enabled = ",
+        "min_diameter = ",
+        "max_diameter = ",
+        "[minerals.quartz]",
+        "[minerals.alkali_feldspar]",
+        "[minerals.plagioclase]",
+        "[minerals.biotite]",
+        "fraction = ",
+        "density = ",
+        "emod = ",
+        "kratio = ",
+        "fric = ",
+        "pb_emod = ",
+        "pb_kratio = ",
+        "pb_ten = ",
+        "pb_coh = ",
+        "pb_fa = ",
+        "pb_rmul = ",
+        "pb_mcf = ",
+        "[smooth_joint]",
+        "sj_kn_factor = ",
+        "sj_ks_factor = ",
+        "stiffness_reading = ",
+        "sj_ten = ",
+        "sj_coh = ",
+        "sj_fa = ",
+        "sj_fric = ",
+        "sj_da = ",
+        "sj_rmul = ",
+        "[test]",
+        "kind = ",
+        "loading_rate = ",
+        "seating_stress = ",
+        "stop_fraction = ",
+        "max_strain = ",
+        "platen_emod = ",
+        "platen_fric = ",
+        "modulus_method = ",
+        "adaptive_rate = ",
+        "[numerics]",
+        "damping = ",
+        "timestep_safety = ",
+        "skin = ",
+        "energy = ",
+        "[output]",
+        "png = ",
+        "vtk = ",
+        "checkpoint_interval = ",
+    ] {
+        assert!(text.contains(key), "{key:?} missing from\n{text}");
+    }
+    // plain SI numbers: no unit strings
+    assert!(!text.contains("\"0.1 MPa\"") && !text.contains("GPa\""));
+    assert!(text.contains("installation_stress = 100000.0"));
+    assert!(text.contains("rmin = 0.0004"));
+}
+
+#[test]
+fn written_form_loads_with_material_none_too() {
+    // The written form is complete: switching the preset off changes nothing.
+    let config = default_config();
+    let text = config.to_toml_string();
+    let again = parse_str(&text, "w.toml", &["material=none".to_string()]).unwrap();
+    assert_eq!(again.minerals, config.minerals);
+    assert_eq!(again.smooth_joint, config.smooth_joint);
+}
+
+#[test]
+fn a_config_changed_in_code_round_trips() {
+    let mut c = default_config();
+    c.specimen.shape = Shape::Disk;
+    c.test.loading_rate = LoadingRate::StrainRate(1e-3);
+    c.test.modulus_method = ModulusMethod::Tangent50;
+    c.smooth_joint.stiffness_reading = StiffnessReading::B;
+    c.minerals.get_mut("quartz").unwrap().emod = 61.5e9;
+    c.validate().unwrap();
+    let again = parse_str(&c.to_toml_string(), "w.toml", &[]).unwrap();
+    assert_eq!(c, again);
+}

@@ -1,0 +1,70 @@
+//! Measurements on the assembly: average stress.
+
+use crate::engine::Engine;
+use crate::math::*;
+
+impl Engine {
+    /// Average stress of the particles over an area `area` (m^2, t = 1), tension positive:
+    /// sigma_ij = (1/A) sum_p sum_c (x_c - x_p)_i F_c,j (Potyondy & Cundall's measurement
+    /// stress, the sum running over every contact force acting on a particle, wall contacts
+    /// included). For a ball-ball contact the two ends add up to -(x_2 - x_1) (x) F_2.
+    /// Summed sequentially in slot order.
+    pub fn average_stress(&self, area: f64) -> [[f64; 2]; 2] {
+        let p = &self.particles;
+        let slots = self.slots();
+        let mut s = [[0.0; 2]; 2];
+        let mut add = |l: [f64; 2], f: [f64; 2]| {
+            for a in 0..2 {
+                for b in 0..2 {
+                    s[a][b] += l[a] * f[b];
+                }
+            }
+        };
+        let mut k = 0;
+        let ends = self
+            .bonds
+            .iter()
+            .map(|c| (c.i, c.j))
+            .chain(self.joints.iter().map(|c| (c.i, c.j)))
+            .chain(self.linear.iter().map(|c| (c.i, c.j)));
+        for (i, j) in ends {
+            let f = slots[k].f;
+            k += 1;
+            if f == [0.0; 2] {
+                continue;
+            }
+            let d = sub(p.x[j as usize], p.x[i as usize]);
+            add([-d[0], -d[1]], f);
+        }
+        for c in &self.wall_contacts {
+            let f = slots[k].f;
+            k += 1;
+            if f == [0.0; 2] {
+                continue;
+            }
+            let i = c.p as usize;
+            let q = self.walls[c.wall as usize].closest_point(p.x[i]);
+            let gap = norm(sub(p.x[i], q)) - p.r[i];
+            let n = sub(p.x[i], q);
+            let nn = norm(n);
+            let l = [-(p.r[i] + 0.5 * gap) * n[0] / nn, -(p.r[i] + 0.5 * gap) * n[1] / nn];
+            add(l, f);
+        }
+        for row in &mut s {
+            for v in row.iter_mut() {
+                *v /= area;
+            }
+        }
+        // symmetrise (the moment balance makes it symmetric at equilibrium)
+        let m = 0.5 * (s[0][1] + s[1][0]);
+        s[0][1] = m;
+        s[1][0] = m;
+        s
+    }
+
+    /// Mean pressure -(sigma_xx + sigma_yy)/2 of [`Engine::average_stress`] (compression positive).
+    pub fn mean_pressure(&self, area: f64) -> f64 {
+        let s = self.average_stress(area);
+        -0.5 * (s[0][0] + s[1][1])
+    }
+}

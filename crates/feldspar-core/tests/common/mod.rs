@@ -1,0 +1,181 @@
+//! Helpers shared by the physics verification tests (builders, closed-form geometry, checks).
+//!
+//! Every test file uses only part of this module.
+#![allow(dead_code)]
+
+use feldspar_core::*;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Fixity bits for a particle whose velocity and spin are prescribed (kinematic driving).
+pub const FIXED: u8 = 3;
+
+/// Settings for kinematically driven tests: no damping, a fixed time step, energy tracked.
+pub fn kinematic_settings(dt: f64) -> Settings {
+    Settings {
+        damping: 0.0,
+        fixed_dt: Some(dt),
+        ..Default::default()
+    }
+}
+
+/// A linear material (density 2650 kg/m^3).
+pub fn material(emod: f64, kratio: f64, fric: f64) -> LinearMaterial {
+    LinearMaterial {
+        emod,
+        kratio,
+        fric,
+        density: 2650.0,
+    }
+}
+
+/// A parallel-bond material that never breaks.
+pub fn unbreakable_bond(pb_emod: f64, pb_kratio: f64, pb_rmul: f64) -> BondMaterial {
+    BondMaterial {
+        pb_emod,
+        pb_kratio,
+        pb_ten: 1e30,
+        pb_coh: 1e30,
+        pb_fa: 0.0,
+        pb_rmul,
+        pb_mcf: 1.0,
+    }
+}
+
+/// `|got - want| <= rel |want| + abs`, with a message naming the quantity.
+#[track_caller]
+pub fn assert_close(what: &str, got: f64, want: f64, rel: f64, abs: f64) {
+    let err = (got - want).abs();
+    assert!(
+        err <= rel * want.abs() + abs,
+        "{what}: got {got:.15e}, want {want:.15e} (error {err:.3e}, allowed rel {rel:.1e} + abs {abs:.1e})"
+    );
+}
+
+/// Contact point of two disks, x_c = x_1 + (R_1 + g_c/2) n_c (pfc-models.md section 0), and
+/// the contact normal n_c.
+pub fn contact_point(x1: [f64; 2], r1: f64, x2: [f64; 2], r2: f64) -> ([f64; 2], [f64; 2]) {
+    let d = [x2[0] - x1[0], x2[1] - x1[1]];
+    let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
+    let n = [d[0] / dist, d[1] / dist];
+    let g = dist - (r1 + r2);
+    let s = r1 + 0.5 * g;
+    ([x1[0] + s * n[0], x1[1] + s * n[1]], n)
+}
+
+/// 2D cross product a x b.
+pub fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
+}
+
+/// Vector rotated anticlockwise by `angle`.
+pub fn rotate(angle: f64, v: [f64; 2]) -> [f64; 2] {
+    let (s, c) = angle.sin_cos();
+    [c * v[0] - s * v[1], s * v[0] + c * v[1]]
+}
+
+/// Euclidean norm.
+pub fn norm(v: [f64; 2]) -> f64 {
+    (v[0] * v[0] + v[1] * v[1]).sqrt()
+}
+
+/// Smallest number of equal steps of size `per_step` whose sum reaches `limit`, checking that
+/// the threshold does not fall within rounding of a step boundary (a test-design guard).
+#[track_caller]
+pub fn steps_to_reach(limit: f64, per_step: f64) -> u64 {
+    let q = limit / per_step;
+    let frac = q - q.floor();
+    assert!(
+        frac > 1e-3 && frac < 1.0 - 1e-3,
+        "test design: threshold {q} too close to a step boundary"
+    );
+    q.ceil() as u64
+}
+
+/// Centres of a regular triangular lattice of `nx` x `ny` equal disks of radius `r`, rows
+/// horizontal (spacing 2r along a row, rows sqrt(3) r apart, odd rows shifted by r).
+pub fn hex_positions(nx: usize, ny: usize, r: f64) -> Vec<[f64; 2]> {
+    let h = 3f64.sqrt() * r;
+    let mut x = Vec::with_capacity(nx * ny);
+    for j in 0..ny {
+        for i in 0..nx {
+            let shift = if j % 2 == 1 { r } else { 0.0 };
+            x.push([2.0 * r * i as f64 + shift, h * j as f64]);
+        }
+    }
+    x
+}
+
+/// A random assembly: the sites of an `nx` x `ny` triangular lattice of spacing 2 `r`, each
+/// jittered by up to `jitter` r and given a radius r (1 - `shrink` u), u uniform in [0, 1).
+pub fn random_assembly(seed: u64, nx: usize, ny: usize, r: f64, jitter: f64, shrink: f64) -> Vec<([f64; 2], f64)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    hex_positions(nx, ny, r)
+        .into_iter()
+        .map(|p| {
+            let q = [
+                p[0] + jitter * r * (rng.gen::<f64>() - 0.5),
+                p[1] + jitter * r * (rng.gen::<f64>() - 0.5),
+            ];
+            (q, r * (1.0 - shrink * rng.gen::<f64>()))
+        })
+        .collect()
+}
+
+/// Pairs (i < j) whose gap is at most `max_gap` (brute force, for small assemblies).
+pub fn near_pairs(e: &Engine, max_gap: f64) -> Vec<(usize, usize)> {
+    let n = e.particles.len();
+    let mut out = Vec::new();
+    for i in 0..n {
+        for j in i + 1..n {
+            if e.gap(i, j) <= max_gap {
+                out.push((i, j));
+            }
+        }
+    }
+    out
+}
+
+/// Random velocities of magnitude up to `vmax` and spins up to `vmax / r`, with the mean
+/// momentum and the angular momentum about the centre of mass removed.
+pub fn random_velocities(e: &mut Engine, seed: u64, vmax: f64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let p = &mut e.particles;
+    let n = p.len();
+    for i in 0..n {
+        p.v[i] = [
+            vmax * (2.0 * rng.gen::<f64>() - 1.0),
+            vmax * (2.0 * rng.gen::<f64>() - 1.0),
+        ];
+        p.w[i] = vmax / p.r[i] * (2.0 * rng.gen::<f64>() - 1.0);
+    }
+    let mtot: f64 = p.mass.iter().sum();
+    let mut c = [0.0; 2];
+    let mut mv = [0.0; 2];
+    for i in 0..n {
+        for k in 0..2 {
+            c[k] += p.mass[i] * p.x[i][k] / mtot;
+            mv[k] += p.mass[i] * p.v[i][k] / mtot;
+        }
+    }
+    for i in 0..n {
+        for k in 0..2 {
+            p.v[i][k] -= mv[k];
+        }
+    }
+    // angular momentum L = sum m r x v + I w, removed by a rigid rotation Omega = L / J
+    let mut l = 0.0;
+    let mut j = 0.0;
+    for i in 0..n {
+        let r = [p.x[i][0] - c[0], p.x[i][1] - c[1]];
+        l += p.mass[i] * cross(r, p.v[i]) + p.inertia[i] * p.w[i];
+        j += p.mass[i] * (r[0] * r[0] + r[1] * r[1]) + p.inertia[i];
+    }
+    let om = l / j;
+    for i in 0..n {
+        let r = [p.x[i][0] - c[0], p.x[i][1] - c[1]];
+        p.v[i][0] += om * r[1];
+        p.v[i][1] -= om * r[0];
+        p.w[i] -= om;
+    }
+}

@@ -1,0 +1,462 @@
+//! Bonded-material genesis in the manner of PFC (fistPkg25 `mpMake`, pfc-models.md section 5.1).
+//!
+//! 1. **Vessel and grain cloud.** Radii are drawn uniformly in [R_min, R_max] until the disks
+//!    cover (1 - n_c) of the vessel (cloud porosity n_c, PFC's `pk_nc`, default 0.08 for grain
+//!    scaling); centres are placed at random, overlaps allowed. The particle count is fixed here.
+//! 2. **Relaxation.** Overlaps are removed while all radii are scaled by a common factor
+//!    (radius expansion with friction off, done geometrically: Jacobi push-apart iterations on a
+//!    cell grid, the radii grown as long as the packing can still be relaxed free of overlaps).
+//!    This plays the role of PFC's isotropic relaxation phase (`_mpPackIsoState`) and is much
+//!    cheaper than cycling stiff contacts from a heavily overlapped cloud.
+//! 3. **Grain scaling to the material pressure P_m** (`pk_procCode = 1`): the DEM with
+//!    frictionless linear contacts of the material's E* in a vessel of frictionless walls;
+//!    radii are multiplied by (1 + alpha), alpha = dim A (P_m - P) / sum_c k_n (R_1 + R_2) d,
+//!    cycling to equilibrium (mean force ratio below `pk_ARatLimit` = 8e-3) between scalings,
+//!    until |P - P_m| / P_m <= `pk_PTol` (0.01). P is the average (measurement) stress.
+//! 4. **Floaters** (PFC 4 / Potyondy & Cundall 2004, optional, on by default): particles with
+//!    fewer than 3 load-carrying contacts are grown by 2 % at a time (at most 5 times) and the
+//!    assembly re-equilibrated.
+//!
+//! Because grain scaling multiplies the drawn radii by a common factor, the final radii are the
+//! drawn ones times that factor (reported in [`PackingReport::radius_scale`]), as in PFC.
+
+use feldspar_core::grid::candidate_pairs;
+use feldspar_core::{Engine, LinearMaterial, Settings, Wall};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Parameters of the packing procedure.
+#[derive(Clone, Debug)]
+pub struct PackingParams {
+    /// Vessel width (m); the vessel spans [0, width] x [0, height].
+    pub width: f64,
+    /// Vessel height (m).
+    pub height: f64,
+    /// Smallest drawn radius (m).
+    pub rmin: f64,
+    /// R_max / R_min.
+    pub rmax_ratio: f64,
+    /// Cloud porosity n_c (PFC `pk_nc`).
+    pub cloud_porosity: f64,
+    /// Material pressure P_m (Pa), the locked-in isotropic stress.
+    pub installation_stress: f64,
+    /// Relative tolerance on P_m (PFC `pk_PTol`).
+    pub stress_tolerance: f64,
+    /// Effective modulus of the packing contacts (Pa).
+    pub emod: f64,
+    /// kn/ks of the packing contacts.
+    pub kratio: f64,
+    /// Density used while packing (kg/m^3).
+    pub density: f64,
+    /// Grow floaters until they have 3 contacts.
+    pub eliminate_floaters: bool,
+    /// Random seed.
+    pub seed: u64,
+    /// Verlet skin as a fraction of R_min.
+    pub skin_ratio: f64,
+}
+
+/// What the packing achieved.
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+pub struct PackingReport {
+    /// Number of particles.
+    pub particles: usize,
+    /// Porosity 1 - sum(pi R^2)/A of the vessel.
+    pub porosity: f64,
+    /// Factor by which grain scaling multiplied the drawn radii.
+    pub radius_scale: f64,
+    /// Final pressure (Pa).
+    pub pressure: f64,
+    /// DEM steps used.
+    pub steps: u64,
+    /// Grain-scaling iterations.
+    pub scaling_iterations: usize,
+    /// Floaters before elimination.
+    pub floaters_before: usize,
+    /// Floaters after elimination.
+    pub floaters_after: usize,
+    /// Final mean force ratio.
+    pub force_ratio: f64,
+}
+
+/// Errors of specimen genesis.
+#[derive(Debug, thiserror::Error)]
+pub enum GenesisError {
+    /// A parameter is out of range.
+    #[error("invalid packing parameter {key}: {msg}")]
+    Param {
+        /// The parameter.
+        key: &'static str,
+        /// What is allowed.
+        msg: String,
+    },
+    /// The DEM failed.
+    #[error("packing failed: {0}")]
+    Engine(#[from] feldspar_core::EngineError),
+}
+
+impl PackingParams {
+    fn validate(&self) -> Result<(), GenesisError> {
+        let bad = |key, msg: &str| {
+            Err(GenesisError::Param {
+                key,
+                msg: msg.to_string(),
+            })
+        };
+        if !(self.rmin > 0.0 && self.rmin.is_finite()) {
+            return bad("rmin", "must be a positive length");
+        }
+        if !(self.rmax_ratio >= 1.0 && self.rmax_ratio.is_finite()) {
+            return bad("rmax_ratio", "must be >= 1");
+        }
+        if !(self.width > 4.0 * self.rmin * self.rmax_ratio
+            && self.height > 4.0 * self.rmin * self.rmax_ratio)
+        {
+            return bad("width/height", "must be at least 4 particle radii");
+        }
+        if !(0.0..0.5).contains(&self.cloud_porosity) {
+            return bad("cloud_porosity", "must be in [0, 0.5)");
+        }
+        if !(self.installation_stress > 0.0) {
+            return bad("installation_stress", "must be > 0");
+        }
+        let n = self.width * self.height * (1.0 - self.cloud_porosity)
+            / (std::f64::consts::PI * (self.rmin * (1.0 + self.rmax_ratio) / 2.0).powi(2));
+        if n > 5.0e6 {
+            return bad(
+                "rmin",
+                &format!("gives about {n:.0} particles; the limit is 5,000,000"),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Pack a rectangular vessel; returns the engine (particles with material 0, four vessel walls
+/// 0 = bottom, 1 = right, 2 = top, 3 = left, frictionless linear contacts) at equilibrium under
+/// P_m, and a report.
+pub fn pack_rectangle(pp: &PackingParams) -> Result<(Engine, PackingReport), GenesisError> {
+    pp.validate()?;
+    let mut rng = ChaCha8Rng::seed_from_u64(pp.seed);
+    let (w, h) = (pp.width, pp.height);
+    let area = w * h;
+    let rmax = pp.rmin * pp.rmax_ratio;
+    // 1. cloud
+    let target = (1.0 - pp.cloud_porosity) * area;
+    let mut radii = Vec::new();
+    let mut covered = 0.0;
+    while covered < target {
+        let r = if pp.rmax_ratio > 1.0 {
+            rng.gen_range(pp.rmin..rmax)
+        } else {
+            pp.rmin
+        };
+        covered += std::f64::consts::PI * r * r;
+        radii.push(r);
+    }
+    let mut x: Vec<[f64; 2]> = radii
+        .iter()
+        .map(|_| [rng.gen_range(0.0..w), rng.gen_range(0.0..h)])
+        .collect();
+    // 2. geometric relaxation with radius expansion
+    let cov0 = covered / area;
+    let mut scale = (0.70 / cov0).sqrt();
+    let mut grow = 1.02;
+    let mut ok_scale = scale;
+    let mut ok_x = x.clone();
+    let tol = 2e-3 * pp.rmin;
+    let mut r: Vec<f64> = radii.iter().map(|r| r * scale).collect();
+    let mut first = true;
+    loop {
+        for (ri, r0) in r.iter_mut().zip(&radii) {
+            *ri = r0 * scale;
+        }
+        let relaxed = relax(&mut x, &r, w, h, tol, if first { 2000 } else { 500 });
+        first = false;
+        if relaxed {
+            ok_scale = scale;
+            ok_x.clone_from(&x);
+            scale *= grow;
+        } else {
+            x.clone_from(&ok_x);
+            grow = grow.sqrt();
+            if grow < 1.0005 || ok_scale >= 1.2 {
+                break;
+            }
+            scale = ok_scale * grow;
+        }
+        if scale > 1.2 {
+            break;
+        }
+    }
+    // 3. DEM grain scaling
+    let settings = Settings {
+        damping: 0.7,
+        timestep_safety: 0.8,
+        skin: pp.skin_ratio * pp.rmin,
+        fixed_dt: None,
+        max_overlap_ratio: 0.5,
+        track_energy: false,
+    };
+    let mut e = Engine::new(settings);
+    let m = e.add_material(LinearMaterial {
+        emod: pp.emod,
+        kratio: pp.kratio,
+        fric: 0.0,
+        density: pp.density,
+    });
+    for (p, r0) in ok_x.iter().zip(&radii) {
+        e.add_particle(*p, r0 * ok_scale, m);
+    }
+    let mut wall = |a: [f64; 2], b: [f64; 2]| {
+        let mut wl = Wall::new(a, b, pp.emod);
+        wl.fric = 0.0;
+        e.add_wall(wl);
+    };
+    let pad = 2.0 * rmax;
+    wall([-pad, 0.0], [w + pad, 0.0]);
+    wall([w, -pad], [w, h + pad]);
+    wall([w + pad, h], [-pad, h]);
+    wall([0.0, h + pad], [0.0, -pad]);
+    spatial_sort(&mut e);
+    e.prepare()?;
+    let mut report = PackingReport {
+        radius_scale: ok_scale,
+        ..Default::default()
+    };
+    scale_to_pressure(&mut e, area, pp, &mut report)?;
+    // 4. floaters
+    report.floaters_before = floaters(&e);
+    if pp.eliminate_floaters {
+        for _ in 0..5 {
+            let c = e.coordination();
+            let fl: Vec<usize> = (0..c.len()).filter(|&i| c[i] < 3).collect();
+            if fl.is_empty() {
+                break;
+            }
+            for &i in &fl {
+                let r = e.particles.r[i] * 1.02;
+                e.particles.set_radius(i, r);
+            }
+            e.invalidate();
+            equilibrate(&mut e, 8e-3, 20_000)?;
+        }
+        scale_to_pressure(&mut e, area, pp, &mut report)?;
+    }
+    report.floaters_after = floaters(&e);
+    report.particles = e.particles.len();
+    report.porosity = 1.0
+        - e.particles
+            .r
+            .iter()
+            .map(|r| std::f64::consts::PI * r * r)
+            .sum::<f64>()
+            / area;
+    report.pressure = e.mean_pressure(area);
+    report.steps = e.step;
+    report.force_ratio = e.mean_force_ratio();
+    Ok((e, report))
+}
+
+/// Particles with fewer than 3 load-carrying contacts.
+pub fn floaters(e: &Engine) -> usize {
+    e.coordination().iter().filter(|&&c| c < 3).count()
+}
+
+/// alpha = dim A (P_m - P) / sum_c k_n (R_1 + R_2) d over load-carrying ball-ball contacts
+/// (fistPkg's grain-scaling factor); `None` when no contact carries load.
+fn scaling_factor(e: &Engine, area: f64, target: f64, p: f64) -> Option<f64> {
+    let mut denom = 0.0;
+    for c in &e.linear {
+        if c.fn_ > 0.0 {
+            let (i, j) = (c.i as usize, c.j as usize);
+            let d = ((e.particles.x[j][0] - e.particles.x[i][0]).powi(2)
+                + (e.particles.x[j][1] - e.particles.x[i][1]).powi(2))
+            .sqrt();
+            denom += c.kn * (e.particles.r[i] + e.particles.r[j]) * d;
+        }
+    }
+    (denom > 0.0).then(|| 2.0 * area * (target - p) / denom)
+}
+
+fn scale_radii(e: &mut Engine, alpha: f64) {
+    for i in 0..e.particles.len() {
+        let r = e.particles.r[i] * (1.0 + alpha);
+        e.particles.set_radius(i, r);
+    }
+}
+
+/// Grain scaling to P_m: first a servo that rescales the radii every 10 steps by a tenth of
+/// the grain-scaling factor (capped at 1e-4), then equilibrium iterations with the full factor
+/// until |P - P_m|/P_m <= tolerance at a mean force ratio below 8e-3.
+fn scale_to_pressure(
+    e: &mut Engine,
+    area: f64,
+    pp: &PackingParams,
+    report: &mut PackingReport,
+) -> Result<(), GenesisError> {
+    let target = pp.installation_stress;
+    let trace = std::env::var_os("FELDSPAR_TRACE").is_some();
+    e.prepare()?;
+    let rmax = e.particles.r.iter().cloned().fold(0.0, f64::max);
+    let mut grown = 0.0;
+    // servo phase
+    for k in 0..20_000u64 {
+        e.cycle(10)?;
+        let p = e.mean_pressure(area);
+        if k % 50 == 49 {
+            let ratio = e.mean_force_ratio();
+            if trace {
+                eprintln!("servo: step {} p {p:.4e} ratio {ratio:.3e}", e.step);
+            }
+            if (p - target).abs() <= 2.0 * pp.stress_tolerance * target && ratio < 2e-2 {
+                break;
+            }
+        }
+        let alpha = scaling_factor(e, area, target, p)
+            .map(|a| 0.1 * a)
+            .unwrap_or(1e-4)
+            .clamp(-1e-4, 1e-4);
+        scale_radii(e, alpha);
+        report.radius_scale *= 1.0 + alpha;
+        grown += alpha.abs() * rmax;
+        if grown > 0.1 * e.settings.skin {
+            e.invalidate();
+            grown = 0.0;
+        }
+    }
+    // equilibrium iterations
+    for _ in 0..30 {
+        let used = equilibrate(e, 8e-3, 30_000)?;
+        let p = e.mean_pressure(area);
+        if trace {
+            eprintln!("scale: steps {used} p {p:.4e} ratio {:.3e}", e.mean_force_ratio());
+        }
+        if (p - target).abs() <= pp.stress_tolerance * target {
+            break;
+        }
+        let alpha = scaling_factor(e, area, target, p)
+            .unwrap_or(1e-3)
+            .clamp(-5e-3, 5e-3);
+        scale_radii(e, alpha);
+        report.radius_scale *= 1.0 + alpha;
+        report.scaling_iterations += 1;
+        e.invalidate();
+    }
+    Ok(())
+}
+
+/// Cycle until the mean force ratio is below `ratio` (checked every 50 steps) or `max_steps`.
+pub fn equilibrate(e: &mut Engine, ratio: f64, max_steps: u64) -> Result<u64, GenesisError> {
+    e.prepare()?;
+    let start = e.step;
+    while e.step - start < max_steps {
+        e.cycle(50)?;
+        let r = e.mean_force_ratio();
+        if r <= ratio {
+            break;
+        }
+    }
+    Ok(e.step - start)
+}
+
+/// Reorder the particles along a Morton (Z-order) curve so that neighbours in space are
+/// neighbours in memory. Must be called before any contact exists.
+pub fn spatial_sort(e: &mut Engine) {
+    assert!(e.bonds.is_empty() && e.joints.is_empty());
+    let p = &e.particles;
+    let n = p.len();
+    if n == 0 {
+        return;
+    }
+    let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
+    for q in &p.x {
+        for k in 0..2 {
+            lo[k] = lo[k].min(q[k]);
+            hi[k] = hi[k].max(q[k]);
+        }
+    }
+    let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-300);
+    let key = |q: &[f64; 2]| -> u64 {
+        let xi = (((q[0] - lo[0]) / span) * 65535.0) as u64;
+        let yi = (((q[1] - lo[1]) / span) * 65535.0) as u64;
+        let mut k = 0u64;
+        for b in 0..16 {
+            k |= ((xi >> b) & 1) << (2 * b);
+            k |= ((yi >> b) & 1) << (2 * b + 1);
+        }
+        k
+    };
+    let mut order: Vec<u32> = (0..n as u32).collect();
+    order.sort_by_key(|&i| (key(&p.x[i as usize]), i));
+    e.particles.permute(&order);
+    e.linear.clear();
+    e.wall_contacts.clear();
+    e.invalidate();
+}
+
+/// Jacobi push-apart of overlapping disks inside [0,w] x [0,h]; true when the largest overlap
+/// fell below `tol` within `max_iter` iterations.
+fn relax(x: &mut [[f64; 2]], r: &[f64], w: f64, h: f64, tol: f64, max_iter: usize) -> bool {
+    let n = x.len();
+    let rmax = r.iter().cloned().fold(0.0, f64::max);
+    let skin = 0.3 * rmax;
+    let mut pairs = candidate_pairs(x, r, skin, |_, _| false);
+    let mut anchor = x.to_vec();
+    let mut disp = vec![[0.0f64; 2]; n];
+    for _ in 0..max_iter {
+        // refresh the pair list when something moved more than skin/2
+        let moved = x
+            .iter()
+            .zip(&anchor)
+            .map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2))
+            .fold(0.0, f64::max)
+            .sqrt();
+        if 2.0 * moved > skin {
+            pairs = candidate_pairs(x, r, skin, |_, _| false);
+            anchor.copy_from_slice(x);
+        }
+        for d in disp.iter_mut() {
+            *d = [0.0; 2];
+        }
+        let mut worst: f64 = 0.0;
+        for &(i, j) in &pairs {
+            let (i, j) = (i as usize, j as usize);
+            let dx = x[j][0] - x[i][0];
+            let dy = x[j][1] - x[i][1];
+            let d = (dx * dx + dy * dy).sqrt();
+            let ov = r[i] + r[j] - d;
+            if ov > 0.0 {
+                worst = worst.max(ov);
+                let (nx, ny) = if d > 0.0 {
+                    (dx / d, dy / d)
+                } else {
+                    (1.0, 0.0)
+                };
+                // heavier push on the smaller disk
+                let wi = r[j] / (r[i] + r[j]);
+                let wj = 1.0 - wi;
+                let s = 0.6 * ov;
+                disp[i][0] -= s * wi * nx;
+                disp[i][1] -= s * wi * ny;
+                disp[j][0] += s * wj * nx;
+                disp[j][1] += s * wj * ny;
+            }
+        }
+        for i in 0..n {
+            x[i][0] += disp[i][0];
+            x[i][1] += disp[i][1];
+            let ov_l = r[i] - x[i][0];
+            let ov_r = x[i][0] + r[i] - w;
+            let ov_b = r[i] - x[i][1];
+            let ov_t = x[i][1] + r[i] - h;
+            worst = worst.max(ov_l).max(ov_r).max(ov_b).max(ov_t);
+            x[i][0] = x[i][0].clamp(r[i].min(w / 2.0), (w - r[i]).max(w / 2.0));
+            x[i][1] = x[i][1].clamp(r[i].min(h / 2.0), (h - r[i]).max(h / 2.0));
+        }
+        if worst < tol {
+            return true;
+        }
+    }
+    false
+}

@@ -1,0 +1,325 @@
+//! Step 1 and 2 of the grain construction: drawing grain-disk diameters and packing the disks.
+//!
+//! Random numbers come from ChaCha8 streams and are turned into floats and integers here (not by
+//! `rand`'s distributions), so that a seed gives the same structure whatever the `rand` version.
+
+use rand::RngCore;
+use rayon::prelude::*;
+
+use super::grid::BinGrid;
+use super::GrainSizeDistribution;
+
+/// Uniform float in [0, 1) from the top 53 bits of one `u64`.
+pub(crate) fn unit_f64(rng: &mut impl RngCore) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// Uniform integer in `0..n` (`n >= 1`) by rejection, unbiased.
+pub(crate) fn below(rng: &mut impl RngCore, n: usize) -> usize {
+    let n = n as u64;
+    let zone = u64::MAX - (u64::MAX - n + 1) % n;
+    loop {
+        let x = rng.next_u64();
+        if x <= zone {
+            return (x % n) as usize;
+        }
+    }
+}
+
+/// Fisher-Yates shuffle driven by [`below`].
+pub(crate) fn shuffle<T>(rng: &mut impl RngCore, v: &mut [T]) {
+    for i in (1..v.len()).rev() {
+        let j = below(rng, i + 1);
+        v.swap(i, j);
+    }
+}
+
+/// Draws diameters from a validated size distribution.
+pub(crate) enum Sampler {
+    Uniform {
+        min: f64,
+        max: f64,
+    },
+    /// Discrete classes, chosen by number with the cumulative probabilities `cum`.
+    Table {
+        d: Vec<f64>,
+        cum: Vec<f64>,
+    },
+}
+
+impl Sampler {
+    /// Sampler for a distribution that passed validation.
+    pub(crate) fn new(dist: &GrainSizeDistribution) -> Sampler {
+        match dist {
+            GrainSizeDistribution::Uniform {
+                min_diameter,
+                max_diameter,
+            } => Sampler::Uniform {
+                min: *min_diameter,
+                max: *max_diameter,
+            },
+            GrainSizeDistribution::Table(classes) => {
+                let probs = dist.class_number_probabilities();
+                let mut acc = 0.0;
+                let cum = probs
+                    .iter()
+                    .map(|p| {
+                        acc += p;
+                        acc
+                    })
+                    .collect();
+                Sampler::Table {
+                    d: classes.iter().map(|c| c.0).collect(),
+                    cum,
+                }
+            }
+        }
+    }
+
+    /// One diameter.
+    pub(crate) fn sample(&self, rng: &mut impl RngCore) -> f64 {
+        match self {
+            Sampler::Uniform { min, max } => min + (max - min) * unit_f64(rng),
+            Sampler::Table { d, cum } => {
+                let u = unit_f64(rng) * cum.last().copied().unwrap_or(1.0);
+                let k = cum.partition_point(|&c| c <= u).min(d.len() - 1);
+                d[k]
+            }
+        }
+    }
+}
+
+/// Draws diameters until their total disk area reaches `target_area` (the last disk is kept only
+/// if that leaves the total closer to the target). Returns `None` if more than `limit` would be
+/// needed.
+pub(crate) fn draw_diameters(
+    sampler: &Sampler,
+    target_area: f64,
+    limit: usize,
+    rng: &mut impl RngCore,
+) -> Option<Vec<f64>> {
+    let mut out = Vec::new();
+    let mut total = 0.0;
+    while total < target_area {
+        if out.len() >= limit {
+            return None;
+        }
+        let d = sampler.sample(rng);
+        total += disk_area(d);
+        out.push(d);
+    }
+    if out.len() > 1 {
+        let last = disk_area(out[out.len() - 1]);
+        if total - target_area > target_area - (total - last) {
+            out.pop();
+        }
+    }
+    Some(out)
+}
+
+/// Area of a disk of diameter `d`.
+pub(crate) fn disk_area(d: f64) -> f64 {
+    0.25 * std::f64::consts::PI * d * d
+}
+
+/// Where disk centres may lie: strictly inside the domain.
+#[derive(Debug, Clone, Copy)]
+pub(crate) enum SiteRegion {
+    Rect { lo: [f64; 2], hi: [f64; 2] },
+    Disk { c: [f64; 2], r: f64 },
+}
+
+impl SiteRegion {
+    /// Uniform random point of the region.
+    pub(crate) fn sample(&self, rng: &mut impl RngCore) -> [f64; 2] {
+        match *self {
+            SiteRegion::Rect { lo, hi } => [
+                lo[0] + (hi[0] - lo[0]) * unit_f64(rng),
+                lo[1] + (hi[1] - lo[1]) * unit_f64(rng),
+            ],
+            SiteRegion::Disk { c, r } => loop {
+                let x = 2.0 * unit_f64(rng) - 1.0;
+                let y = 2.0 * unit_f64(rng) - 1.0;
+                if x * x + y * y <= 1.0 {
+                    return [c[0] + r * x, c[1] + r * y];
+                }
+            },
+        }
+    }
+
+    /// Nearest point of the region.
+    pub(crate) fn clamp(&self, p: [f64; 2]) -> [f64; 2] {
+        match *self {
+            SiteRegion::Rect { lo, hi } => [p[0].clamp(lo[0], hi[0]), p[1].clamp(lo[1], hi[1])],
+            SiteRegion::Disk { c, r } => {
+                let d = [p[0] - c[0], p[1] - c[1]];
+                let len = d[0].hypot(d[1]);
+                if len <= r {
+                    p
+                } else {
+                    [c[0] + d[0] * r / len, c[1] + d[1] * r / len]
+                }
+            }
+        }
+    }
+
+    fn bounds(&self) -> ([f64; 2], [f64; 2]) {
+        match *self {
+            SiteRegion::Rect { lo, hi } => (lo, hi),
+            SiteRegion::Disk { c, r } => ([c[0] - r, c[1] - r], [c[0] + r, c[1] + r]),
+        }
+    }
+}
+
+/// Number of push-apart sweeps at most.
+pub(crate) const RELAX_ITERATIONS: usize = 400;
+/// Sweeps over which the disks grow from `GROW_START` of their size to full size.
+const GROW_ITERATIONS: usize = 100;
+/// Initial size of the disks, as a fraction of their radius.
+const GROW_START: f64 = 0.5;
+/// Stop once every overlap is below this fraction of the smaller radius.
+const OVERLAP_TOL: f64 = 1e-3;
+
+/// Result summary of [`relax`].
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct RelaxStats {
+    /// Sweeps done.
+    pub(crate) iterations: usize,
+    /// Largest overlap found in the last sweep, relative to the smaller radius of the pair.
+    pub(crate) max_rel_overlap: f64,
+    /// Mean over the disks of their largest relative overlap in the last sweep.
+    pub(crate) mean_rel_overlap: f64,
+}
+
+/// Pushes overlapping disks apart and keeps the centres in `region`.
+///
+/// Each sweep is a Gauss-Seidel pass: a disk moves by its share of each of its overlaps (shared in
+/// inverse proportion to the disk areas) as soon as it is visited. The disks grow from half size
+/// over the first sweeps. Bins are at least one largest diameter wide and are visited in four
+/// colours (by column and row parity), so bins of one colour never touch each other's disks and
+/// are processed in parallel; inside a bin the disks go in index order. The result is therefore
+/// the same for any number of threads.
+pub(crate) fn relax(pos: &mut [[f64; 2]], radii: &[f64], region: &SiteRegion) -> RelaxStats {
+    let n = pos.len();
+    let mut stats = RelaxStats {
+        iterations: 0,
+        max_rel_overlap: 0.0,
+        mean_rel_overlap: 0.0,
+    };
+    if n < 2 {
+        return stats;
+    }
+    let r_max = radii.iter().copied().fold(0.0, f64::max);
+    let (lo, hi) = region.bounds();
+    let mut grid = BinGrid::new(lo, hi, 2.0 * r_max * (1.0 + 1e-9), pos);
+    let (nx, ny) = grid.dims();
+    let colours: Vec<Vec<(usize, usize)>> = (0..4)
+        .map(|c| {
+            let (px, py) = (c % 2, c / 2);
+            (0..ny)
+                .filter(|y| y % 2 == py)
+                .flat_map(|y| (0..nx).filter(move |x| x % 2 == px).map(move |x| (x, y)))
+                .collect()
+        })
+        .collect();
+    for it in 0..RELAX_ITERATIONS {
+        let scale =
+            (GROW_START + (1.0 - GROW_START) * it as f64 / GROW_ITERATIONS as f64).min(1.0);
+        if it > 0 {
+            grid.fill(pos);
+        }
+        let mut worst: f64 = 0.0;
+        let mut sum_worst = 0.0;
+        for bins in &colours {
+            let current: &[[f64; 2]] = pos;
+            let grid_ref = &grid;
+            let updates: Vec<(Vec<[f64; 2]>, f64, f64)> = bins
+                .par_iter()
+                .map(|&(cx, cy)| sweep_bin(grid_ref, cx, cy, current, radii, scale, region))
+                .collect();
+            for (&(cx, cy), (new_pos, w, sw)) in bins.iter().zip(updates) {
+                for (&i, p) in grid.bin(cx, cy).iter().zip(new_pos) {
+                    pos[i as usize] = p;
+                }
+                worst = worst.max(w);
+                sum_worst += sw;
+            }
+        }
+        stats = RelaxStats {
+            iterations: it + 1,
+            max_rel_overlap: worst,
+            mean_rel_overlap: sum_worst / n as f64,
+        };
+        if scale >= 1.0 && worst < OVERLAP_TOL {
+            break;
+        }
+    }
+    stats
+}
+
+/// Gauss-Seidel update of the disks of one bin; returns their new positions (in bin order), the
+/// largest relative overlap met and the sum over the bin's disks of their largest one.
+fn sweep_bin(
+    grid: &BinGrid,
+    cx: usize,
+    cy: usize,
+    pos: &[[f64; 2]],
+    radii: &[f64],
+    scale: f64,
+    region: &SiteRegion,
+) -> (Vec<[f64; 2]>, f64, f64) {
+    let members = grid.bin(cx, cy);
+    let mut local: Vec<[f64; 2]> = members.iter().map(|&i| pos[i as usize]).collect();
+    let mut worst: f64 = 0.0;
+    let mut sum_worst = 0.0;
+    for (a, &i) in members.iter().enumerate() {
+        let i = i as usize;
+        let xi = local[a];
+        let ri = radii[i] * scale;
+        let wi = radii[i] * radii[i];
+        let mut disp = [0.0, 0.0];
+        let mut own_worst: f64 = 0.0;
+        let mut push = |j: usize, xj: [f64; 2]| {
+            let rj = radii[j] * scale;
+            let d = [xi[0] - xj[0], xi[1] - xj[1]];
+            let sum = ri + rj;
+            let dist2 = d[0] * d[0] + d[1] * d[1];
+            if dist2 >= sum * sum {
+                return;
+            }
+            let dist = dist2.sqrt();
+            let overlap = sum - dist;
+            let u = if dist > 1e-12 * sum {
+                [d[0] / dist, d[1] / dist]
+            } else {
+                pair_direction(i, j)
+            };
+            let wj = radii[j] * radii[j];
+            let share = overlap * wj / (wi + wj);
+            disp[0] += u[0] * share;
+            disp[1] += u[1] * share;
+            own_worst = own_worst.max(overlap / ri.min(rj));
+        };
+        grid.for_ring(cx, cy, 1, |j| push(j as usize, pos[j as usize]));
+        for (b, &j) in members.iter().enumerate() {
+            if b != a {
+                push(j as usize, local[b]);
+            }
+        }
+        let omega: f64 = std::env::var("OMEGA").ok().and_then(|v| v.parse().ok()).unwrap_or(1.0);
+        local[a] = region.clamp([xi[0] + omega * disp[0], xi[1] + omega * disp[1]]);
+        worst = worst.max(own_worst);
+        sum_worst += own_worst;
+    }
+    (local, worst, sum_worst)
+}
+
+/// Deterministic unit direction for two coincident centres, opposite for (i, j) and (j, i).
+fn pair_direction(i: usize, j: usize) -> [f64; 2] {
+    let (a, b, sign) = if i < j { (i, j, 1.0) } else { (j, i, -1.0) };
+    let h = (a as u64)
+        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        .wrapping_add((b as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F));
+    let angle = (h >> 11) as f64 * (std::f64::consts::TAU / (1u64 << 53) as f64);
+    [sign * angle.cos(), sign * angle.sin()]
+}
