@@ -201,10 +201,11 @@ impl Engine {
         )
     }
 
-    /// Current contact gap g_c between particles i and j.
+    /// Current contact gap g_c between particles i and j, rounded exactly as the force pass
+    /// computes it (so a bond's reference gap cancels the initial overlap to the last bit).
     pub fn gap(&self, i: usize, j: usize) -> f64 {
         let p = &self.particles;
-        norm(sub(p.x[j], p.x[i])) - p.r[i] - p.r[j]
+        norm(sub(p.x[j], p.x[i])) - (p.r[i] + p.r[j])
     }
 
     /// Install a parallel bond between `i` and `j` (fistPkg `_mpAssignPBbond`): if the disks

@@ -238,6 +238,49 @@ fn velocities_set_before_the_first_step_are_counted_once() {
     assert_close("M_bar", e.bond_state[0].pb_m, -kbn_i * 3.0 * DT, 1e-12, 0.0);
 }
 
+/// Regression: when a neighbour search inside a step sets a new automatic time step, the
+/// contact increments of that step must still use the step's own dt (the one the positions
+/// moved by), not the new one. Two small disks C, D approach so that their contact enters the
+/// candidate list at a search and lowers the critical time step; meanwhile the bond A-B is
+/// pulled, and its force must equal -k_bar_n A times the actual opening at every step.
+#[test]
+fn increments_use_the_step_dt_when_a_search_changes_it() {
+    let mut e = Engine::new(Settings {
+        damping: 0.0,
+        ..Default::default()
+    });
+    let m = e.add_material(material(EMOD, KRATIO, FRIC));
+    let r = 1e-3;
+    let rs = 2e-4;
+    e.add_particle([0.0, 0.0], r, m);
+    e.add_particle([2.0 * r, 0.0], r, m);
+    e.add_particle([0.01, 0.0], rs, m);
+    e.add_particle([0.01 + 2.0 * rs + 3e-4, 0.0], rs, m);
+    let bm = unbreakable_bond(1e9, 2.0, 1.0);
+    e.add_bond(0, 1, &bm);
+    e.particles.fixity = vec![FIXED; 4];
+    e.prepare().unwrap();
+    let kbn_a = e.bonds[0].kbn_a;
+    let xb0 = e.particles.x[1][0];
+    e.particles.v[1] = [0.01, 0.0];
+    e.particles.v[2] = [1.0, 0.0];
+    let dt0 = e.dt;
+    let mut changed = 0;
+    for _ in 0..400 {
+        let dt = e.dt;
+        e.step().unwrap();
+        if e.dt != dt {
+            changed += 1;
+        }
+        if e.gap(2, 3) < 2e-5 {
+            e.particles.v[2] = [0.0, 0.0];
+        }
+        let opening = e.particles.x[1][0] - xb0;
+        assert_close("F_bar_n", e.bond_state[0].pb_fn, -kbn_a * opening, 1e-9, 0.0);
+    }
+    assert!(changed >= 1 && e.dt < 0.9 * dt0, "the search changed dt ({dt0:e} -> {:e})", e.dt);
+}
+
 // ------------------------------------------------------------------------------------------
 // Parallel bond
 // ------------------------------------------------------------------------------------------

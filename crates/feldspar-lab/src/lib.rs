@@ -1,1 +1,20 @@
-//! placeholder
+//! # feldspar-lab: laboratory tests on specimens
+//!
+//! Uniaxial compression (UCS) and Brazilian (BTS) tests as fistPkg's `ct.fis` and `dc.fis`
+//! run them (pfc-models.md sections 5.2 and 5.3), crack records (section 6), and the mapping
+//! from a job configuration to specimen parameters.
+//!
+//! A test is a serialisable state machine, [`LabTest`]: the caller advances it in chunks of
+//! steps ([`LabTest::advance`]), reports progress between chunks, and may save it at any chunk
+//! boundary and resume it bit-identically.
+#![warn(missing_docs)]
+
+pub mod cracks;
+pub mod job;
+pub mod test;
+
+pub use cracks::{Crack, CrackCounts, CrackLocation, CrackMode};
+pub use job::{specimen_params, test_params};
+pub use test::{
+    CurvePoint, LabError, LabTest, ModulusMethod, Phase, Status, TestKind, TestParams, TestResult,
+};

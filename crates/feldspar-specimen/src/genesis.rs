@@ -57,7 +57,7 @@ pub struct PackingParams {
 }
 
 /// What the packing achieved.
-#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PackingReport {
     /// Number of particles.
     pub particles: usize,
@@ -330,7 +330,10 @@ fn scale_to_pressure(
         let used = equilibrate(e, 8e-3, 30_000)?;
         let p = e.mean_pressure(area);
         if trace {
-            eprintln!("scale: steps {used} p {p:.4e} ratio {:.3e}", e.mean_force_ratio());
+            eprintln!(
+                "scale: steps {used} p {p:.4e} ratio {:.3e}",
+                e.mean_force_ratio()
+            );
         }
         if (p - target).abs() <= pp.stress_tolerance * target {
             break;

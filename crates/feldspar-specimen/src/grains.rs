@@ -30,28 +30,42 @@
 //!    [`PACKING_FILL`] (0.85) of the domain area, from each mineral's own distribution when given
 //!    ([`MineralTarget::size`]), else from the common one ([`GrainParams::sizes`]).
 //! 2. **Packing.** The disks are placed at random in the domain (centres strictly inside) and
-//!    their overlaps are relaxed by a deterministic geometric push-apart iteration (Jacobi steps
-//!    on a bin grid, disks growing from half size, a few hundred iterations at most), which gives
-//!    a dense, nearly non-overlapping packing. Disks may protrude across the domain boundary, as
-//!    the grains of a specimen cut from a rock do.
+//!    their overlaps are relaxed by a deterministic geometric push-apart iteration on a bin grid:
+//!    at most [`RELAX_SWEEPS`] Gauss-Seidel sweeps (each disk moves by its area-weighted share of
+//!    its overlaps, over-relaxed), the disks growing from half size over the first sweeps. Disks
+//!    may protrude across the domain boundary, as the grains of a specimen cut from a rock do.
+//!    With broad sizes (series C to E in an 80 x 40 mm specimen) the packing ends practically
+//!    overlap-free (overlaps below 0.1 % of a radius); a fill of 0.85 is close to the jamming
+//!    density of narrow size ranges, so series A keeps small overlaps (mean about 1 % of the
+//!    smaller radius, a few pairs up to about 30 %). Power cells do not need an overlap-free
+//!    packing: an overlap only moves the shared edge into the lens of the two disks.
 //! 3. **Cells.** Each power cell is the domain's polygon (a rectangle, or a
 //!    [`DISK_DOMAIN_SIDES`]-gon inscribed in a disk domain) clipped by the half-planes of nearby
 //!    sites, searched ring by ring on a bin grid until a safe-radius test proves that no unseen
 //!    site can cut the cell. Empty cells (possible only for a site deeply covered by another disk)
 //!    are dropped.
-//! 4. **Minerals.** With per-mineral sizes, a grain has the mineral its disk was drawn for.
-//!    Otherwise the grains are shuffled (seeded) and each is given to the mineral with the largest
-//!    remaining area deficit (target area minus area given so far), which keeps every mineral's
-//!    area within about one grain of its target.
+//! 4. **Minerals.** Without per-mineral sizes the grains are shuffled (seeded) and each is given
+//!    to the mineral with the largest remaining area deficit (target area minus polygon area given
+//!    so far), which keeps every mineral's area within about one grain of its target.
+//!    With per-mineral sizes a grain has the mineral its disk was drawn for. Power cells give the
+//!    voids between disks preferentially to the smaller disk of a pair (the power line divides a
+//!    gap in proportion to the *other* disk's radius) and the boundary cuts large grains more, so
+//!    polygon-area fractions drift from the disk-area ones (coarse alkali feldspar came out near
+//!    0.42 for a 0.50 target). Steps 1 to 3 are therefore repeated (up to
+//!    [`MINERAL_CORRECTION_PASSES`] times, deterministically) with each mineral's disk-area share
+//!    multiplied by target / achieved, and the pass closest to the targets is kept; what remains
+//!    is the realization noise of about one large grain.
 //!
 //! Random numbers come from ChaCha8 streams seeded with [`GrainParams::seed`]: one stream for the
 //! sizes, one for the positions, one for the minerals. The same parameters give a bit-identical
-//! structure on any machine and for any number of threads; changing only the mineral fractions
-//! (without per-mineral sizes) keeps the geometry and changes only the labels.
+//! structure for any number of threads (and on any platform, up to the last bits of the
+//! `sin`/`cos` that place the vertices of a disk domain's polygon); changing only the mineral
+//! fractions (without per-mineral sizes) keeps the geometry and changes only the labels.
 //!
 //! Note on sizes: because the disks fill only about 0.85 of the domain, a cell is on average about
-//! `1 / 0.85` of its disk's area, so equivalent-circle diameters of interior cells run about 8 %
-//! above the drawn disk diameters, while cells cut by the domain boundary are smaller.
+//! `1 / 0.85` of its disk's area, so the mean equivalent-circle diameter of the grains runs about
+//! 9 % above the mean drawn disk diameter (1.09 mm for series A, 2.17 mm for C, 4.36 mm for E in an
+//! 80 x 40 mm rectangle); cells cut by the domain boundary are smaller than interior ones.
 
 mod geometry;
 mod grid;
@@ -77,8 +91,19 @@ pub const PACKING_FILL: f64 = 0.85;
 /// Largest number of grains [`GrainStructure::build`] accepts.
 pub const MAX_GRAINS: usize = 2_000_000;
 
+/// Largest number of push-apart sweeps of the packing (step 2); fewer when it converges.
+pub const RELAX_SWEEPS: usize = packing::RELAX_ITERATIONS;
+
 /// Tolerance on the sum of area fractions.
 pub const FRACTION_SUM_TOLERANCE: f64 = 1e-6;
+
+/// With per-mineral sizes: at most this many rebuilds with corrected disk-area shares (module
+/// documentation, step 4), stopping early at [`MINERAL_FRACTION_GOAL`].
+pub const MINERAL_CORRECTION_PASSES: usize = 4;
+
+/// With per-mineral sizes: the rebuilds stop once every mineral's polygon-area fraction is this
+/// close to its target.
+pub const MINERAL_FRACTION_GOAL: f64 = 0.005;
 
 /// The specimen region that the grains tile.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -119,7 +144,7 @@ impl Domain {
                 let finite = [xmin, ymin, xmax, ymax].iter().all(|v| v.is_finite())
                     && (xmax - xmin).is_finite()
                     && (ymax - ymin).is_finite();
-                if !finite || !(xmax > xmin) || !(ymax > ymin) {
+                if !finite || xmax <= xmin || ymax <= ymin {
                     return Err(GrainError::DegenerateRectangle {
                         xmin,
                         ymin,
@@ -601,7 +626,7 @@ impl GrainParams {
             });
         }
         let extent = self.domain.min_extent();
-        let mut check_size = |dist: &GrainSizeDistribution, parameter: String| {
+        let check_size = |dist: &GrainSizeDistribution, parameter: String| {
             let d = dist.max_diameter();
             if d > extent {
                 return Err(GrainError::GrainLargerThanDomain {
@@ -625,7 +650,7 @@ impl GrainParams {
             check_size(&self.sizes, "sizes".to_string())?;
         }
         let estimated = self.estimated_grain_count();
-        if !(estimated <= MAX_GRAINS as f64) {
+        if estimated.is_nan() || estimated > MAX_GRAINS as f64 {
             return Err(GrainError::TooManyGrains {
                 estimated: if estimated.is_finite() {
                     estimated as usize
@@ -667,11 +692,23 @@ impl GrainStructure {
         let grains = if params.per_mineral_sizes() {
             // Power cells give small disks more of the voids than large ones, and the boundary
             // cuts large grains more, so polygon-area fractions drift from the disk-area ones.
-            // Correct the disk-area shares by the achieved/target ratio and rebuild.
+            // Correct the disk-area shares by the target/achieved ratio and rebuild; keep the
+            // best of the passes (the fractions also vary by realization, by about one grain).
             let targets: Vec<f64> = params.minerals.iter().map(|m| m.area_fraction).collect();
+            let error = |grains: &[Grain]| {
+                fractions_by_target(grains, &params.minerals)
+                    .iter()
+                    .zip(&targets)
+                    .map(|(a, t)| (a - t).abs())
+                    .fold(0.0, f64::max)
+            };
             let mut shares = targets.clone();
             let mut grains = tessellate(params, &shares)?;
+            let mut best = (error(&grains), grains.clone());
             for _ in 0..MINERAL_CORRECTION_PASSES {
+                if best.0 <= MINERAL_FRACTION_GOAL {
+                    break;
+                }
                 let achieved = fractions_by_target(&grains, &params.minerals);
                 for ((s, &t), &a) in shares.iter_mut().zip(&targets).zip(&achieved) {
                     if t > 0.0 {
@@ -685,8 +722,12 @@ impl GrainStructure {
                 let sum: f64 = shares.iter().sum();
                 shares.iter_mut().for_each(|s| *s /= sum);
                 grains = tessellate(params, &shares)?;
+                let e = error(&grains);
+                if e < best.0 {
+                    best = (e, grains.clone());
+                }
             }
-            grains
+            best.1
         } else {
             let mut grains = tessellate(params, &[1.0])?;
             let mut rng = seeded_stream(params.seed, STREAM_MINERALS);
@@ -886,9 +927,6 @@ const STREAM_POSITIONS: u64 = 2;
 /// Random stream for the mineral assignment.
 const STREAM_MINERALS: u64 = 3;
 
-/// Rebuilds with corrected disk-area shares this many times when minerals have their own sizes.
-const MINERAL_CORRECTION_PASSES: usize = 2;
-
 fn seeded_stream(seed: u64, stream: u64) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     rng.set_stream(stream);
@@ -992,10 +1030,7 @@ fn tessellate(params: &GrainParams, shares: &[f64]) -> Result<Vec<Grain>, GrainE
         .map(|_| region.sample(&mut rng_place))
         .collect();
     let radii: Vec<f64> = disks.iter().map(|d| 0.5 * d.diameter).collect();
-    let t0 = std::time::Instant::now();
-    let stats = relax(&mut sites, &radii, &region);
-    #[cfg(test)]
-    eprintln!("relax {stats:?} {:?}", t0.elapsed());
+    relax(&mut sites, &radii, &region);
 
     // 3. Power cells.
     let weights: Vec<f64> = radii.iter().map(|r| r * r).collect();
@@ -1014,7 +1049,14 @@ fn tessellate(params: &GrainParams, shares: &[f64]) -> Result<Vec<Grain>, GrainE
                 [cx - r, cy + r],
             ];
             let r_in = radius * (std::f64::consts::PI / DISK_DOMAIN_SIDES as f64).cos();
-            (square, Some((&dpoly[..], [cx, cy], r_in)))
+            (
+                square,
+                Some(power::DiskClip {
+                    polygon: &dpoly[..],
+                    centre: [cx, cy],
+                    inradius: r_in,
+                }),
+            )
         }
     };
     let cells = power::power_cells(&power::PowerInput {
@@ -1026,8 +1068,6 @@ fn tessellate(params: &GrainParams, shares: &[f64]) -> Result<Vec<Grain>, GrainE
         eps: 1e-10 * d_min,
     });
 
-    #[cfg(test)]
-    eprintln!("cells {:?}", t0.elapsed());
     // Keep non-empty cells, ordered by locate-grid bin for locality; renumber.
     let mut keep: Vec<usize> = (0..cells.len())
         .filter(|&i| !cells[i].is_empty() && signed_area(&cells[i].v) > 0.0)

@@ -2,3 +2,6 @@
 pub mod grains;
 
 pub mod genesis;
+pub mod specimen;
+
+pub use specimen::{build, Specimen, SpecimenParams, SpecimenReport, SpecimenShape};

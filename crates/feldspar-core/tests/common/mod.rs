@@ -139,14 +139,27 @@ pub fn near_pairs(e: &Engine, max_gap: f64) -> Vec<(usize, usize)> {
 /// Random velocities of magnitude up to `vmax` and spins up to `vmax / r`, with the mean
 /// momentum and the angular momentum about the centre of mass removed.
 pub fn random_velocities(e: &mut Engine, seed: u64, vmax: f64) {
+    random_velocities_mapped(e, seed, vmax, &|v| v);
+}
+
+/// [`random_velocities`] with the drawn velocity vectors mapped by `rot` (the same motion seen
+/// in a rotated frame).
+pub fn random_velocities_mapped(
+    e: &mut Engine,
+    seed: u64,
+    vmax: f64,
+    rot: &dyn Fn([f64; 2]) -> [f64; 2],
+) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let p = &mut e.particles;
     let n = p.len();
     for i in 0..n {
-        p.v[i] = [
-            vmax * (2.0 * rng.gen::<f64>() - 1.0),
-            vmax * (2.0 * rng.gen::<f64>() - 1.0),
-        ];
+        p.v[i] = rot(
+            [
+                vmax * (2.0 * rng.gen::<f64>() - 1.0),
+                vmax * (2.0 * rng.gen::<f64>() - 1.0),
+            ],
+        );
         p.w[i] = vmax / p.r[i] * (2.0 * rng.gen::<f64>() - 1.0);
     }
     let mtot: f64 = p.mass.iter().sum();

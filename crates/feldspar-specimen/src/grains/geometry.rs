@@ -160,11 +160,6 @@ pub(crate) fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
 }
 
 #[inline]
-pub(crate) fn add(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
-    [a[0] + b[0], a[1] + b[1]]
-}
-
-#[inline]
 pub(crate) fn norm(a: [f64; 2]) -> f64 {
     a[0].hypot(a[1])
 }

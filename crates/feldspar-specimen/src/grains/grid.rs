@@ -80,19 +80,9 @@ impl BinGrid {
         }
     }
 
-    /// Bin size.
-    pub(crate) fn bin_size(&self) -> f64 {
-        self.h
-    }
-
     /// Number of columns and rows.
     pub(crate) fn dims(&self) -> (usize, usize) {
         (self.nx, self.ny)
-    }
-
-    /// Number of points held.
-    pub(crate) fn len(&self) -> usize {
-        self.items.len()
     }
 
     /// Column and row of the bin holding `p` (clamped into the grid; NaN goes to bin 0).
@@ -108,6 +98,22 @@ impl BinGrid {
     fn bin_of(&self, p: [f64; 2]) -> usize {
         let (cx, cy) = self.cell_of(p);
         cy * self.nx + cx
+    }
+
+    /// Point indices of every bin, bin after bin (row-major).
+    pub(crate) fn items(&self) -> &[u32] {
+        &self.items
+    }
+
+    /// Positions in [`BinGrid::items`] of the points of bin (`cx`, `cy`).
+    pub(crate) fn bin_range(&self, cx: usize, cy: usize) -> std::ops::Range<usize> {
+        let b = cy * self.nx + cx;
+        self.start[b] as usize..self.start[b + 1] as usize
+    }
+
+    /// Positions in [`BinGrid::items`] of the points of row `cy`.
+    pub(crate) fn row_range(&self, cy: usize) -> std::ops::Range<usize> {
+        self.start[cy * self.nx] as usize..self.start[(cy + 1) * self.nx] as usize
     }
 
     /// Point indices in bin (`cx`, `cy`).
@@ -156,7 +162,7 @@ impl BinGrid {
         // Slack for the rounding of the bin computation of points lying on a bin edge.
         let slack = 1e-9 * self.h;
         let mut lb = f64::INFINITY;
-        if cx >= k + 1 {
+        if cx > k {
             let edge = self.x0 + (cx - k) as f64 * self.h;
             lb = lb.min((p[0] - edge).max(0.0));
         }
@@ -164,7 +170,7 @@ impl BinGrid {
             let edge = self.x0 + (cx + k + 1) as f64 * self.h;
             lb = lb.min((edge - p[0]).max(0.0));
         }
-        if cy >= k + 1 {
+        if cy > k {
             let edge = self.y0 + (cy - k) as f64 * self.h;
             lb = lb.min((p[1] - edge).max(0.0));
         }
@@ -194,7 +200,7 @@ mod tests {
             })
             .collect();
         let g = BinGrid::new([0.0, 0.0], [10.0, 4.0], 1.0, &pts);
-        assert_eq!(g.len(), 200);
+        assert_eq!(g.items.len(), 200);
         let (cx, cy) = g.cell_of([3.2, 1.1]);
         let mut seen = vec![0u32; pts.len()];
         let mut k = 0;

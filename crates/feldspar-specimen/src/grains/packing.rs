@@ -177,11 +177,15 @@ pub(crate) const RELAX_ITERATIONS: usize = 400;
 const GROW_ITERATIONS: usize = 100;
 /// Initial size of the disks, as a fraction of their radius.
 const GROW_START: f64 = 0.5;
+/// Over-relaxation of the Gauss-Seidel step (1 = move exactly by the overlap shares); values
+/// above 1 speed up the slow, nearly jammed end of the relaxation.
+const OVER_RELAXATION: f64 = 1.5;
 /// Stop once every overlap is below this fraction of the smaller radius.
 const OVERLAP_TOL: f64 = 1e-3;
 
 /// Result summary of [`relax`].
 #[derive(Debug, Clone, Copy)]
+#[cfg_attr(not(test), allow(dead_code))]
 pub(crate) struct RelaxStats {
     /// Sweeps done.
     pub(crate) iterations: usize,
@@ -194,11 +198,12 @@ pub(crate) struct RelaxStats {
 /// Pushes overlapping disks apart and keeps the centres in `region`.
 ///
 /// Each sweep is a Gauss-Seidel pass: a disk moves by its share of each of its overlaps (shared in
-/// inverse proportion to the disk areas) as soon as it is visited. The disks grow from half size
-/// over the first sweeps. Bins are at least one largest diameter wide and are visited in four
-/// colours (by column and row parity), so bins of one colour never touch each other's disks and
-/// are processed in parallel; inside a bin the disks go in index order. The result is therefore
-/// the same for any number of threads.
+/// inverse proportion to the disk areas, times [`OVER_RELAXATION`]) as soon as it is visited. The
+/// disks grow from half size over the first sweeps. Bins are at least one largest diameter wide
+/// and are visited in four colours (by column and row parity): bins of one colour never touch each
+/// other's disks, so the rows of a colour are processed in parallel, reading the other colours
+/// from a snapshot; inside a row the bins, and inside a bin the disks, go in order. The result is
+/// therefore the same for any number of threads.
 pub(crate) fn relax(pos: &mut [[f64; 2]], radii: &[f64], region: &SiteRegion) -> RelaxStats {
     let n = pos.len();
     let mut stats = RelaxStats {
@@ -212,38 +217,56 @@ pub(crate) fn relax(pos: &mut [[f64; 2]], radii: &[f64], region: &SiteRegion) ->
     let r_max = radii.iter().copied().fold(0.0, f64::max);
     let (lo, hi) = region.bounds();
     let mut grid = BinGrid::new(lo, hi, 2.0 * r_max * (1.0 + 1e-9), pos);
-    let (nx, ny) = grid.dims();
-    let colours: Vec<Vec<(usize, usize)>> = (0..4)
-        .map(|c| {
-            let (px, py) = (c % 2, c / 2);
-            (0..ny)
-                .filter(|y| y % 2 == py)
-                .flat_map(|y| (0..nx).filter(move |x| x % 2 == px).map(move |x| (x, y)))
-                .collect()
-        })
-        .collect();
+    let (_, ny) = grid.dims();
+    // Positions and radii in bin order, and a snapshot of the positions.
+    let mut work: Vec<[f64; 2]> = vec![[0.0; 2]; n];
+    let mut snap: Vec<[f64; 2]> = vec![[0.0; 2]; n];
+    let mut rad: Vec<f64> = vec![0.0; n];
     for it in 0..RELAX_ITERATIONS {
         let scale =
             (GROW_START + (1.0 - GROW_START) * it as f64 / GROW_ITERATIONS as f64).min(1.0);
         if it > 0 {
             grid.fill(pos);
         }
+        for (k, &i) in grid.items().iter().enumerate() {
+            work[k] = pos[i as usize];
+            rad[k] = radii[i as usize];
+        }
         let mut worst: f64 = 0.0;
         let mut sum_worst = 0.0;
-        for bins in &colours {
-            let current: &[[f64; 2]] = pos;
-            let grid_ref = &grid;
-            let updates: Vec<(Vec<[f64; 2]>, f64, f64)> = bins
-                .par_iter()
-                .map(|&(cx, cy)| sweep_bin(grid_ref, cx, cy, current, radii, scale, region))
-                .collect();
-            for (&(cx, cy), (new_pos, w, sw)) in bins.iter().zip(updates) {
-                for (&i, p) in grid.bin(cx, cy).iter().zip(new_pos) {
-                    pos[i as usize] = p;
+        for colour in 0..4 {
+            let (px, py) = (colour % 2, colour / 2);
+            snap.copy_from_slice(&work);
+            let mut rows: Vec<(usize, &mut [[f64; 2]])> = Vec::with_capacity(ny / 2 + 1);
+            let mut rest: &mut [[f64; 2]] = &mut work;
+            let mut offset = 0;
+            for y in 0..ny {
+                let end = grid.row_range(y).end;
+                let (head, tail) = std::mem::take(&mut rest).split_at_mut(end - offset);
+                if y % 2 == py {
+                    rows.push((y, head));
                 }
+                rest = tail;
+                offset = end;
+            }
+            let sweep = Sweep {
+                grid: &grid,
+                snap: &snap,
+                rad: &rad,
+                scale,
+                region,
+            };
+            let results: Vec<(f64, f64)> = rows
+                .into_par_iter()
+                .map(|(y, row)| sweep.row(y, px, row))
+                .collect();
+            for (w, sw) in results {
                 worst = worst.max(w);
                 sum_worst += sw;
             }
+        }
+        for (k, &i) in grid.items().iter().enumerate() {
+            pos[i as usize] = work[k];
         }
         stats = RelaxStats {
             iterations: it + 1,
@@ -257,61 +280,80 @@ pub(crate) fn relax(pos: &mut [[f64; 2]], radii: &[f64], region: &SiteRegion) ->
     stats
 }
 
-/// Gauss-Seidel update of the disks of one bin; returns their new positions (in bin order), the
-/// largest relative overlap met and the sum over the bin's disks of their largest one.
-fn sweep_bin(
-    grid: &BinGrid,
-    cx: usize,
-    cy: usize,
-    pos: &[[f64; 2]],
-    radii: &[f64],
+/// Shared data of one colour pass, in bin order.
+struct Sweep<'a> {
+    grid: &'a BinGrid,
+    snap: &'a [[f64; 2]],
+    rad: &'a [f64],
     scale: f64,
-    region: &SiteRegion,
-) -> (Vec<[f64; 2]>, f64, f64) {
-    let members = grid.bin(cx, cy);
-    let mut local: Vec<[f64; 2]> = members.iter().map(|&i| pos[i as usize]).collect();
-    let mut worst: f64 = 0.0;
-    let mut sum_worst = 0.0;
-    for (a, &i) in members.iter().enumerate() {
-        let i = i as usize;
-        let xi = local[a];
-        let ri = radii[i] * scale;
-        let wi = radii[i] * radii[i];
-        let mut disp = [0.0, 0.0];
-        let mut own_worst: f64 = 0.0;
-        let mut push = |j: usize, xj: [f64; 2]| {
-            let rj = radii[j] * scale;
-            let d = [xi[0] - xj[0], xi[1] - xj[1]];
-            let sum = ri + rj;
-            let dist2 = d[0] * d[0] + d[1] * d[1];
-            if dist2 >= sum * sum {
-                return;
-            }
-            let dist = dist2.sqrt();
-            let overlap = sum - dist;
-            let u = if dist > 1e-12 * sum {
-                [d[0] / dist, d[1] / dist]
-            } else {
-                pair_direction(i, j)
-            };
-            let wj = radii[j] * radii[j];
-            let share = overlap * wj / (wi + wj);
-            disp[0] += u[0] * share;
-            disp[1] += u[1] * share;
-            own_worst = own_worst.max(overlap / ri.min(rj));
-        };
-        grid.for_ring(cx, cy, 1, |j| push(j as usize, pos[j as usize]));
-        for (b, &j) in members.iter().enumerate() {
-            if b != a {
-                push(j as usize, local[b]);
+    region: &'a SiteRegion,
+}
+
+impl Sweep<'_> {
+    /// Gauss-Seidel update of the disks of the bins of row `y` with column parity `px`; `row`
+    /// holds the row's positions. Returns the largest relative overlap met and the sum over the
+    /// updated disks of their largest one.
+    fn row(&self, y: usize, px: usize, row: &mut [[f64; 2]]) -> (f64, f64) {
+        let grid = self.grid;
+        let (nx, ny) = grid.dims();
+        let row0 = grid.row_range(y).start;
+        let mut worst: f64 = 0.0;
+        let mut sum_worst = 0.0;
+        for x in (px..nx).step_by(2) {
+            let own = grid.bin_range(x, y);
+            for a in own.clone() {
+                let xi = row[a - row0];
+                let ri = self.rad[a] * self.scale;
+                let wi = self.rad[a] * self.rad[a];
+                let ida = grid.items()[a] as usize;
+                let mut disp = [0.0, 0.0];
+                let mut own_worst: f64 = 0.0;
+                let mut push = |b: usize, xj: [f64; 2]| {
+                    let rj = self.rad[b] * self.scale;
+                    let d = [xi[0] - xj[0], xi[1] - xj[1]];
+                    let sum = ri + rj;
+                    let dist2 = d[0] * d[0] + d[1] * d[1];
+                    if dist2 >= sum * sum {
+                        return;
+                    }
+                    let dist = dist2.sqrt();
+                    let overlap = sum - dist;
+                    let u = if dist > 1e-12 * sum {
+                        [d[0] / dist, d[1] / dist]
+                    } else {
+                        pair_direction(ida, grid.items()[b] as usize)
+                    };
+                    let wj = self.rad[b] * self.rad[b];
+                    let share = overlap * wj / (wi + wj);
+                    disp[0] += u[0] * share;
+                    disp[1] += u[1] * share;
+                    own_worst = own_worst.max(overlap / ri.min(rj));
+                };
+                for yy in y.saturating_sub(1)..(y + 2).min(ny) {
+                    for xx in x.saturating_sub(1)..(x + 2).min(nx) {
+                        if xx == x && yy == y {
+                            for b in own.clone() {
+                                if b != a {
+                                    push(b, row[b - row0]);
+                                }
+                            }
+                        } else {
+                            for b in grid.bin_range(xx, yy) {
+                                push(b, self.snap[b]);
+                            }
+                        }
+                    }
+                }
+                row[a - row0] = self.region.clamp([
+                    xi[0] + OVER_RELAXATION * disp[0],
+                    xi[1] + OVER_RELAXATION * disp[1],
+                ]);
+                worst = worst.max(own_worst);
+                sum_worst += own_worst;
             }
         }
-        let omega: f64 = std::env::var("OMEGA").ok().and_then(|v| v.parse().ok()).unwrap_or(1.0);
-        local[a] = region.clamp([xi[0] + omega * disp[0], xi[1] + omega * disp[1]]);
-        worst = worst.max(own_worst);
-        sum_worst += own_worst;
+        (worst, sum_worst)
     }
-    (local, worst, sum_worst)
 }
 
 /// Deterministic unit direction for two coincident centres, opposite for (i, j) and (j, i).
@@ -322,4 +364,60 @@ fn pair_direction(i: usize, j: usize) -> [f64; 2] {
         .wrapping_add((b as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F));
     let angle = (h >> 11) as f64 * (std::f64::consts::TAU / (1u64 << 53) as f64);
     [sign * angle.cos(), sign * angle.sin()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    #[test]
+    fn two_overlapping_disks_are_separated() {
+        let region = SiteRegion::Rect {
+            lo: [0.0, 0.0],
+            hi: [10.0, 10.0],
+        };
+        let mut pos = vec![[5.0, 5.0], [5.5, 5.0], [5.5, 5.0]];
+        let radii = [1.0, 0.5, 0.5];
+        let stats = relax(&mut pos, &radii, &region);
+        assert!(stats.iterations < RELAX_ITERATIONS);
+        assert!(stats.max_rel_overlap < OVERLAP_TOL);
+        assert!(stats.mean_rel_overlap <= stats.max_rel_overlap);
+        for a in 0..3 {
+            for b in a + 1..3 {
+                let d = ((pos[a][0] - pos[b][0]).powi(2) + (pos[a][1] - pos[b][1]).powi(2)).sqrt();
+                assert!(d > (radii[a] + radii[b]) * (1.0 - 2e-3), "{a} {b} {d}");
+            }
+        }
+        // Deterministic.
+        let mut again = vec![[5.0, 5.0], [5.5, 5.0], [5.5, 5.0]];
+        relax(&mut again, &radii, &region);
+        assert_eq!(pos, again);
+    }
+
+    #[test]
+    fn samplers_stay_in_range() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let table = Sampler::new(&GrainSizeDistribution::Table(vec![(1.0, 0.0), (2.0, 1.0)]));
+        for _ in 0..1000 {
+            assert_eq!(table.sample(&mut rng), 2.0);
+            let u = unit_f64(&mut rng);
+            assert!((0.0..1.0).contains(&u));
+            assert!(below(&mut rng, 7) < 7);
+        }
+        let d = draw_diameters(&table, 100.0, 1000, &mut rng).unwrap();
+        let area: f64 = d.iter().map(|&x| disk_area(x)).sum();
+        assert!((area - 100.0).abs() <= 0.5 * disk_area(2.0));
+        assert!(draw_diameters(&table, 100.0, 10, &mut rng).is_none());
+        let disk = SiteRegion::Disk {
+            c: [1.0, 2.0],
+            r: 3.0,
+        };
+        for _ in 0..100 {
+            let p = disk.sample(&mut rng);
+            assert!((p[0] - 1.0).hypot(p[1] - 2.0) <= 3.0);
+        }
+        let q = disk.clamp([10.0, 2.0]);
+        assert!((q[0] - 4.0).abs() < 1e-12 && (q[1] - 2.0).abs() < 1e-12);
+    }
 }

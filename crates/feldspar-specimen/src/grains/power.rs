@@ -23,11 +23,21 @@ pub(crate) struct PowerInput<'a> {
     pub(crate) grid: &'a BinGrid,
     /// Starting polygon (world coordinates, counter-clockwise), containing the domain.
     pub(crate) start: &'a [[f64; 2]],
-    /// For a disk domain: its polygon (counter-clockwise), centre and inradius. Cells reaching
-    /// beyond the inradius are clipped by the polygon's edges.
-    pub(crate) disk: Option<(&'a [[f64; 2]], [f64; 2], f64)>,
+    /// For a disk domain: its polygon, by whose edges cells reaching beyond the inradius are
+    /// clipped.
+    pub(crate) disk: Option<DiskClip<'a>>,
     /// Vertices closer than this are merged.
     pub(crate) eps: f64,
+}
+
+/// The polygon of a disk domain.
+pub(crate) struct DiskClip<'a> {
+    /// Counter-clockwise vertices.
+    pub(crate) polygon: &'a [[f64; 2]],
+    /// Centre of the disk.
+    pub(crate) centre: [f64; 2],
+    /// Inradius of the polygon: cells within it need no clipping.
+    pub(crate) inradius: f64,
 }
 
 /// All cells, in world coordinates, with edge labels (index of the neighbouring site or
@@ -91,8 +101,8 @@ fn cell(
             }
         }
         if first {
-            if let Some((dpoly, centre, r_in)) = input.disk {
-                clip_by_disk(input, xi, dpoly, centre, r_in, &mut poly, scratch);
+            if let Some(disk) = &input.disk {
+                clip_by_disk(input.eps, xi, disk, &mut poly, scratch);
                 if poly.is_empty() {
                     return LabelledPolygon::default();
                 }
@@ -137,14 +147,13 @@ fn clip_by_site(
 }
 
 fn clip_by_disk(
-    input: &PowerInput<'_>,
+    eps: f64,
     xi: [f64; 2],
-    dpoly: &[[f64; 2]],
-    centre: [f64; 2],
-    r_in: f64,
+    disk: &DiskClip<'_>,
     poly: &mut LabelledPolygon,
     scratch: &mut LabelledPolygon,
 ) {
+    let (dpoly, centre, r_in) = (disk.polygon, disk.centre, disk.inradius);
     let off = [xi[0] - centre[0], xi[1] - centre[1]];
     let r2 = poly
         .v
@@ -161,7 +170,7 @@ fn clip_by_disk(
         // Outward normal of a counter-clockwise edge.
         let n = [b[1] - a[1], a[0] - b[0]];
         let c = dot(n, [a[0] - xi[0], a[1] - xi[1]]);
-        poly.clip(n, c, super::geometry::NONE, input.eps, scratch);
+        poly.clip(n, c, super::geometry::NONE, eps, scratch);
         if poly.is_empty() {
             return;
         }

@@ -415,6 +415,9 @@ fn fine_grains_series_a() {
     }
     let mean = s.equivalent_diameters().iter().sum::<f64>() / s.len() as f64;
     assert!((mean / MM - 1.0).abs() < 0.15, "mean {mean}");
+    for g in &s.grains {
+        assert_eq!(s.locate(g.site), g.id);
+    }
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     for _ in 0..2000 {
         let p = random_point(&s, &mut rng, 0.0);
@@ -429,38 +432,34 @@ fn per_mineral_sizes_keep_minerals_and_sizes() {
     // Alashan grain sizes: quartz 0.8-4 mm, alkali feldspar 4-9 mm, plagioclase 2-8 mm; biotite
     // takes the common sizes.
     let ranges = [(4.0, 9.0), (0.8, 4.0), (2.0, 8.0)];
-    let mut p = params(ucs_rect(), "C", 12);
-    for (m, (a, b)) in ranges.iter().enumerate() {
-        p.minerals[m].size = Some(GrainSizeDistribution::Uniform {
-            min_diameter: a * MM,
-            max_diameter: b * MM,
-        });
-    }
-    let s = GrainStructure::build(&p).unwrap();
-    check_tiling(&s, 1e-9);
-    check_convex_ccw(&s);
-    for g in &s.grains {
-        let (a, b) = ranges.get(g.mineral).copied().unwrap_or((1.2, 2.8));
-        let d = 2.0 * g.disk_radius / MM;
-        assert!(
-            d >= a - 1e-9 && d <= b + 1e-9,
-            "mineral {} d {d}",
-            g.mineral
-        );
-    }
-    let f = s.mineral_area_fractions(4);
-    let mut disk = [0.0; 4];
-    for g in &s.grains {
-        disk[g.mineral] += g.disk_radius.powi(2);
-    }
-    let tot: f64 = disk.iter().sum();
-    eprintln!(
-        "fractions {f:?} disk {:?} n {}",
-        disk.map(|x| x / tot),
-        s.len()
-    );
-    for (a, t) in f.iter().zip([0.50, 0.25, 0.15, 0.10]) {
-        assert!((a - t).abs() < 0.06, "{a} vs {t}");
+    for seed in [12, 13] {
+        let mut p = params(ucs_rect(), "C", seed);
+        for (m, (a, b)) in ranges.iter().enumerate() {
+            p.minerals[m].size = Some(GrainSizeDistribution::Uniform {
+                min_diameter: a * MM,
+                max_diameter: b * MM,
+            });
+        }
+        let s = GrainStructure::build(&p).unwrap();
+        check_tiling(&s, 1e-9);
+        check_convex_ccw(&s);
+        for g in &s.grains {
+            let (a, b) = ranges.get(g.mineral).copied().unwrap_or((1.2, 2.8));
+            let d = 2.0 * g.disk_radius / MM;
+            assert!(
+                d >= a - 1e-9 && d <= b + 1e-9,
+                "mineral {} d {d}",
+                g.mineral
+            );
+        }
+        // The disk-area shares are corrected so that the polygon areas meet the targets.
+        for (a, t) in s
+            .mineral_area_fractions(4)
+            .iter()
+            .zip([0.50, 0.25, 0.15, 0.10])
+        {
+            assert!((a - t).abs() < 0.03, "seed {seed}: {a} vs {t}");
+        }
     }
 }
 
@@ -547,20 +546,24 @@ fn degenerate_inputs_do_not_panic() {
     assert!(s.boundary_edges().is_empty());
 }
 
+/// A larger structure (about 90,000 grains); slow in debug builds, run with `--ignored`.
 #[test]
 #[ignore]
-fn diag_timing() {
-    for (domain, series) in [(ucs_rect(), "E"), (ucs_rect(), "A"), (brazil_disk(), "A")] {
-        let p = params(domain, series, 1);
-        let t = std::time::Instant::now();
-        let shares = [1.0];
-        let grains = super::tessellate(&p, &shares).unwrap();
-        eprintln!("{series} {} grains tessellate {:?}", grains.len(), t.elapsed());
-    }
-    let big = Domain::Rectangle { xmin: 0.0, ymin: 0.0, xmax: 0.3, ymax: 0.3 };
-    let p = params(big, "A", 1);
+fn large_structure() {
+    let big = Domain::Rectangle {
+        xmin: 0.0,
+        ymin: 0.0,
+        xmax: 0.3,
+        ymax: 0.3,
+    };
     let t = std::time::Instant::now();
-    let s = GrainStructure::build(&p).unwrap();
-    eprintln!("big {} grains {:?}", s.len(), t.elapsed());
+    let s = build(big, "A", 1);
+    eprintln!("{} grains in {:?}", s.len(), t.elapsed());
     check_tiling(&s, 1e-9);
+    check_convex_ccw(&s);
+    let mut rng = ChaCha8Rng::seed_from_u64(16);
+    for _ in 0..2000 {
+        let p = random_point(&s, &mut rng, 0.0);
+        assert_eq!(s.locate(p), brute_locate(&s, p));
+    }
 }

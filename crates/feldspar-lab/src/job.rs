@@ -1,0 +1,117 @@
+//! From a job configuration ([`feldspar_config::Config`]) to specimen and test parameters.
+
+use crate::test::{ModulusMethod, TestKind, TestParams};
+use feldspar_config as cfg;
+use feldspar_core::{BondMaterial, LinearMaterial, Settings};
+use feldspar_specimen::specimen::{JointSpec, MineralSpec, SpecimenParams, SpecimenShape, StiffnessReading};
+
+/// Specimen parameters of a job. Minerals come in the configuration's fixed mineral order.
+pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
+    let s = &c.specimen;
+    let minerals: Vec<MineralSpec> = c
+        .minerals_in_order()
+        .into_iter()
+        .filter(|(_, m)| m.fraction > 0.0 || c.minerals.len() == 1)
+        .map(|(name, m)| MineralSpec {
+            name: name.to_string(),
+            linear: LinearMaterial {
+                emod: m.emod,
+                kratio: m.kratio,
+                fric: m.fric,
+                density: m.density,
+            },
+            bond: BondMaterial {
+                pb_emod: m.pb_emod,
+                pb_kratio: m.pb_kratio,
+                pb_ten: m.pb_ten,
+                pb_coh: m.pb_coh,
+                pb_fa: m.pb_fa,
+                pb_rmul: m.pb_rmul,
+                pb_mcf: m.pb_mcf,
+            },
+            fraction: if c.minerals.len() == 1 { 1.0 } else { m.fraction },
+            grain_diameters: c.grain_diameters(name).filter(|_| {
+                m.min_diameter.is_some() || m.max_diameter.is_some()
+            }),
+        })
+        .collect();
+    let shape = match s.shape {
+        cfg::Shape::Rectangle => SpecimenShape::Rectangle {
+            width: s.width,
+            height: s.height,
+        },
+        cfg::Shape::Disk => SpecimenShape::Disk {
+            diameter: s.diameter,
+        },
+        cfg::Shape::Lattice => SpecimenShape::Lattice {
+            width: s.width,
+            height: s.height,
+        },
+    };
+    let j = &c.smooth_joint;
+    let grains = (c.grains.enabled && s.shape != cfg::Shape::Lattice)
+        .then(|| match c.grains.preset {
+            Some(p) => p.diameters(),
+            None => (c.grains.min_diameter, c.grains.max_diameter),
+        });
+    let rmin = c.rmin();
+    SpecimenParams {
+        shape,
+        rmin,
+        rmax_ratio: s.rmax_ratio,
+        installation_stress: s.installation_stress,
+        cloud_porosity: 0.08,
+        minerals,
+        joint: JointSpec {
+            sj_kn_factor: j.sj_kn_factor,
+            sj_ks_factor: j.sj_ks_factor,
+            reading: match j.stiffness_reading {
+                cfg::StiffnessReading::A => StiffnessReading::A,
+                cfg::StiffnessReading::B => StiffnessReading::B,
+            },
+            sj_ten: j.sj_ten,
+            sj_coh: j.sj_coh,
+            sj_fa: j.sj_fa,
+            sj_fric: j.sj_fric,
+            sj_da: j.sj_da,
+            sj_rmul: j.sj_rmul,
+        },
+        grains,
+        installation_gap: 0.0,
+        eliminate_floaters: true,
+        seed: c.seed,
+        settings: Settings {
+            damping: c.numerics.damping,
+            timestep_safety: c.numerics.timestep_safety,
+            skin: c.numerics.skin * rmin,
+            fixed_dt: None,
+            max_overlap_ratio: 0.5,
+            track_energy: c.numerics.energy,
+        },
+    }
+}
+
+/// Test parameters of a job; `None` when `test.kind = "none"`.
+pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
+    let t = &c.test;
+    let kind = match t.kind {
+        cfg::TestKind::Ucs => TestKind::Ucs,
+        cfg::TestKind::Bts => TestKind::Bts,
+        cfg::TestKind::None => return None,
+    };
+    Some(TestParams {
+        kind,
+        platen_velocity: c.platen_velocity(),
+        seating_stress: t.seating_stress,
+        stop_fraction: t.stop_fraction,
+        max_strain: t.max_strain,
+        platen_emod: t.platen_emod,
+        platen_fric: t.platen_fric,
+        modulus_method: match t.modulus_method {
+            cfg::ModulusMethod::Secant50 => ModulusMethod::Secant50,
+            cfg::ModulusMethod::Tangent50 => ModulusMethod::Tangent50,
+            cfg::ModulusMethod::LinearFit => ModulusMethod::LinearFit,
+        },
+        record_every: 200,
+    })
+}

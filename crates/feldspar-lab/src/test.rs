@@ -1,0 +1,490 @@
+//! UCS and Brazilian tests as resumable state machines (pfc-models.md sections 5.2, 5.3).
+//!
+//! **UCS** (fistPkg `ct.fis`, unconfined): the specimen between two frictionless platens (wall
+//! segments 1.5 W wide, linear contacts with E* = `platen_emod`), no lateral walls. *Seating*:
+//! the platens approach at the loading velocity until the axial stress reaches the seating
+//! stress. *Loading*: each platen moves at the loading velocity v (strain rate 2v/H). Axial
+//! stress sigma_a = (F_top,y - F_bottom,y) / (2 W t) with the initial width W (fistPkg's
+//! initial-dimension area mode); axial strain from the platen spacing, (h_0 - h)/h_0, with h_0
+//! the spacing when the platens first touch; lateral strain from the outermost particles: the
+//! leftmost and rightmost particle of each horizontal band of height 4 R_max over the middle
+//! 80 % of the height, (w - w_0)/w_0 of their mean positions (extension positive). Young's
+//! modulus and Poisson's ratio: secant at 50 % of the peak (default), tangent (least squares
+//! over 40-60 % of the peak), or a least-squares fit over 10-50 % of the peak, all on the
+//! pre-peak branch. Stops when the stress falls below `stop_fraction` of the peak after the
+//! peak, or at `max_strain`.
+//!
+//! **Brazilian** (fistPkg `dc.fis`): the disk between two platens tangent to it; loading as
+//! above; F = (F_top,y - F_bottom,y)/2; BTS = 2 F_peak / (pi D t).
+
+use crate::cracks::{Crack, CrackCounts};
+use feldspar_core::{EngineError, Wall};
+use feldspar_specimen::specimen::{Specimen, SpecimenShape};
+use serde::{Deserialize, Serialize};
+
+/// Which test.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TestKind {
+    /// Uniaxial compression.
+    Ucs,
+    /// Brazilian (diametral compression).
+    Bts,
+}
+
+/// How E and nu are taken from the curve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ModulusMethod {
+    /// Secant from the origin to the point at 50 % of the peak.
+    Secant50,
+    /// Least-squares slope over 40-60 % of the peak.
+    Tangent50,
+    /// Least-squares slope over 10-50 % of the peak.
+    LinearFit,
+}
+
+/// Test parameters.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TestParams {
+    /// UCS or BTS.
+    pub kind: TestKind,
+    /// Velocity of each platen (m/s).
+    pub platen_velocity: f64,
+    /// Seating stress (Pa).
+    pub seating_stress: f64,
+    /// Post-peak stop fraction.
+    pub stop_fraction: f64,
+    /// Axial strain limit.
+    pub max_strain: f64,
+    /// Platen contact modulus E* (Pa).
+    pub platen_emod: f64,
+    /// Platen friction.
+    pub platen_fric: f64,
+    /// Modulus method.
+    pub modulus_method: ModulusMethod,
+    /// Record a curve point every this many steps.
+    pub record_every: u64,
+}
+
+/// Test phase.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Phase {
+    /// Platens approach to the seating stress.
+    Seating,
+    /// Loading at the set rate.
+    Loading,
+    /// Finished.
+    Done,
+}
+
+/// One point of the recorded curve.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CurvePoint {
+    /// Time (s).
+    pub time: f64,
+    /// Step.
+    pub step: u64,
+    /// Axial strain (compression positive).
+    pub axial_strain: f64,
+    /// Lateral strain (extension positive); 0 for a Brazilian test.
+    pub lateral_strain: f64,
+    /// Axial stress (Pa, compression positive); Brazilian: 2F/(pi D t).
+    pub axial_stress: f64,
+    /// Cracks so far.
+    pub cracks: usize,
+    /// Boundary work (J).
+    pub boundary_work: f64,
+    /// Strain energy (J).
+    pub strain_energy: f64,
+    /// Kinetic energy (J).
+    pub kinetic_energy: f64,
+    /// Friction dissipation (J).
+    pub friction: f64,
+    /// Damping dissipation (J).
+    pub damping: f64,
+    /// Energy released by bond failure (J).
+    pub bond_break: f64,
+}
+
+/// Progress after an [`LabTest::advance`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Status {
+    /// Phase.
+    pub phase: Phase,
+    /// Steps so far.
+    pub step: u64,
+    /// Axial strain.
+    pub axial_strain: f64,
+    /// Axial stress (Pa).
+    pub axial_stress: f64,
+    /// Peak so far (Pa).
+    pub peak: f64,
+    /// Cracks so far.
+    pub cracks: usize,
+}
+
+/// Errors of a test.
+#[derive(Debug, thiserror::Error)]
+pub enum LabError {
+    /// The engine stopped.
+    #[error("{0}")]
+    Engine(#[from] EngineError),
+    /// Bad setup.
+    #[error("test setup: {0}")]
+    Setup(String),
+}
+
+/// Results of a finished test.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TestResult {
+    /// UCS or BTS.
+    pub kind: TestKind,
+    /// Peak stress (Pa): UCS, or BTS for a Brazilian test.
+    pub peak_stress: f64,
+    /// Axial strain at the peak.
+    pub strain_at_peak: f64,
+    /// Young's modulus (Pa), UCS only.
+    pub youngs_modulus: Option<f64>,
+    /// Poisson's ratio, UCS only.
+    pub poisson_ratio: Option<f64>,
+    /// Peak force per thickness (N/m), Brazilian only.
+    pub peak_force: Option<f64>,
+    /// Crack counts.
+    pub crack_counts: CrackCounts,
+    /// Steps.
+    pub steps: u64,
+    /// Why it stopped.
+    pub stop_reason: String,
+}
+
+/// A UCS or Brazilian test in progress (serialisable: a checkpoint is this struct).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LabTest {
+    /// The specimen with its engine.
+    pub specimen: Specimen,
+    /// Parameters.
+    pub params: TestParams,
+    /// Phase.
+    pub phase: Phase,
+    /// Platen spacing at first contact (m).
+    pub h0: f64,
+    /// Loaded width (UCS: W) or diameter (BTS: D) (m).
+    pub width: f64,
+    /// Recorded curve.
+    pub curve: Vec<CurvePoint>,
+    /// Cracks.
+    pub cracks: Vec<Crack>,
+    /// Peak stress so far (Pa).
+    pub peak: f64,
+    /// Strain at the peak.
+    pub peak_strain: f64,
+    /// Left and right outermost particles.
+    pub lateral: (Vec<u32>, Vec<u32>),
+    /// Initial lateral width between them (m).
+    pub lateral_w0: f64,
+    /// Why it stopped.
+    pub stop_reason: String,
+}
+
+impl LabTest {
+    /// Set up a test on a specimen (adds the platens).
+    pub fn new(mut specimen: Specimen, params: TestParams) -> Result<LabTest, LabError> {
+        let e = &mut specimen.engine;
+        let p = &e.particles;
+        if p.is_empty() {
+            return Err(LabError::Setup("the specimen has no particles".into()));
+        }
+        let ymin = (0..p.len()).map(|i| p.x[i][1] - p.r[i]).fold(f64::INFINITY, f64::min);
+        let ymax = (0..p.len()).map(|i| p.x[i][1] + p.r[i]).fold(f64::NEG_INFINITY, f64::max);
+        let xmin = (0..p.len()).map(|i| p.x[i][0] - p.r[i]).fold(f64::INFINITY, f64::min);
+        let xmax = (0..p.len()).map(|i| p.x[i][0] + p.r[i]).fold(f64::NEG_INFINITY, f64::max);
+        let width = match (params.kind, specimen.shape) {
+            (TestKind::Ucs, SpecimenShape::Rectangle { width, .. })
+            | (TestKind::Ucs, SpecimenShape::Lattice { width, .. }) => width,
+            (TestKind::Bts, SpecimenShape::Disk { diameter }) => diameter,
+            (k, s) => {
+                return Err(LabError::Setup(format!(
+                    "a {k:?} test needs a {} specimen, not {s:?}",
+                    if k == TestKind::Ucs { "rectangle or lattice" } else { "disk" }
+                )))
+            }
+        };
+        let cx = 0.5 * (xmin + xmax);
+        let half = 0.75 * (xmax - xmin);
+        let v = params.platen_velocity;
+        let mk = |y: f64, a: f64, b: f64, vy: f64| {
+            let mut w = Wall::new([a, y], [b, y], params.platen_emod);
+            w.fric = params.platen_fric;
+            w.kratio = if params.platen_fric > 0.0 { 1.0 } else { 0.0 };
+            w.velocity = [0.0, vy];
+            w
+        };
+        e.walls.clear();
+        e.add_wall(mk(ymin, cx - half, cx + half, v));
+        e.add_wall(mk(ymax, cx + half, cx - half, -v));
+        e.prepare()?;
+        // outermost particles per band (UCS)
+        let mut left = Vec::new();
+        let mut right = Vec::new();
+        let rmax = p_rmax(&e.particles.r);
+        let band = 4.0 * rmax;
+        let (y0, y1) = (ymin + 0.1 * (ymax - ymin), ymax - 0.1 * (ymax - ymin));
+        let nb = (((y1 - y0) / band).floor() as usize).max(1);
+        let mut lb = vec![(f64::INFINITY, u32::MAX); nb];
+        let mut rb = vec![(f64::NEG_INFINITY, u32::MAX); nb];
+        let p = &e.particles;
+        for i in 0..p.len() {
+            let y = p.x[i][1];
+            if y < y0 || y >= y1 {
+                continue;
+            }
+            let b = (((y - y0) / band) as usize).min(nb - 1);
+            if p.x[i][0] < lb[b].0 {
+                lb[b] = (p.x[i][0], i as u32);
+            }
+            if p.x[i][0] > rb[b].0 {
+                rb[b] = (p.x[i][0], i as u32);
+            }
+        }
+        for b in 0..nb {
+            if lb[b].1 != u32::MAX {
+                left.push(lb[b].1);
+            }
+            if rb[b].1 != u32::MAX {
+                right.push(rb[b].1);
+            }
+        }
+        let mut t = LabTest {
+            specimen,
+            params,
+            phase: Phase::Seating,
+            h0: ymax - ymin,
+            width,
+            curve: Vec::new(),
+            cracks: Vec::new(),
+            peak: 0.0,
+            peak_strain: 0.0,
+            lateral: (left, right),
+            lateral_w0: 0.0,
+            stop_reason: String::new(),
+        };
+        t.lateral_w0 = t.lateral_width();
+        t.record();
+        Ok(t)
+    }
+
+    fn lateral_width(&self) -> f64 {
+        let x = &self.specimen.engine.particles.x;
+        let mean = |v: &[u32]| {
+            if v.is_empty() {
+                0.0
+            } else {
+                v.iter().map(|&i| x[i as usize][0]).sum::<f64>() / v.len() as f64
+            }
+        };
+        mean(&self.lateral.1) - mean(&self.lateral.0)
+    }
+
+    /// Platen spacing (m).
+    pub fn spacing(&self) -> f64 {
+        let w = &self.specimen.engine.walls;
+        w[1].p0[1] - w[0].p0[1]
+    }
+
+    /// Axial strain (h_0 - h)/h_0.
+    pub fn axial_strain(&self) -> f64 {
+        (self.h0 - self.spacing()) / self.h0
+    }
+
+    /// Axial stress (Pa, compression positive): UCS F/W; Brazilian 2F/(pi D t).
+    pub fn axial_stress(&self) -> f64 {
+        let w = &self.specimen.engine.walls;
+        let f = 0.5 * (w[1].force[1] - w[0].force[1]);
+        match self.params.kind {
+            TestKind::Ucs => f / self.width,
+            TestKind::Bts => 2.0 * f / (std::f64::consts::PI * self.width),
+        }
+    }
+
+    /// Lateral strain (extension positive).
+    pub fn lateral_strain(&self) -> f64 {
+        if self.params.kind == TestKind::Bts || self.lateral_w0 == 0.0 {
+            return 0.0;
+        }
+        (self.lateral_width() - self.lateral_w0) / self.lateral_w0
+    }
+
+    fn record(&mut self) {
+        let e = &self.specimen.engine;
+        let en = if e.settings.track_energy {
+            e.energy()
+        } else {
+            e.energy
+        };
+        self.curve.push(CurvePoint {
+            time: e.time,
+            step: e.step,
+            axial_strain: self.axial_strain(),
+            lateral_strain: self.lateral_strain(),
+            axial_stress: self.axial_stress(),
+            cracks: self.cracks.len(),
+            boundary_work: en.boundary_work,
+            strain_energy: en.strain,
+            kinetic_energy: en.kinetic,
+            friction: en.friction,
+            damping: en.damping,
+            bond_break: en.bond_break,
+        });
+    }
+
+    /// Current status.
+    pub fn status(&self) -> Status {
+        Status {
+            phase: self.phase,
+            step: self.specimen.engine.step,
+            axial_strain: self.axial_strain(),
+            axial_stress: self.axial_stress(),
+            peak: self.peak,
+            cracks: self.cracks.len(),
+        }
+    }
+
+    /// Advance by up to `steps` steps (fewer if the test ends).
+    pub fn advance(&mut self, steps: u64) -> Result<Status, LabError> {
+        let every = self.params.record_every.max(1);
+        for _ in 0..steps {
+            if self.phase == Phase::Done {
+                break;
+            }
+            self.specimen.engine.step()?;
+            let events = self.specimen.engine.take_events();
+            let strain = self.axial_strain();
+            let stress = self.axial_stress();
+            for ev in &events {
+                let m = |i: u32| {
+                    self.specimen.minerals[self.specimen.mineral_of(i as usize)]
+                        .name
+                        .clone()
+                };
+                let minerals = [m(ev.i), m(ev.j)];
+                self.cracks.push(Crack::from_event(ev, strain, stress, minerals));
+            }
+            match self.phase {
+                Phase::Seating => {
+                    if stress >= self.params.seating_stress {
+                        self.phase = Phase::Loading;
+                    }
+                }
+                Phase::Loading => {
+                    if stress > self.peak {
+                        self.peak = stress;
+                        self.peak_strain = strain;
+                    }
+                    if self.peak > 2.0 * self.params.seating_stress
+                        && stress < self.params.stop_fraction * self.peak
+                        && strain > self.peak_strain
+                    {
+                        self.stop_reason = format!(
+                            "stress fell below {} of the peak",
+                            self.params.stop_fraction
+                        );
+                        self.phase = Phase::Done;
+                    }
+                }
+                Phase::Done => {}
+            }
+            if strain >= self.params.max_strain && self.phase != Phase::Done {
+                self.stop_reason = format!("axial strain limit {} reached", self.params.max_strain);
+                self.phase = Phase::Done;
+            }
+            if self.specimen.engine.step % every == 0 || self.phase == Phase::Done {
+                self.record();
+            }
+        }
+        Ok(self.status())
+    }
+
+    /// Run to the end; `progress` is called after every chunk of `chunk` steps.
+    pub fn run(&mut self, chunk: u64, mut progress: impl FnMut(&Status)) -> Result<TestResult, LabError> {
+        while self.phase != Phase::Done {
+            let s = self.advance(chunk)?;
+            progress(&s);
+        }
+        Ok(self.result())
+    }
+
+    /// Results from the recorded curve.
+    pub fn result(&self) -> TestResult {
+        let (e_mod, nu) = if self.params.kind == TestKind::Ucs {
+            let (e, n) = modulus(&self.curve, self.peak, self.peak_strain, self.params.modulus_method);
+            (e, n)
+        } else {
+            (None, None)
+        };
+        TestResult {
+            kind: self.params.kind,
+            peak_stress: self.peak,
+            strain_at_peak: self.peak_strain,
+            youngs_modulus: e_mod,
+            poisson_ratio: nu,
+            peak_force: (self.params.kind == TestKind::Bts)
+                .then(|| self.peak * std::f64::consts::PI * self.width / 2.0),
+            crack_counts: CrackCounts::of(&self.cracks),
+            steps: self.specimen.engine.step,
+            stop_reason: self.stop_reason.clone(),
+        }
+    }
+}
+
+fn p_rmax(r: &[f64]) -> f64 {
+    r.iter().cloned().fold(0.0, f64::max)
+}
+
+/// Young's modulus and Poisson's ratio from the pre-peak branch of the curve.
+pub fn modulus(
+    curve: &[CurvePoint],
+    peak: f64,
+    peak_strain: f64,
+    method: ModulusMethod,
+) -> (Option<f64>, Option<f64>) {
+    let pre: Vec<&CurvePoint> = curve
+        .iter()
+        .filter(|c| c.axial_strain <= peak_strain)
+        .collect();
+    if pre.len() < 3 || peak <= 0.0 {
+        return (None, None);
+    }
+    let fit = |lo: f64, hi: f64| -> (Option<f64>, Option<f64>) {
+        let pts: Vec<&&CurvePoint> = pre
+            .iter()
+            .filter(|c| c.axial_stress >= lo * peak && c.axial_stress <= hi * peak)
+            .collect();
+        if pts.len() < 2 {
+            return (None, None);
+        }
+        let slope = |ys: &dyn Fn(&CurvePoint) -> f64, xs: &dyn Fn(&CurvePoint) -> f64| {
+            let n = pts.len() as f64;
+            let mx = pts.iter().map(|c| xs(c)).sum::<f64>() / n;
+            let my = pts.iter().map(|c| ys(c)).sum::<f64>() / n;
+            let sxy: f64 = pts.iter().map(|c| (xs(c) - mx) * (ys(c) - my)).sum();
+            let sxx: f64 = pts.iter().map(|c| (xs(c) - mx).powi(2)).sum();
+            (sxx > 0.0).then(|| sxy / sxx)
+        };
+        let e = slope(&|c| c.axial_stress, &|c| c.axial_strain);
+        let nu = slope(&|c| c.lateral_strain, &|c| c.axial_strain);
+        (e, nu)
+    };
+    match method {
+        ModulusMethod::Secant50 => {
+            let p = pre.iter().find(|c| c.axial_stress >= 0.5 * peak);
+            match p {
+                Some(c) if c.axial_strain > 0.0 => (
+                    Some(c.axial_stress / c.axial_strain),
+                    Some(c.lateral_strain / c.axial_strain),
+                ),
+                _ => (None, None),
+            }
+        }
+        ModulusMethod::Tangent50 => fit(0.4, 0.6),
+        ModulusMethod::LinearFit => fit(0.1, 0.5),
+    }
+}

@@ -1,0 +1,678 @@
+//! Specimens: the bonded base material with a grain structure laid over it
+//! (pfc-models.md sections 4 and 5.1).
+//!
+//! * **Rectangle**: packed in a vessel of the specimen's size by [`crate::genesis`].
+//! * **Disk** (Brazilian test): cut from a packed square block of side D, keeping the particles
+//!   whose centre lies inside the circle, as fistPkg's `dc.fis` carves its disk out of the
+//!   material (`ball delete range circle ... not`). Cutting keeps the packing statistics of the
+//!   interior; packing in a round vessel would add a wall-ordered rim.
+//! * **Lattice**: a regular triangular lattice of equal disks, rows horizontal, for
+//!   verification.
+//!
+//! Finalisation (fistPkg `_mpFinalizationPhase`): velocities and contact forces are zeroed; every
+//! pair with gap g_c <= installation gap is bonded, with the linear reference gap set to g_c when
+//! the disks overlap, so the bonded specimen starts stress-free. In a grain-based specimen each
+//! particle takes the grain and mineral of the polygon containing its centre; pairs inside one
+//! grain get that mineral's parallel bond, pairs across a boundary a bonded smooth joint whose
+//! normal is the normal of that boundary. The vessel walls are removed afterwards.
+//!
+//! Smooth-joint stiffness factors (pfc-models.md section 4, "SJM stiffness factor"): reading
+//! **A** (default) sj_kn = f_n k_bar_n, sj_ks = f_s k_bar_s with k_bar_n = E_bar*/(R_1 + R_2)
+//! the parallel-bond stiffness that contact would have inside a grain (the two minerals'
+//! E_bar* and kappa_bar* averaged); reading **B** takes the whole bonded contact's stiffness
+//! per bond area, sj_kn = f_n (k_bar_n + k_n/A_bar), sj_ks = f_s (k_bar_s + k_s/A_bar).
+
+use crate::genesis::{
+    equilibrate, pack_rectangle, spatial_sort, GenesisError, PackingParams, PackingReport,
+};
+use crate::grains::{
+    Domain, GrainError, GrainParams, GrainSizeDistribution, GrainStructure, MineralTarget,
+};
+use feldspar_core::{BondMaterial, Engine, JointMaterial, LinearMaterial, Settings};
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// One mineral: name, linear contact material, parallel-bond material, target area fraction.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct MineralSpec {
+    /// Mineral name (e.g. "quartz").
+    pub name: String,
+    /// Linear contact properties (emod, kratio, fric) and density.
+    pub linear: LinearMaterial,
+    /// Parallel-bond properties inside grains of this mineral.
+    pub bond: BondMaterial,
+    /// Target area fraction.
+    pub fraction: f64,
+    /// Optional grain diameters of this mineral (min, max) in m.
+    pub grain_diameters: Option<(f64, f64)>,
+}
+
+/// Which reference stiffness the smooth-joint stiffness factors multiply (see module docs).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+pub enum StiffnessReading {
+    /// f times the parallel-bond stiffness per area.
+    A,
+    /// f times (bond + linear) stiffness per bond area.
+    B,
+}
+
+/// Grain-boundary smooth-joint parameters (PFC names).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct JointSpec {
+    /// Normal stiffness factor f_n.
+    pub sj_kn_factor: f64,
+    /// Shear stiffness factor f_s.
+    pub sj_ks_factor: f64,
+    /// Reading of the factors.
+    pub reading: StiffnessReading,
+    /// Tensile strength (Pa).
+    pub sj_ten: f64,
+    /// Cohesion (Pa).
+    pub sj_coh: f64,
+    /// Bond friction angle (deg).
+    pub sj_fa: f64,
+    /// Friction coefficient.
+    pub sj_fric: f64,
+    /// Dilation angle (deg).
+    pub sj_da: f64,
+    /// Radius multiplier.
+    pub sj_rmul: f64,
+}
+
+/// Specimen geometry.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub enum SpecimenShape {
+    /// Rectangle [0, width] x [0, height].
+    Rectangle {
+        /// Width (m).
+        width: f64,
+        /// Height (m).
+        height: f64,
+    },
+    /// Disk of diameter D centred at (D/2, D/2).
+    Disk {
+        /// Diameter (m).
+        diameter: f64,
+    },
+    /// Triangular lattice filling [0, width] x [0, height].
+    Lattice {
+        /// Width (m).
+        width: f64,
+        /// Height (m).
+        height: f64,
+    },
+}
+
+/// Everything needed to build a specimen.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct SpecimenParams {
+    /// Geometry.
+    pub shape: SpecimenShape,
+    /// Smallest drawn radius (m); the lattice radius.
+    pub rmin: f64,
+    /// R_max / R_min.
+    pub rmax_ratio: f64,
+    /// Locked-in isotropic stress of the packing P_m (Pa).
+    pub installation_stress: f64,
+    /// Cloud porosity of the packing (PFC `pk_nc`).
+    pub cloud_porosity: f64,
+    /// Minerals (at least one).
+    pub minerals: Vec<MineralSpec>,
+    /// Grain-boundary joints.
+    pub joint: JointSpec,
+    /// Grain diameters (min, max) in m; `None` for no grain structure.
+    pub grains: Option<(f64, f64)>,
+    /// Bonding gap (m): pairs with g_c <= this are bonded (fistPkg `pbm_igap`).
+    pub installation_gap: f64,
+    /// Grow floaters.
+    pub eliminate_floaters: bool,
+    /// Random seed.
+    pub seed: u64,
+    /// Engine settings for the specimen's later use (damping, safety, skin...).
+    pub settings: Settings,
+}
+
+/// Per-mineral area fractions, target and achieved.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct MineralFraction {
+    /// Mineral name.
+    pub mineral: String,
+    /// Target area fraction.
+    pub target: f64,
+    /// Achieved fraction by grain-polygon area.
+    pub achieved: f64,
+    /// Achieved fraction by particle area.
+    pub achieved_particles: f64,
+}
+
+/// Contact counts per model.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct ContactCounts {
+    /// Parallel bonds.
+    pub parallel_bond: usize,
+    /// Smooth joints.
+    pub smooth_joint: usize,
+    /// Unbonded linear contacts carrying load.
+    pub linear: usize,
+}
+
+/// What was built.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct SpecimenReport {
+    /// Particles.
+    pub particles: usize,
+    /// Porosity 1 - sum(pi R^2) / specimen area.
+    pub porosity: f64,
+    /// Bonded coordination number 2 (bonds + joints) / particles.
+    pub coordination_number: f64,
+    /// Number of grains (0 without a grain structure).
+    pub grains: usize,
+    /// Mean equivalent grain diameter (mm).
+    pub mean_grain_diameter_mm: f64,
+    /// Mineral fractions.
+    pub mineral_fractions: Vec<MineralFraction>,
+    /// Contacts per model.
+    pub contacts: ContactCounts,
+    /// Smallest and largest radius after packing (m).
+    pub radius_range: (f64, f64),
+    /// Packing details (absent for a lattice).
+    pub packing: Option<PackingReport>,
+}
+
+/// A finished specimen: the engine (no walls), particle-to-grain map, grains and minerals.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Specimen {
+    /// The DEM state; particle material index = mineral index.
+    pub engine: Engine,
+    /// Geometry.
+    pub shape: SpecimenShape,
+    /// Minerals, indexed as the particles' materials.
+    pub minerals: Vec<MineralSpec>,
+    /// Grain of each particle (`u32::MAX` without a grain structure).
+    pub grain_of: Vec<u32>,
+    /// Grain structure.
+    pub grains: Option<GrainStructure>,
+    /// Build report.
+    pub report: SpecimenReport,
+    /// Parameters it was built from.
+    pub params: SpecimenParams,
+}
+
+/// Errors of specimen building and loading.
+#[derive(Debug, thiserror::Error)]
+pub enum SpecimenError {
+    /// Packing failed.
+    #[error(transparent)]
+    Genesis(#[from] GenesisError),
+    /// Grain structure failed.
+    #[error("grain structure: {0}")]
+    Grains(#[from] GrainError),
+    /// A parameter is invalid.
+    #[error("invalid specimen parameter {key}: {msg}")]
+    Param {
+        /// Key.
+        key: String,
+        /// What is allowed.
+        msg: String,
+    },
+    /// Reading or writing a saved specimen failed.
+    #[error("specimen file {path}: {msg}")]
+    File {
+        /// Path.
+        path: String,
+        /// What went wrong.
+        msg: String,
+    },
+}
+
+/// Magic header of saved specimen files.
+const MAGIC: &[u8; 8] = b"FSPEC001";
+
+impl Specimen {
+    /// Specimen area (m^2): W H, or pi D^2 / 4.
+    pub fn area(&self) -> f64 {
+        match self.shape {
+            SpecimenShape::Rectangle { width, height }
+            | SpecimenShape::Lattice { width, height } => width * height,
+            SpecimenShape::Disk { diameter } => std::f64::consts::PI * diameter * diameter / 4.0,
+        }
+    }
+
+    /// Save exactly (bincode) to `path`, atomically (temporary file, then rename).
+    pub fn save(&self, path: &Path) -> Result<(), SpecimenError> {
+        let err = |m: String| SpecimenError::File {
+            path: path.display().to_string(),
+            msg: m,
+        };
+        let mut bytes = MAGIC.to_vec();
+        bincode::serialize_into(&mut bytes, self).map_err(|e| err(e.to_string()))?;
+        let tmp = path.with_extension("tmp");
+        std::fs::write(&tmp, &bytes).map_err(|e| err(e.to_string()))?;
+        std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))
+    }
+
+    /// Load a specimen saved by [`Specimen::save`]; a clear error for any other file.
+    pub fn load(path: &Path) -> Result<Specimen, SpecimenError> {
+        let err = |m: String| SpecimenError::File {
+            path: path.display().to_string(),
+            msg: m,
+        };
+        let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
+        if bytes.len() < 8 || &bytes[..8] != MAGIC {
+            return Err(err("not a Feldspar specimen file (bad header)".into()));
+        }
+        let mut s: Specimen = bincode::deserialize(&bytes[8..])
+            .map_err(|e| err(format!("corrupt or incompatible specimen file: {e}")))?;
+        s.validate().map_err(err)?;
+        s.engine.restore_caches();
+        Ok(s)
+    }
+
+    /// Consistency checks of a loaded specimen (indices in range, finite values).
+    fn validate(&self) -> Result<(), String> {
+        let e = &self.engine;
+        let n = e.particles.len();
+        let p = &e.particles;
+        let lens = [
+            p.v.len(),
+            p.w.len(),
+            p.r.len(),
+            p.mass.len(),
+            p.inertia.len(),
+            p.material.len(),
+            p.fixity.len(),
+            p.force.len(),
+            p.torque.len(),
+            self.grain_of.len(),
+        ];
+        if lens.iter().any(|&l| l != n) {
+            return Err("particle arrays of different lengths".into());
+        }
+        if p.material.iter().any(|&m| m as usize >= e.materials.len())
+            || e.materials.len() != self.minerals.len()
+        {
+            return Err("particle material out of range".into());
+        }
+        if !p.x.iter().all(|x| x[0].is_finite() && x[1].is_finite())
+            || !p.r.iter().all(|r| *r > 0.0 && r.is_finite())
+        {
+            return Err("non-finite position or bad radius".into());
+        }
+        let ok = |i: u32, j: u32| (i as usize) < n && (j as usize) < n && i != j;
+        if e.bonds.len() != e.bond_state.len() || e.joints.len() != e.joint_state.len() {
+            return Err("contact arrays of different lengths".into());
+        }
+        if !e.bonds.iter().all(|b| ok(b.i, b.j))
+            || !e.joints.iter().all(|b| ok(b.i, b.j))
+            || !e.linear.iter().all(|b| ok(b.i, b.j))
+            || !e
+                .wall_contacts
+                .iter()
+                .all(|c| (c.p as usize) < n && (c.wall as usize) < e.walls.len())
+        {
+            return Err("contact index out of range".into());
+        }
+        if let Some(g) = &self.grains {
+            if self
+                .grain_of
+                .iter()
+                .any(|&k| k != u32::MAX && k as usize >= g.len())
+            {
+                return Err("grain index out of range".into());
+            }
+        }
+        Ok(())
+    }
+
+    /// Mineral of each particle.
+    pub fn mineral_of(&self, i: usize) -> usize {
+        self.engine.particles.material[i] as usize
+    }
+}
+
+fn check(params: &SpecimenParams) -> Result<(), SpecimenError> {
+    let bad = |k: &str, m: &str| {
+        Err(SpecimenError::Param {
+            key: k.into(),
+            msg: m.into(),
+        })
+    };
+    if params.minerals.is_empty() {
+        return bad("minerals", "at least one mineral is needed");
+    }
+    let sum: f64 = params.minerals.iter().map(|m| m.fraction).sum();
+    if (sum - 1.0).abs() > 1e-6 {
+        return bad(
+            "minerals.*.fraction",
+            &format!("fractions sum to {sum}, not 1"),
+        );
+    }
+    if !(params.rmin > 0.0) {
+        return bad("specimen.rmin", "must be > 0");
+    }
+    Ok(())
+}
+
+/// Build a specimen.
+pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
+    check(params)?;
+    let mut engine;
+    let mut packing = None;
+    let (w, h) = match params.shape {
+        SpecimenShape::Rectangle { width, height } | SpecimenShape::Lattice { width, height } => {
+            (width, height)
+        }
+        SpecimenShape::Disk { diameter } => (diameter, diameter),
+    };
+    // mean properties for the packing material
+    let mean = |f: &dyn Fn(&MineralSpec) -> f64| {
+        params
+            .minerals
+            .iter()
+            .map(|m| m.fraction * f(m))
+            .sum::<f64>()
+    };
+    if let SpecimenShape::Lattice { .. } = params.shape {
+        engine = lattice(
+            w,
+            h,
+            params.rmin,
+            params.minerals[0].linear,
+            params.settings,
+        );
+    } else {
+        let pp = PackingParams {
+            width: w,
+            height: h,
+            rmin: params.rmin,
+            rmax_ratio: params.rmax_ratio,
+            cloud_porosity: params.cloud_porosity,
+            installation_stress: params.installation_stress,
+            stress_tolerance: 0.01,
+            // soft packing contacts: overlaps of about 2 P_m / E (0.4 %) of the radius; the
+            // overlap is removed at bonding, so the packing stiffness only sets the geometry.
+            emod: params.installation_stress / 2e-3,
+            kratio: mean(&|m| m.linear.kratio),
+            density: mean(&|m| m.linear.density),
+            eliminate_floaters: params.eliminate_floaters,
+            seed: params.seed,
+            skin_ratio: 0.5,
+        };
+        let (e, rep) = pack_rectangle(&pp)?;
+        engine = e;
+        packing = Some(rep);
+    }
+    // carve the disk
+    if let SpecimenShape::Disk { diameter } = params.shape {
+        let c = [diameter / 2.0, diameter / 2.0];
+        let keep: Vec<bool> = engine
+            .particles
+            .x
+            .iter()
+            .map(|x| (x[0] - c[0]).powi(2) + (x[1] - c[1]).powi(2) <= (diameter / 2.0).powi(2))
+            .collect();
+        engine.clear_contacts();
+        engine.particles.retain(&keep);
+        engine.walls.clear();
+        engine.prepare().map_err(GenesisError::from)?;
+    }
+    // grains
+    let n = engine.particles.len();
+    let mut grain_of = vec![u32::MAX; n];
+    let mut mineral_of = vec![0u16; n];
+    let grains = match params.grains {
+        Some((dmin, dmax)) => {
+            let domain = match params.shape {
+                SpecimenShape::Disk { diameter } => Domain::Disk {
+                    cx: diameter / 2.0,
+                    cy: diameter / 2.0,
+                    radius: diameter / 2.0,
+                },
+                _ => Domain::Rectangle {
+                    xmin: 0.0,
+                    ymin: 0.0,
+                    xmax: w,
+                    ymax: h,
+                },
+            };
+            let gp = GrainParams {
+                domain,
+                sizes: GrainSizeDistribution::Uniform {
+                    min_diameter: dmin,
+                    max_diameter: dmax,
+                },
+                minerals: params
+                    .minerals
+                    .iter()
+                    .enumerate()
+                    .map(|(k, m)| MineralTarget {
+                        mineral: k,
+                        area_fraction: m.fraction,
+                        size: m
+                            .grain_diameters
+                            .map(|(a, b)| GrainSizeDistribution::Uniform {
+                                min_diameter: a,
+                                max_diameter: b,
+                            }),
+                    })
+                    .collect(),
+                seed: params.seed ^ 0x9e37_79b9_7f4a_7c15,
+            };
+            let gs = GrainStructure::build(&gp)?;
+            for i in 0..n {
+                let g = gs.locate(engine.particles.x[i]);
+                grain_of[i] = g as u32;
+                mineral_of[i] = gs.grains[g].mineral as u16;
+            }
+            Some(gs)
+        }
+        None => {
+            // no grain structure: minerals drawn per particle by fraction
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(params.seed ^ 0x51);
+            for m in mineral_of.iter_mut() {
+                let u: f64 = rng.gen();
+                let mut acc = 0.0;
+                for (k, ms) in params.minerals.iter().enumerate() {
+                    acc += ms.fraction;
+                    if u < acc || k + 1 == params.minerals.len() {
+                        *m = k as u16;
+                        break;
+                    }
+                }
+            }
+            None
+        }
+    };
+    // finalisation: minerals, zero state, bonds
+    engine.materials = params.minerals.iter().map(|m| m.linear).collect();
+    for i in 0..n {
+        let m = mineral_of[i];
+        engine.particles.material[i] = m;
+        let rho = params.minerals[m as usize].linear.density;
+        let r = engine.particles.r[i];
+        engine.particles.mass[i] = rho * std::f64::consts::PI * r * r;
+        engine.particles.inertia[i] = 0.5 * engine.particles.mass[i] * r * r;
+        engine.particles.v[i] = [0.0; 2];
+        engine.particles.w[i] = 0.0;
+    }
+    // a lattice touches at gap 0 up to round-off
+    let igap = match params.shape {
+        SpecimenShape::Lattice { .. } => params.installation_gap.max(1e-9 * params.rmin),
+        _ => params.installation_gap,
+    };
+    let pairs: Vec<(u32, u32)> = engine
+        .linear
+        .iter()
+        .filter(|c| engine.gap(c.i as usize, c.j as usize) <= igap)
+        .map(|c| (c.i, c.j))
+        .collect();
+    engine.clear_contacts();
+    engine.walls.clear();
+    engine.settings = params.settings;
+    let mut counts = ContactCounts::default();
+    for (i, j) in pairs {
+        let (i, j) = (i as usize, j as usize);
+        let (gi, gj) = (grain_of[i], grain_of[j]);
+        if gi == gj {
+            let b = params.minerals[mineral_of[i] as usize].bond;
+            engine.add_bond(i, j, &b);
+            counts.parallel_bond += 1;
+        } else {
+            let gs = grains.as_ref().expect("grain ids imply a grain structure");
+            let normal = gs.boundary_normal(gi as usize, gj as usize);
+            let jm = joint_material(&engine, params, i, j, mineral_of[i], mineral_of[j]);
+            engine.add_joint(i, j, normal, &jm, 0.0);
+            counts.smooth_joint += 1;
+        }
+    }
+    engine.time = 0.0;
+    engine.step = 0;
+    engine.energy = Default::default();
+    engine.prepare().map_err(GenesisError::from)?;
+    // release (stress-free after bonding, so this only settles round-off)
+    equilibrate(&mut engine, 1e-3, 2_000)?;
+    for i in 0..n {
+        engine.particles.v[i] = [0.0; 2];
+        engine.particles.w[i] = 0.0;
+    }
+    engine.time = 0.0;
+    engine.step = 0;
+    engine.energy = Default::default();
+    engine.prepare().map_err(GenesisError::from)?;
+    counts.linear = engine.linear.iter().filter(|c| c.fn_ > 0.0).count();
+    let report = report(&engine, params, &grain_of, grains.as_ref(), counts, packing);
+    Ok(Specimen {
+        engine,
+        shape: params.shape,
+        minerals: params.minerals.clone(),
+        grain_of,
+        grains,
+        report,
+        params: params.clone(),
+    })
+}
+
+/// Smooth-joint material of the boundary contact (i, j) under the chosen stiffness reading.
+fn joint_material(
+    e: &Engine,
+    params: &SpecimenParams,
+    i: usize,
+    j: usize,
+    mi: u16,
+    mj: u16,
+) -> JointMaterial {
+    let a = &params.minerals[mi as usize];
+    let b = &params.minerals[mj as usize];
+    let (r1, r2) = (e.particles.r[i], e.particles.r[j]);
+    let pb_emod = 0.5 * (a.bond.pb_emod + b.bond.pb_emod);
+    let pb_kratio = 0.5 * (a.bond.pb_kratio + b.bond.pb_kratio);
+    let kbar_n = pb_emod / (r1 + r2);
+    let kbar_s = if pb_kratio > 0.0 {
+        kbar_n / pb_kratio
+    } else {
+        0.0
+    };
+    let js = &params.joint;
+    let (kn_ref, ks_ref) = match js.reading {
+        StiffnessReading::A => (kbar_n, kbar_s),
+        StiffnessReading::B => {
+            let (kn, ks, _) = LinearMaterial::stiffness(&a.linear, &b.linear, r1, r2);
+            let rmul = 0.5 * (a.bond.pb_rmul + b.bond.pb_rmul);
+            let abar = 2.0 * rmul * r1.min(r2);
+            (kbar_n + kn / abar, kbar_s + ks / abar)
+        }
+    };
+    JointMaterial {
+        sj_kn: js.sj_kn_factor * kn_ref,
+        sj_ks: js.sj_ks_factor * ks_ref,
+        sj_fric: js.sj_fric,
+        sj_da: js.sj_da,
+        sj_ten: js.sj_ten,
+        sj_coh: js.sj_coh,
+        sj_fa: js.sj_fa,
+        sj_rmul: js.sj_rmul,
+        bonded: true,
+    }
+}
+
+fn report(
+    e: &Engine,
+    params: &SpecimenParams,
+    grain_of: &[u32],
+    grains: Option<&GrainStructure>,
+    contacts: ContactCounts,
+    packing: Option<PackingReport>,
+) -> SpecimenReport {
+    let p = &e.particles;
+    let n = p.len();
+    let area = match params.shape {
+        SpecimenShape::Rectangle { width, height } | SpecimenShape::Lattice { width, height } => {
+            width * height
+        }
+        SpecimenShape::Disk { diameter } => std::f64::consts::PI * diameter * diameter / 4.0,
+    };
+    let pa: Vec<f64> = p.r.iter().map(|r| std::f64::consts::PI * r * r).collect();
+    let total: f64 = pa.iter().sum();
+    let nm = params.minerals.len();
+    let mut by_mineral = vec![0.0; nm];
+    for i in 0..n {
+        by_mineral[p.material[i] as usize] += pa[i];
+    }
+    let poly = grains.map(|g| g.mineral_area_fractions(nm));
+    let mineral_fractions = params
+        .minerals
+        .iter()
+        .enumerate()
+        .map(|(k, m)| MineralFraction {
+            mineral: m.name.clone(),
+            target: m.fraction,
+            achieved: poly.as_ref().map(|f| f[k]).unwrap_or(by_mineral[k] / total),
+            achieved_particles: by_mineral[k] / total,
+        })
+        .collect();
+    let _ = grain_of;
+    let diam = grains.map(|g| g.equivalent_diameters()).unwrap_or_default();
+    SpecimenReport {
+        particles: n,
+        porosity: 1.0 - total / area,
+        coordination_number: 2.0 * (e.bonds.len() + e.joints.len()) as f64 / n.max(1) as f64,
+        grains: diam.len(),
+        mean_grain_diameter_mm: if diam.is_empty() {
+            0.0
+        } else {
+            1e3 * diam.iter().sum::<f64>() / diam.len() as f64
+        },
+        mineral_fractions,
+        contacts,
+        radius_range: (
+            p.r.iter().cloned().fold(f64::INFINITY, f64::min),
+            p.r.iter().cloned().fold(0.0, f64::max),
+        ),
+        packing,
+    }
+}
+
+/// A regular triangular lattice of equal disks of radius `r` (rows horizontal, spacing 2r,
+/// row pitch sqrt(3) r) filling [0, w] x [0, h], with material `mat` as material 0. Touching
+/// neighbours are at gap 0 and get bonded by the finalisation.
+pub fn lattice(w: f64, h: f64, r: f64, mat: LinearMaterial, settings: Settings) -> Engine {
+    let mut e = Engine::new(settings);
+    let m = e.add_material(mat);
+    let pitch = 3f64.sqrt() * r;
+    let rows = ((h - 2.0 * r) / pitch).floor() as usize + 1;
+    for row in 0..rows {
+        let y = r + row as f64 * pitch;
+        let x0 = if row % 2 == 0 { r } else { 2.0 * r };
+        let cols = ((w - x0 - r) / (2.0 * r)).floor() as usize + 1;
+        for c in 0..cols {
+            e.add_particle([x0 + 2.0 * r * c as f64, y], r, m);
+        }
+    }
+    spatial_sort(&mut e);
+    // candidate pairs need a skin larger than round-off; contacts at gap ~0 get bonded
+    let skin = e.settings.skin;
+    e.settings.skin = skin.max(1e-3 * r);
+    let _ = e.prepare();
+    e
+}
