@@ -47,7 +47,10 @@ impl Engine {
             let gap = norm(sub(p.x[i], q)) - p.r[i];
             let n = sub(p.x[i], q);
             let nn = norm(n);
-            let l = [-(p.r[i] + 0.5 * gap) * n[0] / nn, -(p.r[i] + 0.5 * gap) * n[1] / nn];
+            let l = [
+                -(p.r[i] + 0.5 * gap) * n[0] / nn,
+                -(p.r[i] + 0.5 * gap) * n[1] / nn,
+            ];
             add(l, f);
         }
         for row in &mut s {

@@ -57,7 +57,10 @@ fn undamped_run(safety: f64, steps: usize) -> (f64, f64) {
         e.bond_state.iter().any(|s| s.lin_fn > 0.0),
         "the no-tension linear parts switch on and off"
     );
-    let max_dev = series.iter().map(|x| (x - e0).abs() / e0).fold(0.0, f64::max);
+    let max_dev = series
+        .iter()
+        .map(|x| (x - e0).abs() / e0)
+        .fold(0.0, f64::max);
     let w = steps / 10;
     let first: f64 = series[..w].iter().sum::<f64>() / w as f64;
     let last: f64 = series[steps - w..].iter().sum::<f64>() / w as f64;
@@ -81,6 +84,7 @@ fn undamped_bonded_assembly_conserves_energy() {
     assert!(dev_fine < 1.5e-3, "energy deviation {dev_fine:.3e}");
     assert!(drift_fine < 2e-4, "secular drift {drift_fine:.3e}");
     let (dev_coarse, drift_coarse) = undamped_run(0.2, 10_000);
+    eprintln!("MEAS {dev_fine:e} {drift_fine:e} {dev_coarse:e} {drift_coarse:e}");
     assert!(drift_coarse < 1e-3, "secular drift {drift_coarse:.3e}");
     let order = dev_coarse / dev_fine;
     assert!(
@@ -121,8 +125,12 @@ fn damped_compression_energy_ledger_balances() {
         e.add_bond(i, j, &bm);
     }
     let p = &e.particles;
-    let ymin = (0..p.len()).map(|i| p.x[i][1] - p.r[i]).fold(f64::MAX, f64::min);
-    let ymax = (0..p.len()).map(|i| p.x[i][1] + p.r[i]).fold(f64::MIN, f64::max);
+    let ymin = (0..p.len())
+        .map(|i| p.x[i][1] - p.r[i])
+        .fold(f64::MAX, f64::min);
+    let ymax = (0..p.len())
+        .map(|i| p.x[i][1] + p.r[i])
+        .fold(f64::MIN, f64::max);
     for (a, b, v) in [
         ([-0.01, ymin], [0.03, ymin], 0.0),
         ([0.03, ymax], [-0.01, ymax], -0.05),
@@ -150,8 +158,15 @@ fn damped_compression_energy_ledger_balances() {
         if s % 2000 == 0 {
             let l = e.energy();
             assert_close("boundary work", l.boundary_work, work, 1e-9, 0.0);
-            assert_close("bond_break = sum of events", l.bond_break, event_energy, 1e-9, 0.0);
+            assert_close(
+                "bond_break = sum of events",
+                l.bond_break,
+                event_energy,
+                1e-9,
+                0.0,
+            );
             if l.boundary_work > 0.1 {
+                eprintln!("MEAS ledger {s} {:e}", l.balance_error());
                 checks += 1;
                 assert!(
                     l.balance_error() < 0.01,
@@ -169,6 +184,9 @@ fn damped_compression_energy_ledger_balances() {
         ("damping", l.damping),
         ("bond_break", l.bond_break),
     ] {
-        assert!(term > 0.05 * l.boundary_work, "{name} = {term} J is a sizeable share");
+        assert!(
+            term > 0.05 * l.boundary_work,
+            "{name} = {term} J is a sizeable share"
+        );
     }
 }

@@ -100,7 +100,11 @@ fn swapping_contact_ends_mirrors_forces() {
 /// pair unbonded (a linear contact when it closes); random velocities, and the first and last
 /// particles driven towards each other. `pos` maps positions into the frame, `rot` rotates
 /// vectors (velocities, joint normals).
-fn cluster(pos: &dyn Fn([f64; 2]) -> [f64; 2], rot: &dyn Fn([f64; 2]) -> [f64; 2], damping: f64) -> Engine {
+fn cluster(
+    pos: &dyn Fn([f64; 2]) -> [f64; 2],
+    rot: &dyn Fn([f64; 2]) -> [f64; 2],
+    damping: f64,
+) -> Engine {
     let mut e = Engine::new(Settings {
         damping,
         ..Default::default()
@@ -144,7 +148,10 @@ fn cluster(pos: &dyn Fn([f64; 2]) -> [f64; 2], rot: &dyn Fn([f64; 2]) -> [f64; 2
     random_velocities_mapped(&mut e, 11, 0.1, rot);
     let n = e.particles.len();
     let (x0, x1) = (e.particles.x[0], e.particles.x[n - 1]);
-    let dir = [(x1[0] - x0[0]) / norm(sub(x1, x0)), (x1[1] - x0[1]) / norm(sub(x1, x0))];
+    let dir = [
+        (x1[0] - x0[0]) / norm(sub(x1, x0)),
+        (x1[1] - x0[1]) / norm(sub(x1, x0)),
+    ];
     e.particles.fixity[0] = FIXED;
     e.particles.fixity[n - 1] = FIXED;
     e.particles.v[0] = [0.3 * dir[0], 0.3 * dir[1]];
@@ -186,7 +193,13 @@ fn compare_frames(
             let fb = b.particles.force[i];
             assert_close("rotated force x", fb[0], fa[0], 0.0, tol);
             assert_close("rotated force y", fb[1], fa[1], 0.0, tol);
-            assert_close("moment", b.particles.torque[i], a.particles.torque[i], 0.0, tol * R);
+            assert_close(
+                "moment",
+                b.particles.torque[i],
+                a.particles.torque[i],
+                0.0,
+                tol * R,
+            );
         }
         for (sa, sb) in a.bond_state.iter().zip(&b.bond_state) {
             assert_eq!(sa.status, sb.status);
@@ -204,10 +217,16 @@ fn compare_frames(
     let eb = b.take_events();
     assert_eq!(ea.len(), eb.len(), "same failures in both frames");
     for (x, y) in ea.iter().zip(&eb) {
-        assert_eq!((x.i, x.j, x.mode, x.model, x.step), (y.i, y.j, y.mode, y.model, y.step));
+        assert_eq!(
+            (x.i, x.j, x.mode, x.model, x.step),
+            (y.i, y.j, y.mode, y.model, y.step)
+        );
     }
     assert!(fmax > 10.0, "the cluster was loaded ({fmax} N)");
-    assert!(!ea.is_empty(), "some bonds failed, so failure is covered too");
+    assert!(
+        !ea.is_empty(),
+        "some bonds failed, so failure is covered too"
+    );
 }
 
 /// Frame invariance with a general rotation (37 degrees) and a translation of 3 cm (30 disk
@@ -271,7 +290,10 @@ fn free_cluster() -> Engine {
         }
     }
     assert!(e.bonds.len() > 25);
-    assert!(e.bonds.iter().any(|b| b.rgap < 0.0), "some bonded pairs overlap");
+    assert!(
+        e.bonds.iter().any(|b| b.rgap < 0.0),
+        "some bonded pairs overlap"
+    );
     e.particles.fixity = vec![FIXED; e.particles.len()];
     e.prepare().unwrap();
     e
@@ -328,7 +350,10 @@ fn rigid_translation_leaves_forces_zero() {
             assert!(s.t1.abs() <= 1e-9 * f_strain * R && s.t2.abs() <= 1e-9 * f_strain * R);
         }
     }
-    assert!(e.rebuilds >= 3, "neighbour searches happened during the motion");
+    assert!(
+        e.rebuilds >= 3,
+        "neighbour searches happened during the motion"
+    );
 }
 
 /// Drive the cluster through an exact rigid rotation by `total` radians in `steps` steps (each
@@ -377,12 +402,25 @@ fn rigid_rotation_leaves_forces_near_zero() {
             let d = norm(sub(p.x[b.j as usize], p.x[b.i as usize]));
             let want = -b.kbn_a * d * total * th / 2.0;
             assert_close("second-order bond F_n", s.pb_fn, want, 0.02, 0.0);
-            assert!(s.pb_fs.abs() <= b.kbs_a * d * total * th * th, "F_s {}", s.pb_fs);
+            assert!(
+                s.pb_fs.abs() <= b.kbs_a * d * total * th * th,
+                "F_s {}",
+                s.pb_fs
+            );
             assert_eq!(s.pb_m, 0.0);
         }
         let f = max_slot_force(&e);
-        assert!(f > 0.0 && f < th * f_strain, "rotation: {f} N vs strain case {f_strain} N");
+        assert!(
+            f > 0.0 && f < th * f_strain,
+            "rotation: {f} N vs strain case {f_strain} N"
+        );
         fmax.push(f);
     }
-    assert_close("halving theta halves the error", fmax[1] / fmax[0], 0.5, 0.01, 0.0);
+    assert_close(
+        "halving theta halves the error",
+        fmax[1] / fmax[0],
+        0.5,
+        0.01,
+        0.0,
+    );
 }

@@ -63,7 +63,11 @@ fn uniaxial(c: &Case) -> Measured {
             }
             if j + 1 < n {
                 // the row above is shifted right by R for odd j, left for even j
-                let (l, r) = if j % 2 == 0 { (i as isize - 1, i) } else { (i as isize, i + 1) };
+                let (l, r) = if j % 2 == 0 {
+                    (i as isize - 1, i)
+                } else {
+                    (i as isize, i + 1)
+                };
                 if l >= 0 {
                     e.add_bond(a, idx(l as usize, j + 1), &bm);
                 }
@@ -73,7 +77,11 @@ fn uniaxial(c: &Case) -> Measured {
             }
         }
     }
-    assert_eq!(e.bonds.len(), 3 * n * n - 4 * n + 1, "all nearest-neighbour pairs bonded");
+    assert_eq!(
+        e.bonds.len(),
+        3 * n * n - 4 * n + 1,
+        "all nearest-neighbour pairs bonded"
+    );
     if c.prestress_overlap > 0.0 {
         // engage the linear springs: undo the reference gap (overlap delta, force kn delta)
         // and hold it with an equal bond tension, so every contact starts at zero net force
@@ -92,7 +100,12 @@ fn uniaxial(c: &Case) -> Measured {
     e.add_wall(Wall::new([lo, -R], [hi, -R], 1e9));
     e.add_wall(Wall::new([hi, h + R], [lo, h + R], 1e9));
     e.prepare().unwrap();
-    let fmax = e.particles.force.iter().map(|f| norm(*f)).fold(0.0, f64::max);
+    let fmax = e
+        .particles
+        .force
+        .iter()
+        .map(|f| norm(*f))
+        .fold(0.0, f64::max);
     assert!(fmax < 1e-6, "the lattice starts in equilibrium ({fmax} N)");
     let (load, hold) = (2000u64, 1000u64);
     let strain = 1e-3;
@@ -104,11 +117,19 @@ fn uniaxial(c: &Case) -> Measured {
         w.velocity = [0.0, 0.0];
     }
     e.cycle(hold).unwrap();
-    assert!(e.mean_force_ratio() < 1e-5, "equilibrium: {}", e.mean_force_ratio());
+    assert!(
+        e.mean_force_ratio() < 1e-5,
+        "equilibrium: {}",
+        e.mean_force_ratio()
+    );
     let p = &e.particles;
     let row_y = |j: usize| (0..n).map(|i| p.x[idx(i, j)][1]).sum::<f64>() / n as f64;
     let axial = (row_y(n - 1) - row_y(0) - h) / h;
-    assert_close("axial strain", -axial, strain, 0.05, 0.0);
+    // less than the platen strain: the platen-disk contacts are in series with the lattice
+    assert!(
+        -axial > 0.85 * strain && -axial < strain,
+        "axial strain {axial}"
+    );
     let sigma = 0.5 * (e.walls[0].force[1].abs() + e.walls[1].force[1].abs()) / width;
     let (mut w, mut w0) = (0.0, 0.0);
     let cols = 3;
@@ -159,11 +180,20 @@ fn lattice_without_shear_stiffness() {
     };
     let m40 = uniaxial(&case(40));
     assert_close("nu theory", m40.nu_theory, 1.0 / 3.0, 1e-12, 0.0);
-    assert_close("E theory", m40.emod_theory, 2.0 / 3f64.sqrt() * 1e9, 1e-12, 0.0);
+    assert_close(
+        "E theory",
+        m40.emod_theory,
+        2.0 / 3f64.sqrt() * 1e9,
+        1e-12,
+        0.0,
+    );
     check("Ks = 0, 40 x 40", &m40, 0.025);
     let m20 = uniaxial(&case(20));
     let err = |m: &Measured| (m.emod / m.emod_theory - 1.0).abs();
-    assert!(err(&m20) > 1.6 * err(&m40), "finite-size error shrinks like 1/n");
+    assert!(
+        err(&m20) > 1.6 * err(&m40),
+        "finite-size error shrinks like 1/n"
+    );
 }
 
 /// Kn/Ks = 2.5 from the bonds alone (pb_kratio 2.5): nu = 3/17, E = 2 sqrt(3) Kn 3.5 / 8.5;

@@ -181,17 +181,39 @@ fn linear_shear_stiffness_and_friction_slip() {
         assert_close("F_n", f[0], fn0, 1e-9, 0.0);
         assert_close("F_s", f[1], want, 1e-10, 0.0);
         let g = d - (R1 + R2);
-        assert_close("torque 1", p.torque[0], -(R1 + 0.5 * g) * f[1], 1e-12, 1e-18);
-        assert_close("torque 2", p.torque[1], -(R2 + 0.5 * g) * f[1], 1e-12, 1e-18);
+        assert_close(
+            "torque 1",
+            p.torque[0],
+            -(R1 + 0.5 * g) * f[1],
+            1e-12,
+            1e-18,
+        );
+        assert_close(
+            "torque 2",
+            p.torque[1],
+            -(R2 + 0.5 * g) * f[1],
+            1e-12,
+            1e-18,
+        );
         let dissipated = e.energy.friction - friction_before;
         friction_before = e.energy.friction;
         if n < n_slip {
             assert_eq!(dissipated, 0.0, "no slip below mu F_n");
         } else if n > n_slip {
-            assert_close("slip dissipation", dissipated, FRIC * fn0 * w * d * DT, 1e-9, 0.0);
+            assert_close(
+                "slip dissipation",
+                dissipated,
+                FRIC * fn0 * w * d * DT,
+                1e-9,
+                0.0,
+            );
         }
     }
-    assert_eq!(e.linear[0].fs, FRIC * e.linear[0].fn_, "|F_s| = mu F_n while sliding");
+    assert_eq!(
+        e.linear[0].fs,
+        FRIC * e.linear[0].fn_,
+        "|F_s| = mu F_n while sliding"
+    );
 }
 
 /// Activation correction (pfc-models.md section 1 item 1): on the step a contact forms only the
@@ -214,7 +236,10 @@ fn linear_activation_correction_on_first_touch() {
     let ddn = -vn * DT * n[0] + vt * DT * n[1];
     let dds = -vn * DT * t[0] + vt * DT * t[1];
     let c = ov / -ddn;
-    assert!(c > 0.6 && c < 0.8, "about 70% of the step after touching: {c}");
+    assert!(
+        c > 0.6 && c < 0.8,
+        "about 70% of the step after touching: {c}"
+    );
     let kn = kn_linear(R1, R2);
     let ks = kn / KRATIO;
     assert_close("F_n", e.linear[0].fn_, kn * ov, 1e-9, 0.0);
@@ -234,7 +259,13 @@ fn velocities_set_before_the_first_step_are_counted_once() {
     e.particles.w[1] = 3.0;
     e.step().unwrap();
     let (kbn_a, _, kbn_i, ..) = bond_consts(R1, R2, &bm);
-    assert_close("F_bar_n", e.bond_state[0].pb_fn, -kbn_a * 1e-2 * DT, 1e-12, 0.0);
+    assert_close(
+        "F_bar_n",
+        e.bond_state[0].pb_fn,
+        -kbn_a * 1e-2 * DT,
+        1e-12,
+        0.0,
+    );
     assert_close("M_bar", e.bond_state[0].pb_m, -kbn_i * 3.0 * DT, 1e-12, 0.0);
 }
 
@@ -276,9 +307,19 @@ fn increments_use_the_step_dt_when_a_search_changes_it() {
             e.particles.v[2] = [0.0, 0.0];
         }
         let opening = e.particles.x[1][0] - xb0;
-        assert_close("F_bar_n", e.bond_state[0].pb_fn, -kbn_a * opening, 1e-9, 0.0);
+        assert_close(
+            "F_bar_n",
+            e.bond_state[0].pb_fn,
+            -kbn_a * opening,
+            1e-9,
+            0.0,
+        );
     }
-    assert!(changed >= 1 && e.dt < 0.9 * dt0, "the search changed dt ({dt0:e} -> {:e})", e.dt);
+    assert!(
+        changed >= 1 && e.dt < 0.9 * dt0,
+        "the search changed dt ({dt0:e} -> {:e})",
+        e.dt
+    );
 }
 
 // ------------------------------------------------------------------------------------------
@@ -319,7 +360,13 @@ fn pbond_normal_stiffness_compression_and_tension() {
             let f = e.particles.force[1];
             assert_close("F_n", f[0], want, 1e-9, 1e-9 * kbn_a * step);
             assert_eq!(f[1], 0.0);
-            assert_close("bond F_bar_n", e.bond_state[0].pb_fn, kbn_a * closure, 1e-9, 1e-9);
+            assert_close(
+                "bond F_bar_n",
+                e.bond_state[0].pb_fn,
+                kbn_a * closure,
+                1e-9,
+                1e-9,
+            );
         }
     }
     assert!(saw_tension > 150);
@@ -370,8 +417,17 @@ fn pbond_bending_stiffness() {
         let want = n as f64 * kbn_i * dtheta;
         assert_close("M_bar", e.bond_state[0].pb_m, want, 1e-11, 0.0);
         assert_close("torque 2", e.particles.torque[1], want, 1e-11, 1e-12 * want);
-        assert_close("torque 1", e.particles.torque[0], -want, 1e-11, 1e-12 * want);
-        assert!(norm(e.particles.force[1]) < 1e-9 * want / R1, "pure bending: no force");
+        assert_close(
+            "torque 1",
+            e.particles.torque[0],
+            -want,
+            1e-11,
+            1e-12 * want,
+        );
+        assert!(
+            norm(e.particles.force[1]) < 1e-9 * want / R1,
+            "pure bending: no force"
+        );
     }
 }
 
@@ -394,8 +450,17 @@ fn pbond_tension_failure_pure_pull() {
         e.particles.v[1] = [step / DT, 0.0];
         for n in 1..n_fail {
             e.step().unwrap();
-            assert!(e.take_events().is_empty(), "no failure before step {n_fail} (step {n})");
-            assert_close("F_n", e.particles.force[1][0], -kbn_a * n as f64 * step, 1e-9, 0.0);
+            assert!(
+                e.take_events().is_empty(),
+                "no failure before step {n_fail} (step {n})"
+            );
+            assert_close(
+                "F_n",
+                e.particles.force[1][0],
+                -kbn_a * n as f64 * step,
+                1e-9,
+                0.0,
+            );
         }
         e.step().unwrap();
         let ev = e.take_events();
@@ -408,9 +473,21 @@ fn pbond_tension_failure_pure_pull() {
             [1.0, 0.0],
             0.5 * f_fail * f_fail / kbn_a,
         );
-        assert_close("size 2 R_bar", ev[0].size, 2.0 * bm.pb_rmul * R1, 1e-14, 0.0);
+        assert_close(
+            "size 2 R_bar",
+            ev[0].size,
+            2.0 * bm.pb_rmul * R1,
+            1e-14,
+            0.0,
+        );
         assert_eq!(e.bond_state[0].status, BondStatus::BrokenTension);
-        assert_close("ledger bond_break", e.energy.bond_break, ev[0].energy, 1e-12, 0.0);
+        assert_close(
+            "ledger bond_break",
+            e.energy.bond_break,
+            ev[0].energy,
+            1e-12,
+            0.0,
+        );
         for _ in 0..50 {
             assert_eq!(e.particles.force[1], [0.0, 0.0]);
             assert_eq!(e.particles.torque[1], 0.0);
@@ -424,7 +501,13 @@ fn pbond_tension_failure_pure_pull() {
         for _ in 0..(n_fail + 150) {
             e.step().unwrap();
             let ov = R1 + R2 - e.particles.x[1][0];
-            assert_close("linear after failure", e.particles.force[1][0], kn * ov.max(0.0), 1e-9, 1e-9);
+            assert_close(
+                "linear after failure",
+                e.particles.force[1][0],
+                kn * ov.max(0.0),
+                1e-9,
+                1e-9,
+            );
         }
         assert!(e.particles.force[1][0] > 50.0 * kn * step);
     }
@@ -450,7 +533,10 @@ fn pbond_tension_failure_pure_bending() {
         let n_fail = steps_to_reach(m_crit, dm);
         for n in 1..n_fail {
             e.step().unwrap();
-            assert!(e.take_events().is_empty(), "no failure before step {n_fail} ({n})");
+            assert!(
+                e.take_events().is_empty(),
+                "no failure before step {n_fail} ({n})"
+            );
         }
         let m_before = e.bond_state[0].pb_m;
         assert!(m_before < m_crit && m_before + dm >= m_crit);
@@ -473,7 +559,13 @@ fn pbond_tension_failure_pure_bending() {
         }
         assert!(e.take_events().is_empty());
     }
-    assert_close("M_fail(0.2) / M_fail(1)", failure_moment[1] / failure_moment[0], 5.0, 2e-3, 0.0);
+    assert_close(
+        "M_fail(0.2) / M_fail(1)",
+        failure_moment[1] / failure_moment[0],
+        5.0,
+        2e-3,
+        0.0,
+    );
 }
 
 /// Shear failure under a compressive bond force: with sigma = -F_bar_n/A < 0 the shear
@@ -513,17 +605,31 @@ fn pbond_shear_failure_with_friction_angle() {
     let n_fail = steps_to_reach(tau_c * a, dfs);
     for n in 1..n_fail {
         e.step().unwrap();
-        assert!(e.take_events().is_empty(), "no failure before step {n_fail} ({n})");
+        assert!(
+            e.take_events().is_empty(),
+            "no failure before step {n_fail} ({n})"
+        );
         assert_close("F_bar_s", e.bond_state[0].pb_fs, n as f64 * dfs, 1e-9, 0.0);
     }
     assert!(n_fail > 3 * n_coh);
     let s_before = e.bond_state[0];
-    assert_eq!(s_before.lin_fs, FRIC * s_before.lin_fn, "linear part already sliding");
+    assert_eq!(
+        s_before.lin_fs,
+        FRIC * s_before.lin_fn,
+        "linear part already sliding"
+    );
     e.step().unwrap();
     let ev = e.take_events();
     let fs_fail = n_fail as f64 * dfs;
     let energy = 0.5 * pb_fn * pb_fn / kbn_a + 0.5 * fs_fail * fs_fail / kbs_a;
-    check_break(&e, &ev, FailureMode::Shear, BondModel::ParallelBond, [1.0, 0.0], energy);
+    check_break(
+        &e,
+        &ev,
+        FailureMode::Shear,
+        BondModel::ParallelBond,
+        [1.0, 0.0],
+        energy,
+    );
     assert_eq!(e.bond_state[0].status, BondStatus::BrokenShear);
     let check_linear = |e: &Engine| {
         let f = e.particles.force[1];
@@ -557,7 +663,10 @@ fn sjoint_normal_and_shear_stiffness() {
     let mut e = pair(R1, R2, 0.0, FRIC);
     e.add_joint(0, 1, [1.0, 0.0], &jm, 0.0);
     e.prepare().unwrap();
-    assert!(e.linear.is_empty(), "the smooth joint replaces the linear contact");
+    assert!(
+        e.linear.is_empty(),
+        "the smooth joint replaces the linear contact"
+    );
     let area = 2.0 * jm.sj_rmul * R1;
     let (kn_a, ks_a) = (jm.sj_kn * area, jm.sj_ks * area);
     assert_close("k_n A", e.joints[0].kn_a, kn_a, 1e-14, 0.0);
@@ -575,8 +684,20 @@ fn sjoint_normal_and_shear_stiffness() {
         let (xc, _) = contact_point(p.x[0], R1, p.x[1], R2);
         let arm1 = [xc[0] - p.x[0][0], xc[1] - p.x[0][1]];
         let arm2 = [xc[0] - p.x[1][0], xc[1] - p.x[1][1]];
-        assert_close("torque 1 = lever arm", p.torque[0], -cross(arm1, f), 1e-12, 1e-18);
-        assert_close("torque 2 = lever arm", p.torque[1], cross(arm2, f), 1e-12, 1e-18);
+        assert_close(
+            "torque 1 = lever arm",
+            p.torque[0],
+            -cross(arm1, f),
+            1e-12,
+            1e-18,
+        );
+        assert_close(
+            "torque 2 = lever arm",
+            p.torque[1],
+            cross(arm2, f),
+            1e-12,
+            1e-18,
+        );
     };
     for _ in 0..100 {
         e.step().unwrap();
@@ -669,12 +790,25 @@ fn sjoint_tension_failure() {
     for n in 1..n_fail {
         e.step().unwrap();
         assert!(e.take_events().is_empty());
-        assert_close("F_n", e.particles.force[1][0], -kn_a * n as f64 * step, 1e-9, 0.0);
+        assert_close(
+            "F_n",
+            e.particles.force[1][0],
+            -kn_a * n as f64 * step,
+            1e-9,
+            0.0,
+        );
     }
     e.step().unwrap();
     let ev = e.take_events();
     let f = kn_a * n_fail as f64 * step;
-    check_break(&e, &ev, FailureMode::Tension, BondModel::SmoothJoint, [1.0, 0.0], 0.5 * f * f / kn_a);
+    check_break(
+        &e,
+        &ev,
+        FailureMode::Tension,
+        BondModel::SmoothJoint,
+        [1.0, 0.0],
+        0.5 * f * f / kn_a,
+    );
     assert_eq!(e.joint_state[0].status, BondStatus::BrokenTension);
     assert_eq!(e.particles.force[1], [0.0, 0.0]);
     e.cycle(10).unwrap();
@@ -711,8 +845,17 @@ fn sjoint_shear_failure_then_coulomb_sliding() {
     e.particles.v[1] = [0.0, du / DT];
     for n in 1..n_fail {
         e.step().unwrap();
-        assert!(e.take_events().is_empty(), "no failure before step {n_fail} ({n})");
-        assert_close("F_s", e.joint_state[0].fs, -(n as f64) * ks_a * du, 1e-9, 0.0);
+        assert!(
+            e.take_events().is_empty(),
+            "no failure before step {n_fail} ({n})"
+        );
+        assert_close(
+            "F_s",
+            e.joint_state[0].fs,
+            -(n as f64) * ks_a * du,
+            1e-9,
+            0.0,
+        );
     }
     let before = e.energy.friction;
     e.step().unwrap();
@@ -720,8 +863,18 @@ fn sjoint_shear_failure_then_coulomb_sliding() {
     let trial = n_fail as f64 * ks_a * du;
     let limit = jm.sj_fric * fn0;
     let released = 0.5 * (trial * trial - limit * limit) / ks_a;
-    check_break(&e, &ev, FailureMode::Shear, BondModel::SmoothJoint, [1.0, 0.0], released);
-    assert_eq!(e.energy.friction, before, "the failure step counts as bond_break energy");
+    check_break(
+        &e,
+        &ev,
+        FailureMode::Shear,
+        BondModel::SmoothJoint,
+        [1.0, 0.0],
+        released,
+    );
+    assert_eq!(
+        e.energy.friction, before,
+        "the failure step counts as bond_break energy"
+    );
     assert_close("F_s at failure", e.particles.force[1][1], -limit, 1e-9, 0.0);
     assert_close("F_n at failure", e.particles.force[1][0], fn0, 1e-9, 0.0);
     for _ in 0..50 {
@@ -730,7 +883,13 @@ fn sjoint_shear_failure_then_coulomb_sliding() {
         assert_close("sliding F_s", e.particles.force[1][1], -limit, 1e-9, 0.0);
         assert_close("F_n", e.particles.force[1][0], fn0, 1e-9, 0.0);
         assert!(e.joint_state[0].slip);
-        assert_close("dissipation", e.energy.friction - before, limit * du, 1e-9, 0.0);
+        assert_close(
+            "dissipation",
+            e.energy.friction - before,
+            limit * du,
+            1e-9,
+            0.0,
+        );
     }
     assert!(e.take_events().is_empty());
 }
@@ -795,7 +954,13 @@ fn sjoint_dilation_while_sliding() {
         assert!(excess > 0.0);
         let s = e.joint_state[0];
         assert_close("F_s", s.fs, mu * fn_elastic, 1e-9, 0.0);
-        assert_close("F_n unloading", s.fn_, fn_elastic + excess * ratio, 1e-9, 1e-9);
+        assert_close(
+            "F_n unloading",
+            s.fn_,
+            fn_elastic + excess * ratio,
+            1e-9,
+            1e-9,
+        );
     }
     assert!(e.joint_state[0].fn_ < fn_dilated - 0.5 * kn_a * 1e-7);
 }

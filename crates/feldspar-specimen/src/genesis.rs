@@ -160,19 +160,29 @@ pub fn pack_rectangle(pp: &PackingParams) -> Result<(Engine, PackingReport), Gen
         .collect();
     // 2. geometric relaxation with radius expansion
     let cov0 = covered / area;
-    let mut scale = (0.70 / cov0).sqrt();
+    let mut scale = (0.60 / cov0).sqrt();
     let mut grow = 1.02;
     let mut ok_scale = scale;
     let mut ok_x = x.clone();
     let tol = 2e-3 * pp.rmin;
     let mut r: Vec<f64> = radii.iter().map(|r| r * scale).collect();
     let mut first = true;
+    let mut first_pending = true;
     loop {
         for (ri, r0) in r.iter_mut().zip(&radii) {
             *ri = r0 * scale;
         }
         let relaxed = relax(&mut x, &r, w, h, tol, if first { 2000 } else { 500 });
+        if std::env::var_os("FELDSPAR_TRACE").is_some() {
+            eprintln!("relax: scale {scale:.4} relaxed {relaxed}");
+        }
         first = false;
+        if first_pending && !relaxed {
+            // the random cloud has not spread yet: shrink and keep relaxing
+            scale *= 0.95;
+            continue;
+        }
+        first_pending = false;
         if relaxed {
             ok_scale = scale;
             ok_x.clone_from(&x);

@@ -38,12 +38,14 @@
 //!    overlap-free (overlaps below 0.1 % of a radius); a fill of 0.85 is close to the jamming
 //!    density of narrow size ranges, so series A keeps small overlaps (mean about 1 % of the
 //!    smaller radius, a few pairs up to about 30 %). Power cells do not need an overlap-free
-//!    packing: an overlap only moves the shared edge into the lens of the two disks.
+//!    packing: an overlap only moves the shared edge into the lens of the two disks. A last pass
+//!    moves any centre that lies inside a larger disk (a small disk pinned against the boundary
+//!    by a large one) so that every site lies strictly inside its own cell.
 //! 3. **Cells.** Each power cell is the domain's polygon (a rectangle, or a
 //!    [`DISK_DOMAIN_SIDES`]-gon inscribed in a disk domain) clipped by the half-planes of nearby
 //!    sites, searched ring by ring on a bin grid until a safe-radius test proves that no unseen
-//!    site can cut the cell. Empty cells (possible only for a site deeply covered by another disk)
-//!    are dropped.
+//!    site can cut the cell. (Empty cells, which the last packing pass rules out, would be
+//!    dropped.)
 //! 4. **Minerals.** Without per-mineral sizes the grains are shuffled (seeded) and each is given
 //!    to the mineral with the largest remaining area deficit (target area minus polygon area given
 //!    so far), which keeps every mineral's area within about one grain of its target.
@@ -80,7 +82,7 @@ use serde::{Deserialize, Serialize};
 
 use geometry::{convex_contains, signed_area, NONE};
 use grid::BinGrid;
-use packing::{draw_diameters, relax, shuffle, Sampler, SiteRegion};
+use packing::{draw_diameters, free_covered_sites, relax, shuffle, Sampler, SiteRegion};
 
 /// Number of sides of the polygon that stands for a [`Domain::Disk`] (vertices on the circle).
 pub const DISK_DOMAIN_SIDES: usize = 256;
@@ -1031,6 +1033,7 @@ fn tessellate(params: &GrainParams, shares: &[f64]) -> Result<Vec<Grain>, GrainE
         .collect();
     let radii: Vec<f64> = disks.iter().map(|d| 0.5 * d.diameter).collect();
     relax(&mut sites, &radii, &region);
+    free_covered_sites(&mut sites, &radii, &region);
 
     // 3. Power cells.
     let weights: Vec<f64> = radii.iter().map(|r| r * r).collect();

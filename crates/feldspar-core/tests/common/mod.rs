@@ -108,7 +108,14 @@ pub fn hex_positions(nx: usize, ny: usize, r: f64) -> Vec<[f64; 2]> {
 
 /// A random assembly: the sites of an `nx` x `ny` triangular lattice of spacing 2 `r`, each
 /// jittered by up to `jitter` r and given a radius r (1 - `shrink` u), u uniform in [0, 1).
-pub fn random_assembly(seed: u64, nx: usize, ny: usize, r: f64, jitter: f64, shrink: f64) -> Vec<([f64; 2], f64)> {
+pub fn random_assembly(
+    seed: u64,
+    nx: usize,
+    ny: usize,
+    r: f64,
+    jitter: f64,
+    shrink: f64,
+) -> Vec<([f64; 2], f64)> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     hex_positions(nx, ny, r)
         .into_iter()
@@ -154,12 +161,10 @@ pub fn random_velocities_mapped(
     let p = &mut e.particles;
     let n = p.len();
     for i in 0..n {
-        p.v[i] = rot(
-            [
-                vmax * (2.0 * rng.gen::<f64>() - 1.0),
-                vmax * (2.0 * rng.gen::<f64>() - 1.0),
-            ],
-        );
+        p.v[i] = rot([
+            vmax * (2.0 * rng.gen::<f64>() - 1.0),
+            vmax * (2.0 * rng.gen::<f64>() - 1.0),
+        ]);
         p.w[i] = vmax / p.r[i] * (2.0 * rng.gen::<f64>() - 1.0);
     }
     let mtot: f64 = p.mass.iter().sum();
@@ -171,10 +176,8 @@ pub fn random_velocities_mapped(
             mv[k] += p.mass[i] * p.v[i][k] / mtot;
         }
     }
-    for i in 0..n {
-        for k in 0..2 {
-            p.v[i][k] -= mv[k];
-        }
+    for v in p.v.iter_mut() {
+        *v = [v[0] - mv[0], v[1] - mv[1]];
     }
     // angular momentum L = sum m r x v + I w, removed by a rigid rotation Omega = L / J
     let mut l = 0.0;

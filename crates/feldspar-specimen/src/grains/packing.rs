@@ -223,8 +223,7 @@ pub(crate) fn relax(pos: &mut [[f64; 2]], radii: &[f64], region: &SiteRegion) ->
     let mut snap: Vec<[f64; 2]> = vec![[0.0; 2]; n];
     let mut rad: Vec<f64> = vec![0.0; n];
     for it in 0..RELAX_ITERATIONS {
-        let scale =
-            (GROW_START + (1.0 - GROW_START) * it as f64 / GROW_ITERATIONS as f64).min(1.0);
+        let scale = (GROW_START + (1.0 - GROW_START) * it as f64 / GROW_ITERATIONS as f64).min(1.0);
         if it > 0 {
             grid.fill(pos);
         }
@@ -356,6 +355,77 @@ impl Sweep<'_> {
     }
 }
 
+/// Passes of [`free_covered_sites`] at most.
+const FREE_PASSES: usize = 32;
+
+/// Makes every centre lie strictly inside its own power cell, which holds when
+/// `|x_i - x_j|^2 > r_j^2 - r_i^2` for every pair with `r_j > r_i` (the power distance of `x_i`
+/// to disk `j` then exceeds its power distance `-r_i^2` to its own disk). The relaxation can leave
+/// a small disk with its centre inside a large one, typically pinned against the domain
+/// boundary; such a disk is moved out along the line of centres or, if the boundary stops it,
+/// the large disk is moved away instead. Sequential and deterministic; returns the number of
+/// pairs still violating the condition (zero in practice).
+pub(crate) fn free_covered_sites(
+    pos: &mut [[f64; 2]],
+    radii: &[f64],
+    region: &SiteRegion,
+) -> usize {
+    let n = pos.len();
+    if n < 2 {
+        return 0;
+    }
+    let r_max = radii.iter().copied().fold(0.0, f64::max);
+    let (lo, hi) = region.bounds();
+    let mut grid = BinGrid::new(lo, hi, 2.0 * r_max * (1.0 + 1e-9), pos);
+    let mut violations = 0;
+    let mut pairs: Vec<usize> = Vec::new();
+    for pass in 0..FREE_PASSES {
+        if pass > 0 {
+            grid.fill(pos);
+        }
+        violations = 0;
+        for i in 0..n {
+            let (cx, cy) = grid.cell_of(pos[i]);
+            pairs.clear();
+            grid.for_ring(cx, cy, 0, |j| pairs.push(j as usize));
+            grid.for_ring(cx, cy, 1, |j| pairs.push(j as usize));
+            for &j in &pairs {
+                let (wi, wj) = (radii[i] * radii[i], radii[j] * radii[j]);
+                if j == i || wj <= wi {
+                    continue;
+                }
+                let need2 = (wj - wi) * (1.0 + 1e-4);
+                let d = [pos[i][0] - pos[j][0], pos[i][1] - pos[j][1]];
+                let d2 = d[0] * d[0] + d[1] * d[1];
+                if d2 >= need2 {
+                    continue;
+                }
+                violations += 1;
+                let dist = d2.sqrt();
+                let u = if dist > 1e-12 * radii[j] {
+                    [d[0] / dist, d[1] / dist]
+                } else {
+                    pair_direction(i, j)
+                };
+                let need = need2.sqrt() * (1.0 + 1e-9);
+                let xj = pos[j];
+                let moved = region.clamp([xj[0] + u[0] * need, xj[1] + u[1] * need]);
+                let dm = [moved[0] - xj[0], moved[1] - xj[1]];
+                if dm[0] * dm[0] + dm[1] * dm[1] >= need2 {
+                    pos[i] = moved;
+                } else {
+                    let xi = pos[i];
+                    pos[j] = region.clamp([xi[0] - u[0] * need, xi[1] - u[1] * need]);
+                }
+            }
+        }
+        if violations == 0 {
+            break;
+        }
+    }
+    violations
+}
+
 /// Deterministic unit direction for two coincident centres, opposite for (i, j) and (j, i).
 fn pair_direction(i: usize, j: usize) -> [f64; 2] {
     let (a, b, sign) = if i < j { (i, j, 1.0) } else { (j, i, -1.0) };
@@ -393,6 +463,21 @@ mod tests {
         let mut again = vec![[5.0, 5.0], [5.5, 5.0], [5.5, 5.0]];
         relax(&mut again, &radii, &region);
         assert_eq!(pos, again);
+    }
+
+    #[test]
+    fn covered_centre_against_the_wall_is_freed() {
+        let region = SiteRegion::Rect {
+            lo: [0.0, 0.0],
+            hi: [10.0, 1.0],
+        };
+        // A small disk on the top wall whose centre lies inside a large disk below it.
+        let mut pos = vec![[5.0, 1.0], [5.0, 0.9]];
+        let radii = [0.1, 1.0];
+        assert_eq!(free_covered_sites(&mut pos, &radii, &region), 0);
+        let d2 = (pos[0][0] - pos[1][0]).powi(2) + (pos[0][1] - pos[1][1]).powi(2);
+        assert!(d2 > radii[1].powi(2) - radii[0].powi(2));
+        assert_eq!(pos[0], [5.0, 1.0]);
     }
 
     #[test]

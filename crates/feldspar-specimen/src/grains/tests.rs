@@ -115,6 +115,10 @@ fn check_edges(s: &GrainStructure) {
     let edges = s.boundary_edges();
     assert!(!edges.is_empty());
     let scale = s.grains[0].disk_radius;
+    // Vertices are world coordinates: their rounding grows with the distance from the origin.
+    let (lo, hi) = s.domain.bounds();
+    let coord = lo.iter().chain(&hi).fold(0.0_f64, |m, v| m.max(v.abs()));
+    let len_tol = 1e-12 * scale + 1e-14 * coord;
     for &(a, b, p0, p1) in &edges {
         assert!(a < b);
         let (ga, gb) = (&s.grains[a], &s.grains[b]);
@@ -129,8 +133,8 @@ fn check_edges(s: &GrainStructure) {
         assert!((geometry::norm(n) - 1.0).abs() < 1e-12);
         let e = geometry::sub(p1, p0);
         let len = geometry::norm(e);
-        assert!(geometry::dot(e, n).abs() < 1e-12 * scale);
-        if len > 1e-6 * scale {
+        assert!(geometry::dot(e, n).abs() < len_tol);
+        if len > 1e-5 * scale.max(coord) {
             assert!(geometry::dot(e, n).abs() / len < 1e-9);
         }
         // Orientation: from a to b.
@@ -159,8 +163,7 @@ fn check_edges(s: &GrainStructure) {
                         let a = dpoly[j];
                         let b = dpoly[(j + 1) % dpoly.len()];
                         let e = geometry::sub(b, a);
-                        geometry::cross(e, geometry::sub(p, a)).abs()
-                            < 1e-12 * geometry::norm(e) * scale.max(1.0)
+                        geometry::cross(e, geometry::sub(p, a)).abs() < len_tol * geometry::norm(e)
                     });
                     assert!(on_edge, "grain {} boundary vertex off the domain", g.id);
                 }
@@ -548,7 +551,7 @@ fn degenerate_inputs_do_not_panic() {
 
 /// A larger structure (about 90,000 grains); slow in debug builds, run with `--ignored`.
 #[test]
-#[ignore]
+#[ignore = "slow: about 90,000 grains"]
 fn large_structure() {
     let big = Domain::Rectangle {
         xmin: 0.0,
@@ -565,5 +568,52 @@ fn large_structure() {
     for _ in 0..2000 {
         let p = random_point(&s, &mut rng, 0.0);
         assert_eq!(s.locate(p), brute_locate(&s, p));
+    }
+}
+
+#[test]
+fn wide_size_range_keeps_every_site_in_its_cell() {
+    // Sizes from 0.3 to 3 mm: the relaxation alone left, for this seed, a small disk pinned
+    // against the top wall with its centre inside a large disk.
+    let mut p = params(ucs_rect(), "E", 51);
+    p.sizes = GrainSizeDistribution::Uniform {
+        min_diameter: 0.3 * MM,
+        max_diameter: 3.0 * MM,
+    };
+    let s = GrainStructure::build(&p).unwrap();
+    check_tiling(&s, 1e-9);
+    check_convex_ccw(&s);
+    check_edges(&s);
+    for g in &s.grains {
+        assert_eq!(s.locate(g.site), g.id);
+        for h in &s.grains {
+            if h.disk_radius > g.disk_radius {
+                let d2 = geometry::dist2(g.site, h.site);
+                assert!(d2 > h.disk_radius.powi(2) - g.disk_radius.powi(2));
+            }
+        }
+    }
+}
+
+#[test]
+fn far_from_origin_and_small_domains_work() {
+    // A 10 x 50 mm strip two metres from the origin, with a two-class table.
+    let p = GrainParams {
+        domain: Domain::Rectangle {
+            xmin: -1.0,
+            ymin: 2.0,
+            xmax: -0.99,
+            ymax: 2.05,
+        },
+        sizes: GrainSizeDistribution::Table(vec![(0.5 * MM, 0.3), (3.0 * MM, 0.7)]),
+        minerals: alashan(),
+        seed: 2,
+    };
+    let s = GrainStructure::build(&p).unwrap();
+    check_tiling(&s, 1e-9);
+    check_convex_ccw(&s);
+    check_edges(&s);
+    for g in &s.grains {
+        assert_eq!(s.locate(g.site), g.id);
     }
 }

@@ -1,0 +1,696 @@
+//! The files of a finished test and of a specimen, all written atomically.
+
+use std::path::Path;
+
+use feldspar_config::{Config, Resolution, Shape};
+use feldspar_core::Engine;
+use feldspar_lab::{Crack, CrackLocation, CrackMode, LabTest, TestKind};
+use feldspar_report::csv::{Cell, CsvTable};
+use feldspar_report::plots::{self, colours, Crack2, MineralMap, PlotAxes, Rose, Series};
+use feldspar_report::vtk::{write_particles_vtu, write_segments_vtp, Field};
+use feldspar_specimen::Specimen;
+use serde::{Deserialize, Serialize};
+
+use crate::error::CliError;
+
+/// The file whose presence marks a finished run; written last.
+pub const SUMMARY_FILE: &str = "summary.json";
+
+/// Crack counts of the four types (the study's Table 3) and their total.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CrackSummary {
+    /// Parallel bond broken in tension.
+    pub intragrain_tensile: usize,
+    /// Parallel bond broken in shear.
+    pub intragrain_shear: usize,
+    /// Smooth joint broken in tension.
+    pub intergrain_tensile: usize,
+    /// Smooth joint broken in shear.
+    pub intergrain_shear: usize,
+    /// All four.
+    pub total: usize,
+}
+
+/// `summary.json`: the results of one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// "ucs", "bts" or "none" (specimen only).
+    pub test: String,
+    /// Peak axial stress, MPa (UCS), or the Brazilian strength 2F/(pi D t) (BTS).
+    pub peak_stress_mpa: Option<f64>,
+    /// Axial strain at the peak (platen displacement over the loaded length).
+    pub strain_at_peak: Option<f64>,
+    /// Young's modulus, GPa (UCS only).
+    pub youngs_modulus_gpa: Option<f64>,
+    /// Poisson's ratio (UCS only).
+    pub poisson_ratio: Option<f64>,
+    /// Brazilian tensile strength, MPa (BTS only).
+    pub tensile_strength_mpa: Option<f64>,
+    /// Peak platen force per unit thickness, N/m (BTS only).
+    pub peak_force_n_per_m: Option<f64>,
+    /// Cracks by type.
+    pub cracks: CrackSummary,
+    /// Particles in the specimen.
+    pub particles: usize,
+    /// Contacts at the end (bonds, joints, linear and wall candidates).
+    pub contacts: usize,
+    /// Steps of the test.
+    pub steps: u64,
+    /// Wall-clock seconds of the whole job (specimen and test, over all resumes).
+    pub wall_seconds: f64,
+    /// The seed.
+    pub seed: u64,
+    /// Threads of the last (or only) session of the run.
+    pub threads: usize,
+    /// Version of feldspar that finished the run.
+    pub version: String,
+    /// Why the test stopped.
+    pub stop_reason: String,
+    /// Speed of each platen, m/s.
+    pub platen_velocity: f64,
+    /// Resolution preset ("quick" or "paper"; `rmin_mm` is the value used).
+    pub resolution: String,
+    /// Minimum particle radius, mm.
+    pub rmin_mm: f64,
+    /// Specimen shape ("rectangle", "disk", "lattice").
+    pub shape: String,
+}
+
+/// Name of a resolution preset.
+pub fn resolution_name(r: Resolution) -> &'static str {
+    match r {
+        Resolution::Quick => "quick",
+        Resolution::Paper => "paper",
+    }
+}
+
+fn shape_name(s: Shape) -> &'static str {
+    match s {
+        Shape::Rectangle => "rectangle",
+        Shape::Disk => "disk",
+        Shape::Lattice => "lattice",
+    }
+}
+
+/// The conventional colour of a mineral (names as in the configuration, `alkali_feldspar`).
+pub fn mineral_colour(name: &str) -> [u8; 3] {
+    let spaced = name.replace('_', " ");
+    colours::MINERALS
+        .iter()
+        .find(|(n, _)| *n == spaced)
+        .map(|(_, c)| *c)
+        .unwrap_or([150, 150, 150])
+}
+
+/// Index of a crack's type in [`colours::CRACK_TYPES`] order (intragrain tensile, intragrain
+/// shear, intergrain tensile, intergrain shear).
+pub fn crack_type(c: &Crack) -> usize {
+    match (c.location, c.mode) {
+        (CrackLocation::Intragrain, CrackMode::Tensile) => 0,
+        (CrackLocation::Intragrain, CrackMode::Shear) => 1,
+        (CrackLocation::Intergrain, CrackMode::Tensile) => 2,
+        (CrackLocation::Intergrain, CrackMode::Shear) => 3,
+    }
+}
+
+/// Counts of the four crack types.
+pub fn crack_summary(cracks: &[Crack]) -> CrackSummary {
+    let mut n = [0usize; 4];
+    for c in cracks {
+        n[crack_type(c)] += 1;
+    }
+    CrackSummary {
+        intragrain_tensile: n[0],
+        intragrain_shear: n[1],
+        intergrain_tensile: n[2],
+        intergrain_shear: n[3],
+        total: cracks.len(),
+    }
+}
+
+fn mode_name(m: CrackMode) -> &'static str {
+    match m {
+        CrackMode::Tensile => "tensile",
+        CrackMode::Shear => "shear",
+    }
+}
+
+fn location_name(l: CrackLocation) -> &'static str {
+    match l {
+        CrackLocation::Intragrain => "intragrain",
+        CrackLocation::Intergrain => "intergrain",
+    }
+}
+
+/// The crack's trace as a segment: its size long, through its position, at its inclination.
+fn crack_segment(c: &Crack) -> [[f64; 2]; 2] {
+    let a = c.inclination_deg.to_radians();
+    let h = 0.5 * c.size;
+    let (dx, dy) = (h * a.cos(), h * a.sin());
+    [
+        [c.position[0] - dx, c.position[1] - dy],
+        [c.position[0] + dx, c.position[1] + dy],
+    ]
+}
+
+/// Average stress of each particle, Pa, tension positive: sigma_p = (1/(pi R^2)) sum over the
+/// particle's contacts of (x_c - x_p) (x) F_c, with the contact point halfway across the gap
+/// (the particle-scale version of Potyondy and Cundall's measurement stress; t = 1 m),
+/// symmetrised.
+pub fn particle_stress(e: &Engine) -> Vec<[f64; 3]> {
+    let p = &e.particles;
+    let n = p.len();
+    let mut s = vec![[0.0f64; 4]; n];
+    let slots = e.slots();
+    let expected = e.bonds.len() + e.joints.len() + e.linear.len() + e.wall_contacts.len();
+    if slots.len() != expected {
+        return vec![[0.0; 3]; n];
+    }
+    let mut add = |k: usize, l: [f64; 2], f: [f64; 2]| {
+        s[k][0] += l[0] * f[0];
+        s[k][1] += l[0] * f[1];
+        s[k][2] += l[1] * f[0];
+        s[k][3] += l[1] * f[1];
+    };
+    let ends = e
+        .bonds
+        .iter()
+        .map(|c| (c.i, c.j))
+        .chain(e.joints.iter().map(|c| (c.i, c.j)))
+        .chain(e.linear.iter().map(|c| (c.i, c.j)));
+    let mut k = 0;
+    for (i, j) in ends {
+        let f = slots[k].f;
+        k += 1;
+        if f == [0.0; 2] {
+            continue;
+        }
+        let (i, j) = (i as usize, j as usize);
+        let d = [p.x[j][0] - p.x[i][0], p.x[j][1] - p.x[i][1]];
+        let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        if dist == 0.0 {
+            continue;
+        }
+        let nrm = [d[0] / dist, d[1] / dist];
+        let half_gap = 0.5 * (dist - p.r[i] - p.r[j]);
+        let li = (p.r[i] + half_gap).max(0.0);
+        let lj = (p.r[j] + half_gap).max(0.0);
+        // f acts on end j, -f on end i
+        add(i, [li * nrm[0], li * nrm[1]], [-f[0], -f[1]]);
+        add(j, [-lj * nrm[0], -lj * nrm[1]], f);
+    }
+    for c in &e.wall_contacts {
+        let f = slots[k].f;
+        k += 1;
+        if f == [0.0; 2] {
+            continue;
+        }
+        let i = c.p as usize;
+        let q = e.walls[c.wall as usize].closest_point(p.x[i]);
+        let d = [p.x[i][0] - q[0], p.x[i][1] - q[1]];
+        let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        if dist == 0.0 {
+            continue;
+        }
+        let l = (p.r[i] + 0.5 * (dist - p.r[i])).max(0.0);
+        add(i, [-l * d[0] / dist, -l * d[1] / dist], f);
+    }
+    s.iter()
+        .zip(&p.r)
+        .map(|(t, r)| {
+            let a = std::f64::consts::PI * r * r;
+            [t[0] / a, t[3] / a, 0.5 * (t[1] + t[2]) / a]
+        })
+        .collect()
+}
+
+/// Writes the particles of `e` as a `.vtu` with fields mineral, grain (-1: none), velocity,
+/// and the particle stresses in MPa, compression positive: `mean_stress_mpa`
+/// (-(sxx + syy)/2), `axial_stress_mpa` (-syy), `lateral_stress_mpa` (-sxx),
+/// `max_shear_stress_mpa` (the in-plane maximum shear), and `contact_force_per_diameter_mpa`
+/// (|sum of contact force magnitudes| / 2R).
+pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError> {
+    let e = &specimen.engine;
+    let p = &e.particles;
+    let n = p.len();
+    let x: Vec<f64> = p.x.iter().map(|v| v[0]).collect();
+    let y: Vec<f64> = p.x.iter().map(|v| v[1]).collect();
+    let mineral: Vec<i64> = p.material.iter().map(|&m| i64::from(m)).collect();
+    let grain: Vec<i64> = (0..n)
+        .map(|i| match specimen.grain_of.get(i) {
+            Some(&g) if g != u32::MAX => i64::from(g),
+            _ => -1,
+        })
+        .collect();
+    let stress = particle_stress(e);
+    let mean: Vec<f64> = stress.iter().map(|s| -0.5 * (s[0] + s[1]) / 1e6).collect();
+    let axial: Vec<f64> = stress.iter().map(|s| -s[1] / 1e6).collect();
+    let lateral: Vec<f64> = stress.iter().map(|s| -s[0] / 1e6).collect();
+    let shear: Vec<f64> = stress
+        .iter()
+        .map(|s| ((0.5 * (s[0] - s[1])).powi(2) + s[2] * s[2]).sqrt() / 1e6)
+        .collect();
+    let mut fsum = vec![0.0f64; n];
+    let slots = e.slots();
+    let ends = e
+        .bonds
+        .iter()
+        .map(|c| (c.i, c.j))
+        .chain(e.joints.iter().map(|c| (c.i, c.j)))
+        .chain(e.linear.iter().map(|c| (c.i, c.j)))
+        .chain(e.wall_contacts.iter().map(|c| (u32::MAX, c.p)));
+    for (s, (a, b)) in slots.iter().zip(ends) {
+        let m = (s.f[0] * s.f[0] + s.f[1] * s.f[1]).sqrt();
+        if a != u32::MAX {
+            fsum[a as usize] += m;
+        }
+        fsum[b as usize] += m;
+    }
+    let fpd: Vec<f64> = fsum
+        .iter()
+        .zip(&p.r)
+        .map(|(f, r)| f / (2.0 * r) / 1e6)
+        .collect();
+    write_particles_vtu(
+        path,
+        &x,
+        &y,
+        &p.r,
+        &[
+            Field::int("mineral", &mineral),
+            Field::int("grain", &grain),
+            Field::vector("velocity", &p.v),
+            Field::scalar("mean_stress_mpa", &mean),
+            Field::scalar("axial_stress_mpa", &axial),
+            Field::scalar("lateral_stress_mpa", &lateral),
+            Field::scalar("max_shear_stress_mpa", &shear),
+            Field::scalar("contact_force_per_diameter_mpa", &fpd),
+        ],
+    )?;
+    Ok(())
+}
+
+/// A mineral map of the specimen in its current state, with its grain boundaries and `cracks`.
+fn specimen_map(specimen: &Specimen, cracks: &[Crack]) -> MineralMap {
+    let p = &specimen.engine.particles;
+    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    for (x, r) in p.x.iter().zip(&p.r) {
+        b[0] = b[0].min(x[0] - r);
+        b[1] = b[1].min(x[1] - r);
+        b[2] = b[2].max(x[0] + r);
+        b[3] = b[3].max(x[1] + r);
+    }
+    let pad = 0.01 * (b[2] - b[0]).max(b[3] - b[1]);
+    let bounds = [b[0] - pad, b[1] - pad, b[2] + pad, b[3] + pad];
+    let mcol: Vec<[u8; 3]> = specimen
+        .minerals
+        .iter()
+        .map(|m| mineral_colour(&m.name))
+        .collect();
+    let particles = p
+        .x
+        .iter()
+        .zip(&p.r)
+        .zip(&p.material)
+        .map(|((x, r), m)| (*x, *r, mcol.get(*m as usize).copied().unwrap_or([150; 3])))
+        .collect();
+    let boundaries = specimen
+        .grains
+        .as_ref()
+        .map(|g| g.boundary_edges().into_iter().map(|(_, _, a, b)| [a, b]).collect())
+        .unwrap_or_default();
+    let mut legend: Vec<(String, [u8; 3])> = specimen
+        .report
+        .mineral_fractions
+        .iter()
+        .map(|f| {
+            (
+                format!("{} {:.0} %", f.mineral.replace('_', " "), 100.0 * f.achieved),
+                mineral_colour(&f.mineral),
+            )
+        })
+        .collect();
+    let crack_traces = cracks
+        .iter()
+        .map(|c| Crack2 {
+            centre: c.position,
+            half_length: 0.5 * c.size,
+            angle_rad: c.inclination_deg.to_radians(),
+            colour: colours::CRACK_TYPES[crack_type(c)].1,
+        })
+        .collect();
+    if !cracks.is_empty() {
+        let counts = crack_summary(cracks);
+        let n = [
+            counts.intragrain_tensile,
+            counts.intragrain_shear,
+            counts.intergrain_tensile,
+            counts.intergrain_shear,
+        ];
+        for (k, (name, colour)) in colours::CRACK_TYPES.iter().enumerate() {
+            legend.push((format!("{name} ({})", n[k]), *colour));
+        }
+    }
+    MineralMap {
+        bounds,
+        particles,
+        boundaries,
+        cracks: crack_traces,
+        legend,
+    }
+}
+
+/// What a test's output files need besides the test itself.
+pub struct RunInfo<'a> {
+    /// The configuration as run.
+    pub config: &'a Config,
+    /// Wall-clock seconds of the job.
+    pub wall_seconds: f64,
+    /// Threads of this session.
+    pub threads: usize,
+}
+
+/// The summary of a finished test.
+pub fn summary(lab: &LabTest, info: &RunInfo) -> Summary {
+    let r = lab.result();
+    let c = info.config;
+    let (e, nu, ts) = match r.kind {
+        TestKind::Ucs => (r.youngs_modulus.map(|e| e / 1e9), r.poisson_ratio, None),
+        TestKind::Bts => (None, None, Some(r.peak_stress / 1e6)),
+    };
+    Summary {
+        test: match r.kind {
+            TestKind::Ucs => "ucs",
+            TestKind::Bts => "bts",
+        }
+        .to_string(),
+        peak_stress_mpa: Some(r.peak_stress / 1e6),
+        strain_at_peak: Some(r.strain_at_peak),
+        youngs_modulus_gpa: e,
+        poisson_ratio: nu,
+        tensile_strength_mpa: ts,
+        peak_force_n_per_m: r.peak_force,
+        cracks: crack_summary(&lab.cracks),
+        particles: lab.specimen.engine.particles.len(),
+        contacts: lab.specimen.engine.contact_count(),
+        steps: r.steps,
+        wall_seconds: info.wall_seconds,
+        seed: c.seed,
+        threads: info.threads,
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        stop_reason: r.stop_reason,
+        platen_velocity: c.platen_velocity(),
+        resolution: resolution_name(c.specimen.resolution).to_string(),
+        rmin_mm: c.specimen.rmin * 1e3,
+        shape: shape_name(c.specimen.shape).to_string(),
+    }
+}
+
+/// Writes `summary.json` (pretty JSON).
+pub fn write_summary(dir: &Path, s: &Summary) -> Result<(), CliError> {
+    let mut text = serde_json::to_string_pretty(s).expect("a summary always serialises");
+    text.push('\n');
+    feldspar_report::atomic::write_atomic(&dir.join(SUMMARY_FILE), text.as_bytes())?;
+    Ok(())
+}
+
+/// Writes `config.toml`: the configuration as run.
+pub fn write_config(dir: &Path, config: &Config) -> Result<(), CliError> {
+    feldspar_report::atomic::write_atomic(&dir.join("config.toml"), config.to_toml_string().as_bytes())?;
+    Ok(())
+}
+
+/// Writes `specimen.json`: the specimen report with the shape, seed and radius range in mm.
+pub fn write_specimen_json(path: &Path, specimen: &Specimen, config: &Config) -> Result<(), CliError> {
+    let mut v = serde_json::to_value(&specimen.report).expect("a report always serialises");
+    if let serde_json::Value::Object(m) = &mut v {
+        let (r0, r1) = specimen.report.radius_range;
+        m.insert("shape".into(), shape_name(config.specimen.shape).into());
+        m.insert("seed".into(), config.seed.into());
+        m.insert("rmin_mm".into(), (config.specimen.rmin * 1e3).into());
+        m.insert("rmax_ratio".into(), config.specimen.rmax_ratio.into());
+        m.insert("radius_range_mm".into(), serde_json::json!([r0 * 1e3, r1 * 1e3]));
+        m.insert("area_m2".into(), specimen.area().into());
+        m.insert("version".into(), env!("CARGO_PKG_VERSION").into());
+    }
+    let mut text = serde_json::to_string_pretty(&v).expect("JSON values serialise");
+    text.push('\n');
+    feldspar_report::atomic::write_atomic(path, text.as_bytes())?;
+    Ok(())
+}
+
+/// Writes every result file of a finished test except `summary.json` (see [`write_summary`]):
+/// `config.toml`, `curve.csv`, `cracks.csv`, the PNG figures (if `output.png`) and the VTK
+/// files (if `output.vtk`; `particles_start.vtu` is written when the test starts).
+pub fn write_test_files(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(), CliError> {
+    let config = info.config;
+    write_config(dir, config)?;
+
+    let mut curve = CsvTable::new([
+        "time",
+        "step",
+        "axial_strain",
+        "lateral_strain",
+        "axial_stress_mpa",
+        "cracks",
+        "boundary_work",
+        "strain_energy",
+        "kinetic_energy",
+        "friction",
+        "damping",
+        "bond_break",
+    ]);
+    for c in &lab.curve {
+        curve.push_row([
+            Cell::Num(c.time),
+            Cell::from(c.step as usize),
+            Cell::Num(c.axial_strain),
+            Cell::Num(c.lateral_strain),
+            Cell::Num(c.axial_stress / 1e6),
+            Cell::from(c.cracks),
+            Cell::Num(c.boundary_work),
+            Cell::Num(c.strain_energy),
+            Cell::Num(c.kinetic_energy),
+            Cell::Num(c.friction),
+            Cell::Num(c.damping),
+            Cell::Num(c.bond_break),
+        ]);
+    }
+    curve.write(&dir.join("curve.csv"))?;
+
+    let mut cracks = CsvTable::new([
+        "step",
+        "time",
+        "axial_strain",
+        "axial_stress_mpa",
+        "x",
+        "y",
+        "size",
+        "inclination_deg",
+        "mode",
+        "location",
+        "mineral_1",
+        "mineral_2",
+    ]);
+    for c in &lab.cracks {
+        cracks.push_row([
+            Cell::from(c.step as usize),
+            Cell::Num(c.time),
+            Cell::Num(c.axial_strain),
+            Cell::Num(c.axial_stress / 1e6),
+            Cell::Num(c.position[0]),
+            Cell::Num(c.position[1]),
+            Cell::Num(c.size),
+            Cell::Num(c.inclination_deg),
+            Cell::from(mode_name(c.mode)),
+            Cell::from(location_name(c.location)),
+            Cell::from(c.minerals[0].clone()),
+            Cell::from(c.minerals[1].clone()),
+        ]);
+    }
+    cracks.write(&dir.join("cracks.csv"))?;
+
+    if config.output.png {
+        write_test_figures(dir, lab, info)?;
+    }
+    if config.output.vtk {
+        write_particles(&dir.join("particles_end.vtu"), &lab.specimen)?;
+        let segs: Vec<[[f64; 2]; 2]> = lab.cracks.iter().map(crack_segment).collect();
+        let ty: Vec<i64> = lab.cracks.iter().map(|c| crack_type(c) as i64).collect();
+        let mode: Vec<i64> = lab
+            .cracks
+            .iter()
+            .map(|c| i64::from(c.mode == CrackMode::Shear))
+            .collect();
+        let loc: Vec<i64> = lab
+            .cracks
+            .iter()
+            .map(|c| i64::from(c.location == CrackLocation::Intergrain))
+            .collect();
+        let step: Vec<i64> = lab.cracks.iter().map(|c| c.step as i64).collect();
+        let size: Vec<f64> = lab.cracks.iter().map(|c| c.size).collect();
+        write_segments_vtp(
+            &dir.join("cracks.vtp"),
+            &segs,
+            &[
+                Field::int("type", &ty),
+                Field::int("mode", &mode),
+                Field::int("location", &loc),
+                Field::int("step", &step),
+                Field::scalar("size", &size),
+            ],
+        )?;
+    }
+    Ok(())
+}
+
+fn test_title(lab: &LabTest) -> &'static str {
+    match lab.params.kind {
+        TestKind::Ucs => "UCS",
+        TestKind::Bts => "Brazilian test",
+    }
+}
+
+/// `stress_strain.png`, `cracks_map.png`, `rose.png`, `cracks_vs_strain.png`.
+fn write_test_figures(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(), CliError> {
+    let r = lab.result();
+    let peak = r.peak_stress / 1e6;
+    let strain: Vec<f64> = lab.curve.iter().map(|c| 100.0 * c.axial_strain).collect();
+    let stress: Vec<f64> = lab.curve.iter().map(|c| c.axial_stress / 1e6).collect();
+    match lab.params.kind {
+        TestKind::Ucs => {
+            let lateral: Vec<f64> = lab.curve.iter().map(|c| -100.0 * c.lateral_strain).collect();
+            let mut title = format!("UCS: peak {peak:.1} MPa at {:.3} % strain", 100.0 * r.strain_at_peak);
+            if let Some(e) = r.youngs_modulus {
+                title.push_str(&format!(", E {:.1} GPa", e / 1e9));
+            }
+            if let Some(nu) = r.poisson_ratio {
+                title.push_str(&format!(", nu {nu:.3}"));
+            }
+            plots::stress_strain(
+                &dir.join("stress_strain.png"),
+                &title,
+                &PlotAxes::new(
+                    "strain (%): axial (compression +), lateral (extension, drawn -)",
+                    "axial stress (MPa)",
+                ),
+                &[
+                    Series::new("axial strain", strain.clone(), stress.clone()),
+                    Series::new("lateral strain", lateral, stress),
+                ],
+            )?;
+        }
+        TestKind::Bts => {
+            plots::stress_strain(
+                &dir.join("stress_strain.png"),
+                &format!(
+                    "Brazilian test: BTS {peak:.2} MPa at {:.3} % strain",
+                    100.0 * r.strain_at_peak
+                ),
+                &PlotAxes::new(
+                    "axial strain: platen displacement / diameter (%)",
+                    "indirect tensile stress 2F/(pi D t) (MPa)",
+                ),
+                &[Series::new("Brazilian test", strain.clone(), stress)],
+            )?;
+        }
+    }
+
+    let _ = info;
+    plots::mineral_map(&dir.join("cracks_map.png"), &specimen_map(&lab.specimen, &lab.cracks))?;
+
+    let mut roses: Vec<Rose> = colours::CRACK_TYPES
+        .iter()
+        .map(|(name, colour)| Rose {
+            title: name.to_string(),
+            angles_deg: Vec::new(),
+            bin_deg: 10.0,
+            colour: *colour,
+        })
+        .collect();
+    for c in &lab.cracks {
+        roses[crack_type(c)].angles_deg.push(c.inclination_deg);
+    }
+    plots::rose_diagrams(&dir.join("rose.png"), &roses)?;
+
+    // cumulative cracks of each type at every curve point
+    let mut counts = [0usize; 4];
+    let mut k = 0;
+    let mut ys: [Vec<f64>; 5] = Default::default();
+    for c in &lab.curve {
+        while k < lab.cracks.len() && lab.cracks[k].step <= c.step {
+            counts[crack_type(&lab.cracks[k])] += 1;
+            k += 1;
+        }
+        for t in 0..4 {
+            ys[t].push(counts[t] as f64);
+        }
+        ys[4].push(counts.iter().sum::<usize>() as f64);
+    }
+    let mut series: Vec<Series> = Vec::new();
+    series.push(Series::new("total", strain.clone(), ys[4].clone()));
+    for (t, (name, _)) in colours::CRACK_TYPES.iter().enumerate() {
+        series.push(Series::new(*name, strain.clone(), ys[t].clone()));
+    }
+    plots::line_plot(
+        &dir.join("cracks_vs_strain.png"),
+        &format!("{}: cracks against axial strain", test_title(lab)),
+        &PlotAxes::new("axial strain (%)", "cracks (cumulative)"),
+        &series,
+    )?;
+    Ok(())
+}
+
+/// Writes the files of the `specimen` command: `specimen.json`, `minerals.png` and
+/// `grain_sizes.png` (if `output.png`), `particles.vtu` (if `output.vtk`), `specimen.bin` and
+/// `config.toml`.
+pub fn write_specimen_files(dir: &Path, specimen: &Specimen, config: &Config) -> Result<(), CliError> {
+    write_config(dir, config)?;
+    if config.output.png {
+        plots::mineral_map(&dir.join("minerals.png"), &specimen_map(specimen, &[]))?;
+        let mut series = Vec::new();
+        if let Some(g) = &specimen.grains {
+            let d = g.equivalent_diameters();
+            series.push(cumulative("all grains", d.iter().map(|x| x * 1e3).collect()));
+            if specimen.minerals.len() > 1 {
+                for (k, m) in specimen.minerals.iter().enumerate() {
+                    let dm: Vec<f64> = g
+                        .grains
+                        .iter()
+                        .zip(&d)
+                        .filter(|(gr, _)| gr.mineral == k)
+                        .map(|(_, x)| x * 1e3)
+                        .collect();
+                    if !dm.is_empty() {
+                        series.push(cumulative(&m.name.replace('_', " "), dm));
+                    }
+                }
+            }
+        }
+        plots::line_plot(
+            &dir.join("grain_sizes.png"),
+            &format!(
+                "Grain sizes: {} grains, mean equivalent diameter {:.2} mm",
+                specimen.report.grains, specimen.report.mean_grain_diameter_mm
+            ),
+            &PlotAxes::new("equivalent grain diameter sqrt(4A/pi) (mm)", "cumulative fraction of grains (%)"),
+            &series,
+        )?;
+    }
+    if config.output.vtk {
+        write_particles(&dir.join("particles.vtu"), specimen)?;
+    }
+    specimen
+        .save(&dir.join("specimen.bin"))
+        .map_err(|e| CliError::Runtime(e.to_string()))?;
+    write_specimen_json(&dir.join("specimen.json"), specimen, config)?;
+    Ok(())
+}
+
+/// A cumulative distribution (%) of `values`.
+fn cumulative(label: &str, mut values: Vec<f64>) -> Series {
+    values.sort_by(f64::total_cmp);
+    let n = values.len() as f64;
+    let y = (1..=values.len()).map(|i| 100.0 * i as f64 / n).collect();
+    Series::new(label, values, y)
+}
