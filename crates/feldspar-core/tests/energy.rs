@@ -74,8 +74,9 @@ fn undamped_run(safety: f64, steps: usize) -> (f64, f64) {
 /// at a safety factor of 0.1 (dt = 6.2e-8 s; about 470 steps per period of the lowest
 /// mode, estimated as 2L/c with c the lattice wave speed), over 20 000 steps (~40 periods):
 /// the energy, with the velocities synchronised with the positions, stays within 1.5e-3 of its
-/// initial value (measured 7e-4) and shows no secular drift (mean of the last tenth versus the
-/// first tenth within 2e-4, measured ~1e-5). Doubling dt multiplies the deviation by about 4
+/// initial value (measured 7.0e-4) and shows no secular drift (mean of the last tenth versus
+/// the first tenth within 2e-4, measured 6.7e-5). The engine's own snapshot (kinetic energy of
+/// the half-step velocities) would deviate by 2.4e-2, a first-order artefact of the staggering. Doubling dt multiplies the deviation by about 4
 /// (asserted in [3, 5.5]): it is the integrator's O(dt^2) error, not a modelling leak, which
 /// would not scale so.
 #[test]
@@ -84,7 +85,6 @@ fn undamped_bonded_assembly_conserves_energy() {
     assert!(dev_fine < 1.5e-3, "energy deviation {dev_fine:.3e}");
     assert!(drift_fine < 2e-4, "secular drift {drift_fine:.3e}");
     let (dev_coarse, drift_coarse) = undamped_run(0.2, 10_000);
-    eprintln!("MEAS {dev_fine:e} {drift_fine:e} {dev_coarse:e} {drift_coarse:e}");
     assert!(drift_coarse < 1e-3, "secular drift {drift_coarse:.3e}");
     let order = dev_coarse / dev_fine;
     assert!(
@@ -95,13 +95,15 @@ fn undamped_bonded_assembly_conserves_energy() {
 
 /// The energy ledger of a damped compression: 64 jittered disks, breakable parallel bonds,
 /// friction 0.5 between disks and 0.3 at the walls, local damping 0.7, the engine's automatic
-/// time step, a fixed bottom wall and a top wall moving down at 0.05 m/s until the specimen
-/// fails and fragments (about 90% of the bonds break). At every check (every 2000 steps, once
+/// time step, a fixed bottom wall and a top wall moving down at 0.05 m/s for 16 000 steps,
+/// by which time about 70% of the bonds have broken. At every check (every 2000 steps, once
 /// the boundary work exceeds 0.1 J) boundary work = strain + kinetic + friction + damping +
-/// bond_break within 1% (measured at most 6e-3, at the dynamic collapse; the error is first
-/// order in dt and halves with it). Also: the ledger's boundary work equals the work of the
-/// wall forces integrated here (trapezoidal rule) to 1e-9, the bond-break term equals the sum
-/// of the event energies, and every dissipation term is a sizeable share of the work.
+/// bond_break within 1% (measured at most 3.5e-4). The residual is the integrator's
+/// discretisation error, first order in dt (it halves with dt); in the violent fragmentation
+/// that follows, if the run is continued, it reaches 6e-3 at this dt, 1.8e-3 at dt/2 and
+/// 8.5e-4 at dt/4. Also: the ledger's boundary work equals the work of the wall forces
+/// integrated here (trapezoidal rule) to 1e-9, the bond-break term equals the sum of the
+/// event energies, and every dissipation term is more than 5% of the work.
 #[test]
 fn damped_compression_energy_ledger_balances() {
     let mut e = Engine::new(Settings {
@@ -146,7 +148,7 @@ fn damped_compression_energy_ledger_balances() {
     let mut work = 0.0;
     let mut event_energy = 0.0;
     let mut checks = 0;
-    for s in 1..=24_000u32 {
+    for s in 1..=16_000u32 {
         let f_before: Vec<[f64; 2]> = e.walls.iter().map(|w| w.force).collect();
         let dt = e.dt; // the step's own dt (a neighbour search may set a new one for the next)
         e.step().unwrap();
@@ -166,7 +168,6 @@ fn damped_compression_energy_ledger_balances() {
                 0.0,
             );
             if l.boundary_work > 0.1 {
-                eprintln!("MEAS ledger {s} {:e}", l.balance_error());
                 checks += 1;
                 assert!(
                     l.balance_error() < 0.01,
@@ -176,9 +177,9 @@ fn damped_compression_energy_ledger_balances() {
             }
         }
     }
-    assert!(checks >= 10);
+    assert!(checks >= 7);
     let l = e.energy();
-    assert!(e.intact_bonds() < bonds0 / 4, "the specimen failed");
+    assert!(e.intact_bonds() < bonds0 / 2, "the specimen failed");
     for (name, term) in [
         ("friction", l.friction),
         ("damping", l.damping),

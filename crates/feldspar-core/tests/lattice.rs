@@ -197,7 +197,7 @@ fn lattice_without_shear_stiffness() {
 }
 
 /// Kn/Ks = 2.5 from the bonds alone (pb_kratio 2.5): nu = 3/17, E = 2 sqrt(3) Kn 3.5 / 8.5;
-/// 40 x 40, within 2.5% (measured -1.3% in E, -1.7% in nu).
+/// 40 x 40, within 2.5% (measured -1.3% in E, -1.6% in nu).
 #[test]
 fn lattice_with_bond_shear_stiffness() {
     let m = uniaxial(&Case {
@@ -217,7 +217,8 @@ fn lattice_with_bond_shear_stiffness() {
 /// Kn/Ks = 2.5 and nu = 3/17, but with E twice the bond-only value. The linear springs start
 /// overlapped by 2e-5 m (2% of R) and are held by an equal bond tension, so every contact
 /// starts at zero net force and stays in compression for the linear part (asserted), and the
-/// friction is high enough that no contact slips. Within 2.5%.
+/// friction is high enough that no contact slips. Within 2.5% (measured -1.3% in E, -1.7% in
+/// nu: the same as the bond-only case, so the two parts simply add).
 #[test]
 fn lattice_with_linear_and_bond_stiffness() {
     let m = uniaxial(&Case {
