@@ -1,1 +1,555 @@
-fn main() {}
+//! `feldspar`: grain-based DEM tests of crystalline rock from the command line.
+//!
+//! With no arguments it runs the main job (the Alashan granite UCS and Brazilian tests at quick
+//! resolution, see [`demo`]); the subcommands run one job from a TOML file (`run`), build a
+//! specimen (`specimen`), print the built-in example jobs (`example`) and time the engine
+//! (`bench`). Exit codes: 0 done, 1 runtime failure, 2 bad input (job file, flags, refused
+//! output folder), 130 interrupted after writing a checkpoint.
+
+mod bench;
+mod checkpoint;
+mod demo;
+mod error;
+mod job;
+mod outputs;
+mod progress;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+use crate::checkpoint::CHECKPOINT_FILE;
+use crate::error::CliError;
+use crate::job::{JobOptions, Signals, Start};
+use crate::outputs::SUMMARY_FILE;
+use crate::progress::{Progress, ProgressMode};
+
+const ABOUT: &str = "Grain-based DEM simulator for crystalline rock (2D bonded disks, PFC2D's GBM)";
+
+const LONG_ABOUT: &str = "\
+Feldspar: a 2D grain-based discrete-element simulator for crystalline rock, doing what Itasca
+PFC2D's grain-based model does in the Alashan granite study (Zhou et al. 2017): bonded disks
+with linear parallel bonds inside grains and bonded smooth joints on the grain boundaries,
+tested in uniaxial compression (UCS) and in the Brazilian test (BTS).
+
+With no command, `feldspar` runs the main job: the Alashan granite at quick resolution
+(rmin 0.4 mm, about 3,500 disks), a UCS test and then a Brazilian test of a 40 mm disk,
+results in ./feldspar-out/ucs/ and ./feldspar-out/bts/ (replacing earlier ones), and a table
+of UCS, BTS, E, Poisson's ratio, UCS/BTS and the four crack types beside the study's model
+values and the laboratory ranges. It takes a few minutes.";
+
+const AFTER_HELP: &str = "\
+Examples:
+  feldspar                                   the main job (UCS and BTS of Alashan granite)
+  feldspar example alashan-ucs > ucs.toml    a commented job file to start from
+  feldspar run ucs.toml --set specimen.resolution=paper --threads 2
+  feldspar run --resume feldspar-out/ucs     continue an interrupted run
+  feldspar specimen ucs.toml                 build and look at a specimen only
+  feldspar bench --particles 5000 --json     time the engine
+
+Exit codes: 0 done, 1 runtime failure (e.g. numerical instability), 2 bad input (job file,
+flags, refused output folder), 130 interrupted (a checkpoint was written; see `run --resume`).";
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "feldspar",
+    version,
+    about = ABOUT,
+    long_about = LONG_ABOUT,
+    after_help = AFTER_HELP,
+    args_conflicts_with_subcommands = true
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+    /// Options of the main job (when no command is given).
+    #[command(flatten)]
+    demo: DemoArgs,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// The main job: Alashan granite UCS and Brazilian tests at quick resolution, with a table
+    /// beside the study (what `feldspar` with no arguments runs).
+    #[command(long_about = DEMO_ABOUT, after_help = DEMO_AFTER)]
+    Demo(DemoArgs),
+    /// Run one job from a TOML job file: build (or load) the specimen, then test it.
+    #[command(long_about = RUN_ABOUT, after_help = RUN_AFTER)]
+    Run(RunArgs),
+    /// Build a specimen only and write its report, mineral map and grain sizes.
+    #[command(long_about = SPECIMEN_ABOUT, after_help = SPECIMEN_AFTER)]
+    Specimen(SpecimenArgs),
+    /// List the built-in example job files, or print one.
+    #[command(long_about = EXAMPLE_ABOUT, after_help = EXAMPLE_AFTER)]
+    Example(ExampleArgs),
+    /// Time the engine on a standard bonded specimen.
+    #[command(long_about = BENCH_ABOUT, after_help = BENCH_AFTER)]
+    Bench(BenchArgs),
+}
+
+const DEMO_ABOUT: &str = "\
+The main job, also what `feldspar` with no arguments runs: the Alashan granite with the
+study's micro-parameters (feldspar's defaults: quick resolution, rmin 0.4 mm, 4 mm grains,
+seed 1), a UCS test of a 40 x 80 mm specimen and a Brazilian test of a 40 mm disk (the same
+configuration with test.kind = \"bts\"). Earlier results in the output folder are replaced.
+Prints a table of UCS, BTS, E, Poisson's ratio, UCS/BTS, the four crack types, particles,
+steps and wall time beside the study's model values (UCS 164.6 MPa, BTS 12.2 MPa, E 49.7 GPa,
+UCS/BTS 13.7) and the laboratory ranges (UCS 113.1-159.3 MPa, BTS 7.8-11.0 MPa, E 49.5 GPa,
+Poisson's ratio 0.24).
+
+Files: OUT/ucs/ and OUT/bts/, each with the files of `feldspar run` (see `feldspar run --help`).";
+
+const DEMO_AFTER: &str = "\
+Examples:
+  feldspar
+  feldspar demo --threads 2 --out /tmp/alashan
+  feldspar --quiet";
+
+const RUN_ABOUT: &str = "\
+Runs one job from a TOML job file (see `feldspar example`): builds the specimen (or loads the
+one named by specimen.load), then runs the test (test.kind: \"ucs\", \"bts\", or \"none\" for the
+specimen only). A bad job file prints one line `error: ...` and exits with code 2 before
+anything is written. Results are identical for any --threads.
+
+Files written in the output folder (default ./feldspar-out/<job file stem>):
+  summary.json          the results: test, peak_stress_mpa, strain_at_peak, youngs_modulus_gpa
+                        and poisson_ratio (UCS), tensile_strength_mpa (BTS), cracks by type,
+                        particles, contacts, steps, wall_seconds, seed, threads, version,
+                        stop_reason, platen_velocity, resolution. Written last: a folder with
+                        summary.json holds a finished run.
+  config.toml           the configuration as run, every value spelled out
+  specimen.json         the specimen report (particles, porosity, grains, minerals, contacts)
+  curve.csv             time, step, axial_strain, lateral_strain, axial_stress_mpa, cracks and
+                        the energy terms (boundary_work, strain_energy, kinetic_energy,
+                        friction, damping, bond_break; J per m of thickness)
+  cracks.csv            one row per microcrack: step, time, axial_strain, axial_stress_mpa, x,
+                        y, size (m), inclination_deg, mode, location, mineral_1, mineral_2
+  stress_strain.png     axial stress against axial (and, for UCS, lateral) strain
+  cracks_map.png        mineral map with the cracks, coloured by the four types
+  rose.png              rose diagrams of crack inclination, one per type (10 degree bins)
+  cracks_vs_strain.png  cumulative cracks of each type against axial strain
+  particles_start.vtu, particles_end.vtu
+                        ParaView particles: mineral, grain, velocity, particle stresses (MPa)
+  cracks.vtp            ParaView cracks as segments: type, mode, location, step, size
+  checkpoint.bin        while running: the saved state, every --checkpoint-interval seconds,
+                        after the specimen is built, and on Ctrl-C/SIGTERM (exit code 130);
+                        removed when the run finishes
+
+An output folder that already holds summary.json (a finished run) or checkpoint.bin (an
+unfinished one) is refused unless --force is given (or use another --out; continue an
+unfinished run with --resume). A run that fails (e.g. numerical instability) prints the
+error and what to change, exits with code 1 and keeps the last checkpoint.";
+
+const RUN_AFTER: &str = "\
+Examples:
+  feldspar example alashan-ucs > ucs.toml && feldspar run ucs.toml
+  feldspar run ucs.toml --set specimen.resolution=paper --set test.stop_fraction=0.7 --out paper
+  feldspar run bts.toml --seed 3 --threads 2 --progress json
+  feldspar run --resume feldspar-out/ucs";
+
+const SPECIMEN_ABOUT: &str = "\
+Builds the specimen of a job file (or loads specimen.load) and writes it with its report;
+no test is run. `feldspar run` can then test the saved specimen with
+--set specimen.load=OUT/specimen.bin.
+
+Files written in the output folder (default ./feldspar-out/<job file stem>-specimen):
+  specimen.json    particles, porosity, coordination_number, grains, mean_grain_diameter_mm,
+                   mineral_fractions (target and achieved per mineral), contacts
+                   (parallel_bond, smooth_joint, linear), radius range, packing details
+  minerals.png     mineral map with the grain boundaries
+  grain_sizes.png  cumulative distribution of the grains' equivalent diameters (mm), in all
+                   and per mineral
+  particles.vtu    ParaView particles: mineral, grain, radius
+  specimen.bin     the specimen, exactly (for specimen.load)
+  config.toml      the configuration as built";
+
+const SPECIMEN_AFTER: &str = "\
+Examples:
+  feldspar example alashan-ucs > ucs.toml && feldspar specimen ucs.toml
+  feldspar specimen ucs.toml --set grains.preset=A --out grains-a
+  feldspar run ucs.toml --set specimen.load=grains-a/specimen.bin";
+
+const EXAMPLE_ABOUT: &str = "\
+Without NAME, lists the built-in example job files with a line on each; with NAME, prints
+that job file (commented TOML) to stdout. Nothing is written to disk.";
+
+const EXAMPLE_AFTER: &str = "\
+Examples:
+  feldspar example
+  feldspar example alashan-bts > bts.toml";
+
+const BENCH_ABOUT: &str = "\
+Builds a standard bonded specimen (a 40 mm x 80 mm rectangle, rmin 0.1 mm, rmax/rmin 1.55, no
+grains, one mineral with the quartz parameters of the Alashan preset, every contact
+parallel-bonded: about 55,560 particles), sets up a UCS test (platens at 0.01 m/s), runs
+--warmup steps and then times --steps steps. Reports particles, contacts, bonds, steps,
+seconds, contact-steps per second, threads, the engine's state hash at the end (the same for
+any --threads) and the setup time.
+
+Files: the specimen is cached as ./feldspar-out/bench/specimen-<N>.bin (N: the requested
+particle count) and reused when present, as the paper-size specimen takes minutes to build.";
+
+const BENCH_AFTER: &str = "\
+Examples:
+  feldspar bench
+  feldspar bench --particles 5000 --steps 500 --json
+  feldspar bench --threads 1 --json; feldspar bench --threads 2 --json   (same state_hash)";
+
+/// Progress output formats.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+enum ProgressFormat {
+    /// Bars on stderr (plain lines when stderr is not a terminal).
+    Bar,
+    /// JSON lines on stdout: {"phase", "step", "axial_strain", "axial_stress_mpa", "cracks", ...}.
+    Json,
+}
+
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(v) if v > 0.0 && v.is_finite() => Ok(v),
+        _ => Err(format!("{s:?} is not a positive number of seconds")),
+    }
+}
+
+/// Options shared by the commands that run jobs.
+#[derive(Args, Debug, Clone)]
+struct ProgressArgs {
+    /// Worker threads (default: all cores); results are identical for any number.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+    /// Print only the final table and errors.
+    #[arg(long, short, conflicts_with = "progress")]
+    quiet: bool,
+    /// Progress format: bars on stderr, or JSON lines on stdout.
+    #[arg(long, value_enum, value_name = "FORMAT")]
+    progress: Option<ProgressFormat>,
+}
+
+impl ProgressArgs {
+    fn mode(&self) -> ProgressMode {
+        if self.quiet {
+            ProgressMode::Quiet
+        } else if self.progress == Some(ProgressFormat::Json) {
+            ProgressMode::Json
+        } else {
+            ProgressMode::Bars
+        }
+    }
+}
+
+#[derive(Args, Debug, Clone)]
+struct DemoArgs {
+    /// Output folder; the tests go to OUT/ucs and OUT/bts.
+    #[arg(long, value_name = "DIR", default_value = "feldspar-out")]
+    out: PathBuf,
+    #[command(flatten)]
+    progress: ProgressArgs,
+}
+
+#[derive(Args, Debug)]
+struct RunArgs {
+    /// The job file (TOML; see `feldspar example`). Not given with --resume.
+    #[arg(value_name = "CONFIG.toml", required_unless_present = "resume")]
+    config: Option<PathBuf>,
+    /// Output folder [default: ./feldspar-out/<job file stem>; with --resume: DIR].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Override a key of the job file, e.g. --set specimen.resolution=paper (repeatable; the
+    /// value is TOML, or a string: --set test.loading_rate="5 mm/s").
+    #[arg(long = "set", value_name = "KEY=VALUE", conflicts_with = "resume")]
+    set: Vec<String>,
+    /// The seed of every random draw (the same as --set seed=N).
+    #[arg(long, value_name = "N", conflicts_with = "resume")]
+    seed: Option<u64>,
+    /// Overwrite a folder that holds a finished (summary.json) or unfinished (checkpoint.bin) run.
+    #[arg(long)]
+    force: bool,
+    /// Seconds between checkpoints [default: output.checkpoint_interval of the job, 300].
+    #[arg(long, value_name = "SECONDS", value_parser = positive_seconds)]
+    checkpoint_interval: Option<f64>,
+    /// Continue the run saved in DIR/checkpoint.bin (the checkpoint holds the configuration).
+    #[arg(long, value_name = "DIR")]
+    resume: Option<PathBuf>,
+    /// Testing aid: write a checkpoint and stop (exit code 130) once the test has taken N steps.
+    #[arg(long, value_name = "N", hide = true)]
+    stop_after_steps: Option<u64>,
+    #[command(flatten)]
+    progress: ProgressArgs,
+}
+
+#[derive(Args, Debug)]
+struct SpecimenArgs {
+    /// The job file (TOML; see `feldspar example`).
+    #[arg(value_name = "CONFIG.toml")]
+    config: PathBuf,
+    /// Output folder [default: ./feldspar-out/<job file stem>-specimen].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// Override a key of the job file (repeatable), e.g. --set grains.preset=A.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// The seed of every random draw (the same as --set seed=N).
+    #[arg(long, value_name = "N")]
+    seed: Option<u64>,
+    #[command(flatten)]
+    progress: ProgressArgs,
+}
+
+#[derive(Args, Debug)]
+struct ExampleArgs {
+    /// The example to print (without it: list them).
+    #[arg(value_name = "NAME")]
+    name: Option<String>,
+}
+
+#[derive(Args, Debug)]
+struct BenchArgs {
+    /// Worker threads (default: all cores); the state hash is the same for any number.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+    /// Steps to time.
+    #[arg(long, value_name = "N", default_value_t = 2000)]
+    steps: u64,
+    /// Steps before timing starts.
+    #[arg(long, value_name = "N", default_value_t = 200)]
+    warmup: u64,
+    /// Print one JSON object (particles, contacts, bonds, steps, seconds,
+    /// contact_steps_per_second, threads, state_hash, setup_seconds) instead of a table.
+    #[arg(long)]
+    json: bool,
+    /// About this many particles (rmin scaled; default: rmin 0.1 mm, about 55,560).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(50..=5_000_000))]
+    particles: Option<u64>,
+    /// Build the specimen even if a cached one exists.
+    #[arg(long)]
+    rebuild: bool,
+}
+
+fn set_threads(threads: Option<u16>) -> Result<(), CliError> {
+    if let Some(n) = threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(usize::from(n))
+            .build_global()
+            .map_err(|e| CliError::Runtime(format!("cannot start {n} threads: {e}")))?;
+    }
+    Ok(())
+}
+
+fn overrides(set: &[String], seed: Option<u64>) -> Vec<String> {
+    let mut v = set.to_vec();
+    if let Some(s) = seed {
+        v.push(format!("seed={s}"));
+    }
+    v
+}
+
+fn stem(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .filter(|s| !s.is_empty())
+        .unwrap_or_else(|| "job".to_string())
+}
+
+/// Refuses an output folder holding a finished or an unfinished run, unless `force`.
+fn check_out_folder(out: &Path, force: bool) -> Result<(), CliError> {
+    if force {
+        return Ok(());
+    }
+    if out.join(SUMMARY_FILE).exists() {
+        return Err(CliError::Input(format!(
+            "{} already holds a finished run ({SUMMARY_FILE}); use --force to overwrite it or \
+             --out to choose another folder",
+            out.display()
+        )));
+    }
+    if out.join(CHECKPOINT_FILE).exists() {
+        return Err(CliError::Input(format!(
+            "{} holds an unfinished run ({CHECKPOINT_FILE}); continue it with `feldspar run \
+             --resume {}`, or use --force to start over or --out to choose another folder",
+            out.display(),
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+fn cmd_run(a: RunArgs, signals: &Signals) -> Result<(), CliError> {
+    let mode = a.progress.mode();
+    let (start, out) = if let Some(dir) = &a.resume {
+        let mut c = checkpoint::load(dir)?;
+        if let Some(s) = a.checkpoint_interval {
+            c.config.output.checkpoint_interval = s;
+        }
+        let out = a.out.clone().unwrap_or_else(|| dir.clone());
+        if out != *dir {
+            check_out_folder(&out, a.force)?;
+        }
+        (Start::Resume(Box::new(c), dir.clone()), out)
+    } else {
+        let path = a.config.as_ref().expect("clap requires CONFIG without --resume");
+        let mut ov = overrides(&a.set, a.seed);
+        if let Some(s) = a.checkpoint_interval {
+            ov.push(format!("output.checkpoint_interval={s:?}"));
+        }
+        let config = feldspar_config::load(path, &ov)?;
+        let out = a
+            .out
+            .clone()
+            .unwrap_or_else(|| Path::new("feldspar-out").join(stem(path)));
+        check_out_folder(&out, a.force)?;
+        (Start::Fresh(Box::new(config)), out)
+    };
+    set_threads(a.progress.threads)?;
+    let opts = JobOptions {
+        out: out.clone(),
+        mode,
+        stop_after_steps: a.stop_after_steps,
+    };
+    let s = job::run_job(start, &opts, signals)?;
+    match mode {
+        ProgressMode::Json => {
+            let v = serde_json::json!({
+                "phase": "finished", "out": out.display().to_string(), "summary": s,
+            });
+            println!("{v}");
+        }
+        _ => print!("{}", run_table(&s, &out)),
+    }
+    Ok(())
+}
+
+/// The short table printed after `feldspar run`.
+fn run_table(s: &outputs::Summary, out: &Path) -> String {
+    let f = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
+    let mut t = format!("\n{} test, {} resolution (rmin {} mm), seed {}\n", s.test.to_uppercase(), s.resolution, s.rmin_mm, s.seed);
+    match s.test.as_str() {
+        "ucs" => {
+            t += &format!("  UCS               {} MPa at {} % strain\n", f(s.peak_stress_mpa, 2), f(s.strain_at_peak.map(|e| 100.0 * e), 3));
+            t += &format!("  Young's modulus   {} GPa\n", f(s.youngs_modulus_gpa, 2));
+            t += &format!("  Poisson's ratio   {}\n", f(s.poisson_ratio, 3));
+        }
+        "bts" => {
+            t += &format!("  BTS               {} MPa at {} % strain\n", f(s.tensile_strength_mpa, 2), f(s.strain_at_peak.map(|e| 100.0 * e), 3));
+        }
+        _ => {}
+    }
+    let c = s.cracks;
+    t += &format!(
+        "  cracks            {} (intragrain tensile {}, intragrain shear {}, intergrain tensile {}, intergrain shear {})\n",
+        c.total, c.intragrain_tensile, c.intragrain_shear, c.intergrain_tensile, c.intergrain_shear
+    );
+    t += &format!("  particles         {}\n  steps             {}\n  wall time         {:.1} s\n", s.particles, s.steps, s.wall_seconds);
+    if !s.stop_reason.is_empty() {
+        t += &format!("  stopped           {}\n", s.stop_reason);
+    }
+    t += &format!("Results in {}\n", out.display());
+    t
+}
+
+fn cmd_specimen(a: SpecimenArgs) -> Result<(), CliError> {
+    let config = feldspar_config::load(&a.config, &overrides(&a.set, a.seed))?;
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("feldspar-out").join(format!("{}-specimen", stem(&a.config))));
+    set_threads(a.progress.threads)?;
+    let mode = a.progress.mode();
+    let loaded = job::load_specimen(&config)?;
+    std::fs::create_dir_all(&out).map_err(|e| error::io_error(&out, e))?;
+    let mut progress = Progress::new(mode, "specimen", "none");
+    progress.specimen_start(if loaded.is_some() { "loading" } else { "building" });
+    let t = Instant::now();
+    let specimen = job::make_specimen(&config, loaded)?;
+    let secs = t.elapsed().as_secs_f64();
+    progress.specimen_done(specimen.report.particles, specimen.report.grains, secs);
+    outputs::write_specimen_files(&out, &specimen, &config)?;
+    let r = &specimen.report;
+    match mode {
+        ProgressMode::Json => {
+            let v = serde_json::json!({
+                "phase": "finished", "out": out.display().to_string(), "specimen": r, "seconds": secs,
+            });
+            println!("{v}");
+        }
+        _ => {
+            println!("\nspecimen of {} (seed {})", a.config.display(), config.seed);
+            println!("  particles              {}", r.particles);
+            println!("  porosity               {:.4}", r.porosity);
+            println!("  coordination number    {:.3}", r.coordination_number);
+            println!("  grains                 {} (mean equivalent diameter {:.2} mm)", r.grains, r.mean_grain_diameter_mm);
+            println!(
+                "  contacts               {} parallel bonds, {} smooth joints, {} linear",
+                r.contacts.parallel_bond, r.contacts.smooth_joint, r.contacts.linear
+            );
+            for m in &r.mineral_fractions {
+                println!("  {:<22} target {:5.1} %, achieved {:5.1} %", m.mineral, 100.0 * m.target, 100.0 * m.achieved);
+            }
+            println!("  built in               {secs:.1} s");
+            println!("Files in {}; test this specimen with", out.display());
+            println!("  feldspar run {} --set specimen.load={}", a.config.display(), out.join("specimen.bin").display());
+        }
+    }
+    Ok(())
+}
+
+fn cmd_example(a: ExampleArgs) -> Result<(), CliError> {
+    let ex = feldspar_config::examples();
+    match a.name {
+        None => {
+            println!("Built-in example job files (print one with `feldspar example NAME > job.toml`):\n");
+            for (name, desc, _) in ex {
+                println!("  {name:<20} {desc}");
+            }
+            Ok(())
+        }
+        Some(n) => match ex.iter().find(|(name, _, _)| *name == n) {
+            Some((_, _, text)) => {
+                print!("{text}");
+                Ok(())
+            }
+            None => Err(CliError::Input(format!(
+                "no example named {n:?}; the examples are {}",
+                ex.iter().map(|(n, _, _)| *n).collect::<Vec<_>>().join(", ")
+            ))),
+        },
+    }
+}
+
+fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
+    set_threads(a.threads)?;
+    bench::run(&bench::BenchOptions {
+        steps: a.steps,
+        warmup: a.warmup,
+        particles: a.particles,
+        json: a.json,
+        cache: Path::new("feldspar-out").join("bench"),
+        rebuild: a.rebuild,
+    })
+}
+
+fn cmd_demo(a: DemoArgs, signals: &Signals) -> Result<(), CliError> {
+    set_threads(a.progress.threads)?;
+    demo::run(&a.out, a.progress.mode(), signals)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let signals = Signals::install();
+    let result = match cli.command {
+        None => cmd_demo(cli.demo, &signals),
+        Some(Command::Demo(a)) => cmd_demo(a, &signals),
+        Some(Command::Run(a)) => cmd_run(a, &signals),
+        Some(Command::Specimen(a)) => cmd_specimen(a),
+        Some(Command::Example(a)) => cmd_example(a),
+        Some(Command::Bench(a)) => cmd_bench(a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("{e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}

@@ -773,7 +773,8 @@ fn sjoint_oblique_centre_line() {
 }
 
 /// Smooth-joint tensile failure: bonded, pulled along its normal, F_n = -k_n A u; it breaks at
-/// the first step with F_n <= -sj_ten A (one event: tension, smooth joint, at the contact
+/// the first step with F_n <= -sj_ten A (whether PFC uses <= or < is unconfirmed; the
+/// threshold is kept away from a step boundary so either reading gives the same step) (one event: tension, smooth joint, at the contact
 /// point, crack normal n_j, energy F^2/(2 k_n A)), after which the open joint carries nothing.
 #[test]
 fn sjoint_tension_failure() {
@@ -819,7 +820,8 @@ fn sjoint_tension_failure() {
 /// Smooth-joint shear failure under compression: tau_c = sj_coh + sigma tan(sj_fa) with
 /// sigma = F_n/A (compression positive). The joint breaks at the first step with
 /// |F_s*| >= tau_c A, and in that same step the unbonded law applies: F_s = sj_fric F_n
-/// (Coulomb with the residual friction, not sj_fa). It then slides at sj_fric F_n,
+/// (Coulomb with the residual friction, not sj_fa). That the unbonded law acts in the failure
+/// step is unconfirmed for PFC; this is the "natural reading" of pfc-models.md section 3. It then slides at sj_fric F_n,
 /// dissipating sj_fric F_n du per step of slip du. The event energy is what the failure
 /// released: (F_s*^2 - (mu F_n)^2) / (2 k_s A).
 #[test]
@@ -965,7 +967,8 @@ fn sjoint_dilation_while_sliding() {
     assert!(e.joint_state[0].fn_ < fn_dilated - 0.5 * kn_a * 1e-7);
 }
 
-/// Gap-based normal law (pfc-models.md section 3 item 5): an unbonded joint compressed, then
+/// Gap-based normal law (pfc-models.md section 3 item 5, the recommended reading of an
+/// inferred point; PFC's sj_gap/sj_un suggest it): an unbonded joint compressed, then
 /// opened well past its zero-force point, then reclosed, carries F_n = k_n A max(0, closure)
 /// at every step, with the closure measured from the position where it was installed: it
 /// returns to zero force exactly at the opening point. No shear while open.

@@ -292,6 +292,15 @@ fn same_seed_same_structure_other_seed_other_structure() {
     assert_eq!(a, b);
     let c = build(ucs_rect(), "E", 8);
     assert_ne!(a.grains, c.grains);
+    // Bit-identical on one thread and on three.
+    for threads in [1, 3] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let t = pool.install(|| build(ucs_rect(), "E", 7));
+        assert_eq!(a, t, "{threads} threads");
+    }
     // Changing only the fractions keeps the geometry.
     let mut p = params(ucs_rect(), "E", 7);
     p.minerals[0].area_fraction = 0.4;

@@ -1,0 +1,143 @@
+//! `feldspar bench`: steps per second of the engine on a standard bonded specimen.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use feldspar_lab::{specimen_params, test_params, LabTest};
+use feldspar_specimen::Specimen;
+use serde_json::json;
+
+use crate::error::{io_error, CliError};
+
+/// Particles of the 40 x 80 mm specimen at rmin = 0.1 mm (the study's resolution).
+pub const PAPER_PARTICLES: u64 = 55_560;
+
+/// What `bench` measures.
+pub struct BenchOptions {
+    /// Steps timed.
+    pub steps: u64,
+    /// Steps run before timing.
+    pub warmup: u64,
+    /// Requested particle count (None: rmin = 0.1 mm, about 55,560 particles).
+    pub particles: Option<u64>,
+    /// Print one JSON object instead of a table.
+    pub json: bool,
+    /// Folder of the cached specimens.
+    pub cache: PathBuf,
+    /// Build the specimen even if a cached one exists.
+    pub rebuild: bool,
+}
+
+/// The standard bench configuration: a 40 x 80 mm rectangle, rmax/rmin 1.55, no grains, one
+/// mineral with the quartz parameters of the Alashan preset, every contact parallel-bonded,
+/// UCS platens at 0.01 m/s.
+pub fn bench_config(rmin: f64) -> feldspar_config::Config {
+    let overrides: Vec<String> = [
+        "specimen.shape=\"rectangle\"".to_string(),
+        "specimen.width=0.04".into(),
+        "specimen.height=0.08".into(),
+        format!("specimen.rmin={rmin:e}"),
+        "specimen.rmax_ratio=1.55".into(),
+        "grains.enabled=false".into(),
+        "minerals.quartz.fraction=1.0".into(),
+        "minerals.alkali_feldspar.fraction=0.0".into(),
+        "minerals.plagioclase.fraction=0.0".into(),
+        "minerals.biotite.fraction=0.0".into(),
+        "test.kind=\"ucs\"".into(),
+        "test.loading_rate=0.01".into(),
+        "test.adaptive_rate=false".into(),
+    ]
+    .into();
+    feldspar_config::parse_str("material = \"alashan-granite\"\n", "<bench>", &overrides)
+        .expect("the bench configuration is valid")
+}
+
+/// Runs the benchmark and prints its report.
+pub fn run(o: &BenchOptions) -> Result<(), CliError> {
+    let n_req = o.particles.unwrap_or(PAPER_PARTICLES);
+    let rmin = match o.particles {
+        None => 1e-4,
+        Some(n) => 1e-4 * (PAPER_PARTICLES as f64 / n as f64).sqrt(),
+    };
+    let config = bench_config(rmin);
+    let params = specimen_params(&config);
+    let cache = o.cache.join(format!("specimen-{n_req}.bin"));
+    let setup = Instant::now();
+    let mut cached = false;
+    let specimen = match (!o.rebuild && cache.exists()).then(|| Specimen::load(&cache)) {
+        Some(Ok(s)) if s.params == params => {
+            cached = true;
+            eprintln!("bench: reusing the cached specimen {} (delete it or pass --rebuild to build anew)", cache.display());
+            s
+        }
+        _ => {
+            eprintln!(
+                "bench: building a bonded specimen of about {n_req} particles (rmin {:.4} mm); it is cached in {}",
+                rmin * 1e3,
+                cache.display()
+            );
+            let s = feldspar_specimen::build(&params).map_err(|e| CliError::Runtime(e.to_string()))?;
+            std::fs::create_dir_all(&o.cache).map_err(|e| io_error(&o.cache, e))?;
+            s.save(&cache).map_err(|e| CliError::Runtime(e.to_string()))?;
+            s
+        }
+    };
+    let tp = test_params(&config).expect("a UCS test");
+    let mut lab = LabTest::new(specimen, tp).map_err(|e| CliError::Runtime(e.to_string()))?;
+    let setup_seconds = setup.elapsed().as_secs_f64();
+    let e = &mut lab.specimen.engine;
+    let step = |e: &mut feldspar_core::Engine| -> Result<(), CliError> {
+        e.step().map_err(|err| CliError::Runtime(err.to_string()))?;
+        let _ = e.take_events();
+        Ok(())
+    };
+    for _ in 0..o.warmup {
+        step(e)?;
+    }
+    let t = Instant::now();
+    for _ in 0..o.steps {
+        step(e)?;
+    }
+    let seconds = t.elapsed().as_secs_f64();
+    let particles = e.particles.len();
+    let contacts = e.contact_count();
+    let bonds = e.bonds.len();
+    let threads = rayon::current_num_threads();
+    let cps = contacts as f64 * o.steps as f64 / seconds.max(1e-12);
+    let hash = e.state_hash();
+    if o.json {
+        let v = json!({
+            "particles": particles,
+            "contacts": contacts,
+            "bonds": bonds,
+            "intact_bonds": e.intact_bonds(),
+            "steps": o.steps,
+            "warmup_steps": o.warmup,
+            "seconds": seconds,
+            "steps_per_second": o.steps as f64 / seconds.max(1e-12),
+            "contact_steps_per_second": cps,
+            "threads": threads,
+            "state_hash": hash,
+            "setup_seconds": setup_seconds,
+            "specimen_cached": cached,
+            "rmin_mm": rmin * 1e3,
+            "version": env!("CARGO_PKG_VERSION"),
+        });
+        println!("{v}");
+    } else {
+        println!("feldspar bench {}", env!("CARGO_PKG_VERSION"));
+        println!("  particles                 {particles}");
+        println!("  contacts                  {contacts} ({bonds} parallel bonds)");
+        println!("  threads                   {threads}");
+        println!(
+            "  setup                     {setup_seconds:.2} s ({})",
+            if cached { "cached specimen" } else { "specimen built" }
+        );
+        println!("  steps                     {} after {} warm-up steps", o.steps, o.warmup);
+        println!("  time                      {seconds:.3} s");
+        println!("  steps per second          {:.1}", o.steps as f64 / seconds.max(1e-12));
+        println!("  contact-steps per second  {cps:.3e}");
+        println!("  state hash                {hash:#018x}");
+    }
+    Ok(())
+}
