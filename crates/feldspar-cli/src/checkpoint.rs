@@ -114,6 +114,15 @@ pub fn load(dir: &Path) -> Result<Checkpoint, CliError> {
             path.display()
         ))
     })?;
+    if c.format != FORMAT || c.seed != c.config.seed {
+        return Err(CliError::Input(format!(
+            "{}: inconsistent checkpoint (format {}, seed {} for a configuration with seed {})",
+            path.display(),
+            c.format,
+            c.seed,
+            c.config.seed
+        )));
+    }
     c.test.specimen.engine.restore_caches();
     Ok(c)
 }

@@ -104,9 +104,24 @@ fn specimen_error(e: SpecimenError) -> CliError {
     }
 }
 
+/// Removes temporary files that a killed writer left in `out` (`.<name>.tmp-<pid>-<n>`, see
+/// `feldspar_report::atomic`); they are never read.
+fn remove_stale_temp_files(out: &Path) {
+    if let Ok(entries) = std::fs::read_dir(out) {
+        for e in entries.flatten() {
+            let name = e.file_name();
+            let name = name.to_string_lossy();
+            if name.starts_with('.') && name.contains(".tmp-") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
+}
+
 /// Creates `out` and removes the result files of any earlier run in it.
 pub fn prepare_folder(out: &Path) -> Result<(), CliError> {
     std::fs::create_dir_all(out).map_err(|e| io_error(out, e))?;
+    remove_stale_temp_files(out);
     for f in RESULT_FILES {
         let p = out.join(f);
         match std::fs::remove_file(&p) {
@@ -158,6 +173,7 @@ fn interrupted(out: &Path, step: u64, why: &str) -> CliError {
 pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Summary, CliError> {
     let t0 = Instant::now();
     let out = &opts.out;
+    let mut resumed_from: Option<String> = None;
     let (config, mut lab, prior_wall) = match start {
         Start::Fresh(config) => {
             let config = *config;
@@ -200,6 +216,7 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
         Start::Resume(c, from) => {
             let c = *c;
             std::fs::create_dir_all(out).map_err(|e| io_error(out, e))?;
+            remove_stale_temp_files(out);
             if from != *out {
                 let src = from.join("particles_start.vtu");
                 if src.exists() {
@@ -207,6 +224,7 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
                     feldspar_report::atomic::write_atomic(&out.join("particles_start.vtu"), &bytes)?;
                 }
             }
+            resumed_from = Some(c.version.clone());
             (c.config, c.test, c.wall_seconds)
         }
     };
@@ -217,9 +235,9 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
         test_label(config.test.kind),
         test_json_name(config.test.kind),
     );
-    if prior_wall > 0.0 {
+    if let Some(v) = &resumed_from {
         progress.note(&format!(
-            "{}: resuming at step {} from {}",
+            "{}: resuming at step {} from {} (written by feldspar {v})",
             test_label(config.test.kind),
             lab.specimen.engine.step,
             CHECKPOINT_FILE

@@ -151,8 +151,8 @@ Examples:
 
 const SPECIMEN_ABOUT: &str = "\
 Builds the specimen of a job file (or loads specimen.load) and writes it with its report;
-no test is run. `feldspar run` can then test the saved specimen with
---set specimen.load=OUT/specimen.bin.
+no test is run. `feldspar run OUT/config.toml --set specimen.load=OUT/specimen.bin` then tests
+the saved specimen.
 
 Files written in the output folder (default ./feldspar-out/<job file stem>-specimen):
   specimen.json    particles, porosity, coordination_number, grains, mean_grain_diameter_mm,
@@ -169,7 +169,7 @@ const SPECIMEN_AFTER: &str = "\
 Examples:
   feldspar example alashan-ucs > ucs.toml && feldspar specimen ucs.toml
   feldspar specimen ucs.toml --set grains.preset=A --out grains-a
-  feldspar run ucs.toml --set specimen.load=grains-a/specimen.bin";
+  feldspar run grains-a/config.toml --set specimen.load=grains-a/specimen.bin";
 
 const EXAMPLE_ABOUT: &str = "\
 Without NAME, lists the built-in example job files with a line on each; with NAME, prints
@@ -488,7 +488,11 @@ fn cmd_specimen(a: SpecimenArgs) -> Result<(), CliError> {
             }
             println!("  built in               {secs:.1} s");
             println!("Files in {}; test this specimen with", out.display());
-            println!("  feldspar run {} --set specimen.load={}", a.config.display(), out.join("specimen.bin").display());
+            println!(
+                "  feldspar run {} --set specimen.load={}",
+                out.join("config.toml").display(),
+                out.join("specimen.bin").display()
+            );
         }
     }
     Ok(())

@@ -627,11 +627,22 @@ fn write_test_figures(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(), C
         }
         ys[4].push(counts.iter().sum::<usize>() as f64);
     }
-    let mut series: Vec<Series> = Vec::new();
-    series.push(Series::new("total", strain.clone(), ys[4].clone()));
-    for (t, (name, _)) in colours::CRACK_TYPES.iter().enumerate() {
-        series.push(Series::new(*name, strain.clone(), ys[t].clone()));
-    }
+    // line_plot colours series by position in its palette (blue, red, green, orange, purple,
+    // brown, pink, grey, ...); empty placeholder series put each type on the palette colour
+    // nearest its crack-map colour: intragrain shear blue, intragrain tensile red, intergrain
+    // tensile pink, intergrain shear grey; the total is green.
+    let name = |t: usize| colours::CRACK_TYPES[t].0;
+    let empty = || Series::new("", Vec::new(), Vec::new());
+    let series = vec![
+        Series::new(name(1), strain.clone(), ys[1].clone()),
+        Series::new(name(0), strain.clone(), ys[0].clone()),
+        Series::new("total", strain.clone(), ys[4].clone()),
+        empty(),
+        empty(),
+        empty(),
+        Series::new(name(2), strain.clone(), ys[2].clone()),
+        Series::new(name(3), strain.clone(), ys[3].clone()),
+    ];
     plots::line_plot(
         &dir.join("cracks_vs_strain.png"),
         &format!("{}: cracks against axial strain", test_title(lab)),

@@ -60,11 +60,6 @@ impl Progress {
         }
     }
 
-    /// Whether anything besides the final table is shown.
-    pub fn chatty(&self) -> bool {
-        self.mode == ProgressMode::Bars
-    }
-
     fn json_line(&self, v: serde_json::Value) {
         let mut out = std::io::stdout().lock();
         let _ = writeln!(out, "{v}");

@@ -82,6 +82,32 @@ pub enum EngineError {
     NoTimestep(String),
 }
 
+/// Packed kinematics of one particle, mirrored from [`Particles`] right before every force
+/// pass so that a contact reads each end from one place (one bounds check, two cache lines).
+#[derive(Clone, Copy, Debug, Default)]
+struct Kin {
+    x: [f64; 2],
+    v: [f64; 2],
+    w: f64,
+    r: f64,
+}
+
+#[inline(always)]
+fn kin_pair(k: &[Kin], i: u32, j: u32) -> Pair {
+    let a = k[i as usize];
+    let b = k[j as usize];
+    Pair {
+        x1: a.x,
+        x2: b.x,
+        v1: a.v,
+        v2: b.v,
+        w1: a.w,
+        w2: b.w,
+        r1: a.r,
+        r2: b.r,
+    }
+}
+
 /// Per-chunk partial results of a parallel pass, reduced in chunk order.
 #[derive(Clone, Copy, Debug, Default)]
 struct ChunkAcc {
@@ -131,6 +157,8 @@ pub struct Engine {
     slots: Vec<SlotForce>,
     x_ref: Vec<[f64; 2]>,
     needs_rebuild: bool,
+    #[serde(default)]
+    force_chunks: usize,
     events: Vec<BondBreak>,
     #[serde(skip)]
     inc_start: Vec<u32>,
@@ -138,6 +166,8 @@ pub struct Engine {
     inc: Vec<u32>,
     #[serde(skip)]
     acc: Vec<ChunkAcc>,
+    #[serde(skip)]
+    kin: Vec<Kin>,
 }
 
 impl Engine {
@@ -162,10 +192,12 @@ impl Engine {
             slots: Vec::new(),
             x_ref: Vec::new(),
             needs_rebuild: true,
+            force_chunks: 0,
             events: Vec::new(),
             inc_start: Vec::new(),
             inc: Vec::new(),
             acc: Vec::new(),
+            kin: Vec::new(),
         }
     }
 
@@ -361,8 +393,12 @@ impl Engine {
 
     fn check_overlap(&self) -> Result<(), EngineError> {
         let limit = self.settings.max_overlap_ratio;
-        let worst = self.acc.iter().map(|a| a.max_val).fold(0.0, f64::max);
-        if worst <= limit {
+        // the force pass leaves max(overlap - limit * min radius) per chunk
+        let worst = self.acc[..self.force_chunks]
+            .iter()
+            .map(|a| a.max_val)
+            .fold(f64::NEG_INFINITY, f64::max);
+        if worst <= 0.0 {
             return Ok(());
         }
         // locate it (rare path)
@@ -399,7 +435,7 @@ impl Engine {
         Err(EngineError::ExcessiveOverlap {
             i: best.0,
             j: best.1,
-            ratio: best.2.max(worst),
+            ratio: best.2,
             limit,
             step: self.step,
             time: self.time,
@@ -506,6 +542,8 @@ impl Engine {
         );
         let (cb, cj, cl, cw) = (n_chunks(nb), n_chunks(nj), n_chunks(nl), n_chunks(nw));
         let total = cb + cj + cl + cw;
+        self.force_chunks = total;
+        self.refresh_kin();
         if self.acc.len() < total {
             self.acc.resize(total, ChunkAcc::default());
         }
@@ -517,24 +555,9 @@ impl Engine {
         let (s_b, rest) = self.slots.split_at_mut(nb);
         let (s_j, rest) = rest.split_at_mut(nj);
         let (s_l, s_w) = rest.split_at_mut(nl);
-        let pair = |i: u32, j: u32| {
-            let (i, j) = (i as usize, j as usize);
-            Pair {
-                x1: p.x[i],
-                x2: p.x[j],
-                v1: p.v[i],
-                v2: p.v[j],
-                w1: p.w[i],
-                w2: p.w[j],
-                r1: p.r[i],
-                r2: p.r[j],
-            }
-        };
-        let overlap_ratio = |k: &Pair, rgap: f64| {
-            let d = sub(k.x2, k.x1);
-            let ov = rgap + k.r1 + k.r2 - norm(d);
-            ov / k.r1.min(k.r2)
-        };
+        let kin = &self.kin;
+        let pair = |i: u32, j: u32| kin_pair(kin, i, j);
+        let limit = self.settings.max_overlap_ratio;
         let walls = &self.walls;
         rayon::scope(|sc| {
             sc.spawn(|_| {
@@ -544,7 +567,10 @@ impl Engine {
                     .zip(s_b.par_chunks_mut(CHUNK))
                     .zip(acc_b.par_iter_mut())
                     .for_each(|(((props, states), outs), a)| {
-                        let mut r = ChunkAcc::default();
+                        let mut r = ChunkAcc {
+                            max_val: f64::NEG_INFINITY,
+                            ..Default::default()
+                        };
                         for ((pr, st), out) in props.iter().zip(states.iter_mut()).zip(outs) {
                             let k = pair(pr.i, pr.j);
                             let (slot, loss) = bond_step(pr, st, &k, dt);
@@ -552,9 +578,8 @@ impl Engine {
                             r.dissipated += loss.friction;
                             r.broken += loss.broken;
                             r.flag |= st.just_broke;
-                            if st.lin_fn > 0.0 {
-                                r.max_val = r.max_val.max(overlap_ratio(&k, pr.rgap));
-                            }
+                            // health: overlap beyond the limit (no extra square root)
+                            r.max_val = r.max_val.max(loss.overlap - limit * k.r1.min(k.r2));
                         }
                         *a = r;
                     });
@@ -566,7 +591,10 @@ impl Engine {
                     .zip(s_j.par_chunks_mut(CHUNK))
                     .zip(acc_j.par_iter_mut())
                     .for_each(|(((props, states), outs), a)| {
-                        let mut r = ChunkAcc::default();
+                        let mut r = ChunkAcc {
+                            max_val: f64::NEG_INFINITY,
+                            ..Default::default()
+                        };
                         for ((pr, st), out) in props.iter().zip(states.iter_mut()).zip(outs) {
                             let k = pair(pr.i, pr.j);
                             let (slot, diss, broken) = joint_step(pr, st, &k, dt);
@@ -584,14 +612,18 @@ impl Engine {
                     .zip(s_l.par_chunks_mut(CHUNK))
                     .zip(acc_l.par_iter_mut())
                     .for_each(|((cs, outs), a)| {
-                        let mut r = ChunkAcc::default();
+                        let mut r = ChunkAcc {
+                            max_val: f64::NEG_INFINITY,
+                            ..Default::default()
+                        };
                         for (c, out) in cs.iter_mut().zip(outs) {
                             let k = pair(c.i, c.j);
                             let (slot, diss) = c.step(&k, dt);
                             *out = slot;
                             r.dissipated += diss;
                             if c.fn_ > 0.0 {
-                                r.max_val = r.max_val.max(overlap_ratio(&k, c.rgap));
+                                let ov = c.fn_ / c.kn;
+                                r.max_val = r.max_val.max(ov - limit * k.r1.min(k.r2));
                             }
                         }
                         *a = r;
@@ -603,7 +635,10 @@ impl Engine {
                     .zip(s_w.par_chunks_mut(CHUNK))
                     .zip(acc_w.par_iter_mut())
                     .for_each(|((cs, outs), a)| {
-                        let mut r = ChunkAcc::default();
+                        let mut r = ChunkAcc {
+                            max_val: f64::NEG_INFINITY,
+                            ..Default::default()
+                        };
                         for (c, out) in cs.iter_mut().zip(outs) {
                             let i = c.p as usize;
                             let (slot, diss) =
@@ -611,7 +646,7 @@ impl Engine {
                             *out = slot;
                             r.dissipated += diss;
                             if c.fn_ > 0.0 {
-                                r.max_val = r.max_val.max(c.fn_ / c.kn / p.r[i]);
+                                r.max_val = r.max_val.max(c.fn_ / c.kn - limit * p.r[i]);
                             }
                         }
                         *a = r;
@@ -643,6 +678,26 @@ impl Engine {
         }
     }
 
+    /// Mirror positions, velocities, spins and radii into the packed [`Kin`] array.
+    fn refresh_kin(&mut self) {
+        let p = &self.particles;
+        self.kin.resize(p.len(), Kin::default());
+        self.kin
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, ks)| {
+                for (k, out) in ks.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    *out = Kin {
+                        x: p.x[i],
+                        v: p.v[i],
+                        w: p.w[i],
+                        r: p.r[i],
+                    };
+                }
+            });
+    }
+
     /// Sum the slots acting on each particle, in incidence (slot) order, into
     /// [`Particles::force`] and [`Particles::torque`].
     fn gather(&mut self) {
@@ -661,15 +716,12 @@ impl Engine {
                     let mut t = 0.0;
                     for &e in &inc[inc_start[i] as usize..inc_start[i + 1] as usize] {
                         let s = &slots[(e >> 1) as usize];
-                        if e & 1 == 1 {
-                            f[0] += s.f[0];
-                            f[1] += s.f[1];
-                            t += s.t2;
-                        } else {
-                            f[0] -= s.f[0];
-                            f[1] -= s.f[1];
-                            t += s.t1;
-                        }
+                        // end 2 (bit set) receives +f and t2, end 1 receives -f and t1
+                        let end2 = (e & 1) as f64;
+                        let sgn = 2.0 * end2 - 1.0;
+                        f[0] += sgn * s.f[0];
+                        f[1] += sgn * s.f[1];
+                        t += if e & 1 == 1 { s.t2 } else { s.t1 };
                     }
                     fs[k] = f;
                     ts[k] = t;
@@ -1081,13 +1133,8 @@ impl Engine {
     }
 }
 
+/// sign(v) in {-1, 0, 1}, branch-free.
 #[inline(always)]
 fn sign(v: f64) -> f64 {
-    if v > 0.0 {
-        1.0
-    } else if v < 0.0 {
-        -1.0
-    } else {
-        0.0
-    }
+    ((v > 0.0) as i32 - (v < 0.0) as i32) as f64
 }

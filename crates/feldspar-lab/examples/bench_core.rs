@@ -5,7 +5,10 @@ fn main() {
     let rmin: f64 = a.first().map(|s| s.parse().unwrap()).unwrap_or(0.2);
     let steps: u64 = a.get(1).map(|s| s.parse().unwrap()).unwrap_or(2000);
     let threads: usize = a.get(2).map(|s| s.parse().unwrap()).unwrap_or(2);
-    rayon::ThreadPoolBuilder::new().num_threads(threads).build_global().unwrap();
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build_global()
+        .unwrap();
     let path = format!("/tmp/bench-spec-{rmin}.bin");
     let s = match feldspar_specimen::Specimen::load(std::path::Path::new(&path)) {
         Ok(s) => s,
@@ -28,6 +31,22 @@ fn main() {
     let mut lt = feldspar_lab::LabTest::new(s, feldspar_lab::test_params(&c).unwrap()).unwrap();
     lt.advance(200).unwrap();
     let e = &mut lt.specimen.engine;
+    let vmax = e
+        .particles
+        .v
+        .iter()
+        .map(|v| (v[0] * v[0] + v[1] * v[1]).sqrt())
+        .fold(0.0, f64::max);
+    println!(
+        "after warmup: rebuilds {} dt {:.3e} skin {:.3e} vmax {vmax:.3e} walls {:?}",
+        e.rebuilds,
+        e.dt,
+        e.settings.skin,
+        e.walls
+            .iter()
+            .map(|w| (w.moved, w.velocity))
+            .collect::<Vec<_>>()
+    );
     let t = std::time::Instant::now();
     e.cycle(steps).unwrap();
     let secs = t.elapsed().as_secs_f64();
@@ -37,3 +56,5 @@ fn main() {
         e.particles.len(), n, e.bonds.len(), e.linear.len(), e.wall_contacts.len(), secs, n as f64 * steps as f64 / secs, e.rebuilds, e.state_hash()
     );
 }
+#[allow(dead_code)]
+fn _unused() {}

@@ -14,8 +14,20 @@ fn main() {
     let t = std::time::Instant::now();
     let r = lt
         .run(20000, |s| {
-            eprintln!("{:?} step {} strain {:.5} stress {:.2} MPa cracks {}", s.phase, s.step, s.axial_strain, s.axial_stress / 1e6, s.cracks)
+            eprintln!(
+                "{:?} step {} strain {:.5} stress {:.2} MPa cracks {}",
+                s.phase,
+                s.step,
+                s.axial_strain,
+                s.axial_stress / 1e6,
+                s.cracks
+            )
         })
         .unwrap();
-    println!("test {:.1}s contacts {} {:?}", t.elapsed().as_secs_f64(), lt.specimen.engine.contact_count(), r);
+    println!(
+        "test {:.1}s contacts {} {:?}",
+        t.elapsed().as_secs_f64(),
+        lt.specimen.engine.contact_count(),
+        r
+    );
 }

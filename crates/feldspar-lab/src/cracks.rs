@@ -123,7 +123,10 @@ impl CrackCounts {
 
     /// Total.
     pub fn total(&self) -> usize {
-        self.intragrain_tensile + self.intragrain_shear + self.intergrain_tensile + self.intergrain_shear
+        self.intragrain_tensile
+            + self.intragrain_shear
+            + self.intergrain_tensile
+            + self.intergrain_shear
     }
 }
 

@@ -3,7 +3,9 @@
 use crate::test::{ModulusMethod, TestKind, TestParams};
 use feldspar_config as cfg;
 use feldspar_core::{BondMaterial, LinearMaterial, Settings};
-use feldspar_specimen::specimen::{JointSpec, MineralSpec, SpecimenParams, SpecimenShape, StiffnessReading};
+use feldspar_specimen::specimen::{
+    JointSpec, MineralSpec, SpecimenParams, SpecimenShape, StiffnessReading,
+};
 
 /// Specimen parameters of a job. Minerals come in the configuration's fixed mineral order.
 pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
@@ -29,10 +31,14 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
                 pb_rmul: m.pb_rmul,
                 pb_mcf: m.pb_mcf,
             },
-            fraction: if c.minerals.len() == 1 { 1.0 } else { m.fraction },
-            grain_diameters: c.grain_diameters(name).filter(|_| {
-                m.min_diameter.is_some() || m.max_diameter.is_some()
-            }),
+            fraction: if c.minerals.len() == 1 {
+                1.0
+            } else {
+                m.fraction
+            },
+            grain_diameters: c
+                .grain_diameters(name)
+                .filter(|_| m.min_diameter.is_some() || m.max_diameter.is_some()),
         })
         .collect();
     let shape = match s.shape {
@@ -49,8 +55,8 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
         },
     };
     let j = &c.smooth_joint;
-    let grains = (c.grains.enabled && s.shape != cfg::Shape::Lattice)
-        .then(|| match c.grains.preset {
+    let grains =
+        (c.grains.enabled && s.shape != cfg::Shape::Lattice).then(|| match c.grains.preset {
             Some(p) => p.diameters(),
             None => (c.grains.min_diameter, c.grains.max_diameter),
         });

@@ -193,10 +193,18 @@ impl LabTest {
         if p.is_empty() {
             return Err(LabError::Setup("the specimen has no particles".into()));
         }
-        let ymin = (0..p.len()).map(|i| p.x[i][1] - p.r[i]).fold(f64::INFINITY, f64::min);
-        let ymax = (0..p.len()).map(|i| p.x[i][1] + p.r[i]).fold(f64::NEG_INFINITY, f64::max);
-        let xmin = (0..p.len()).map(|i| p.x[i][0] - p.r[i]).fold(f64::INFINITY, f64::min);
-        let xmax = (0..p.len()).map(|i| p.x[i][0] + p.r[i]).fold(f64::NEG_INFINITY, f64::max);
+        let ymin = (0..p.len())
+            .map(|i| p.x[i][1] - p.r[i])
+            .fold(f64::INFINITY, f64::min);
+        let ymax = (0..p.len())
+            .map(|i| p.x[i][1] + p.r[i])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let xmin = (0..p.len())
+            .map(|i| p.x[i][0] - p.r[i])
+            .fold(f64::INFINITY, f64::min);
+        let xmax = (0..p.len())
+            .map(|i| p.x[i][0] + p.r[i])
+            .fold(f64::NEG_INFINITY, f64::max);
         let width = match (params.kind, specimen.shape) {
             (TestKind::Ucs, SpecimenShape::Rectangle { width, .. })
             | (TestKind::Ucs, SpecimenShape::Lattice { width, .. }) => width,
@@ -204,7 +212,11 @@ impl LabTest {
             (k, s) => {
                 return Err(LabError::Setup(format!(
                     "a {k:?} test needs a {} specimen, not {s:?}",
-                    if k == TestKind::Ucs { "rectangle or lattice" } else { "disk" }
+                    if k == TestKind::Ucs {
+                        "rectangle or lattice"
+                    } else {
+                        "disk"
+                    }
                 )))
             }
         };
@@ -366,7 +378,8 @@ impl LabTest {
                         .clone()
                 };
                 let minerals = [m(ev.i), m(ev.j)];
-                self.cracks.push(Crack::from_event(ev, strain, stress, minerals));
+                self.cracks
+                    .push(Crack::from_event(ev, strain, stress, minerals));
             }
             match self.phase {
                 Phase::Seating => {
@@ -404,7 +417,11 @@ impl LabTest {
     }
 
     /// Run to the end; `progress` is called after every chunk of `chunk` steps.
-    pub fn run(&mut self, chunk: u64, mut progress: impl FnMut(&Status)) -> Result<TestResult, LabError> {
+    pub fn run(
+        &mut self,
+        chunk: u64,
+        mut progress: impl FnMut(&Status),
+    ) -> Result<TestResult, LabError> {
         while self.phase != Phase::Done {
             let s = self.advance(chunk)?;
             progress(&s);
@@ -415,7 +432,12 @@ impl LabTest {
     /// Results from the recorded curve.
     pub fn result(&self) -> TestResult {
         let (e_mod, nu) = if self.params.kind == TestKind::Ucs {
-            let (e, n) = modulus(&self.curve, self.peak, self.peak_strain, self.params.modulus_method);
+            let (e, n) = modulus(
+                &self.curve,
+                self.peak,
+                self.peak_strain,
+                self.params.modulus_method,
+            );
             (e, n)
         } else {
             (None, None)

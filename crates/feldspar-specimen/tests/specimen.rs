@@ -73,7 +73,11 @@ fn packing_density_and_coordination_in_range() {
     let s = build(&params(rect(), false)).unwrap();
     let r = &s.report;
     // frictionless polydisperse 2D packing near jamming: porosity 0.14-0.18
-    assert!(r.porosity > 0.13 && r.porosity < 0.19, "porosity {}", r.porosity);
+    assert!(
+        r.porosity > 0.13 && r.porosity < 0.19,
+        "porosity {}",
+        r.porosity
+    );
     // bonded coordination number of a jammed frictionless disk packing: about 3.5-4.5
     assert!(
         r.coordination_number > 3.3 && r.coordination_number < 4.6,
@@ -81,14 +85,22 @@ fn packing_density_and_coordination_in_range() {
         r.coordination_number
     );
     let pk = r.packing.as_ref().unwrap();
-    assert!((pk.pressure - 0.1e6).abs() < 0.02e6, "pressure {}", pk.pressure);
+    assert!(
+        (pk.pressure - 0.1e6).abs() < 0.02e6,
+        "pressure {}",
+        pk.pressure
+    );
     // every particle inside the vessel
     let p = &s.engine.particles;
     for i in 0..p.len() {
         assert!(p.x[i][0] > 0.0 && p.x[i][0] < 0.012 && p.x[i][1] > 0.0 && p.x[i][1] < 0.024);
     }
     // the bonded specimen starts nearly stress-free (rgap removes the packing overlaps)
-    assert!(s.engine.bond_state.iter().all(|b| b.status == BondStatus::Bonded));
+    assert!(s
+        .engine
+        .bond_state
+        .iter()
+        .all(|b| b.status == BondStatus::Bonded));
 }
 
 #[test]
@@ -101,7 +113,10 @@ fn grain_overlay_rules() {
     for b in &e.bonds {
         assert_eq!(s.grain_of[b.i as usize], s.grain_of[b.j as usize]);
         // the bond has its grain's mineral
-        assert_eq!(e.particles.material[b.i as usize], e.particles.material[b.j as usize]);
+        assert_eq!(
+            e.particles.material[b.i as usize],
+            e.particles.material[b.j as usize]
+        );
     }
     for (j, st) in e.joints.iter().zip(&e.joint_state) {
         let (gi, gj) = (s.grain_of[j.i as usize], s.grain_of[j.j as usize]);
@@ -111,10 +126,9 @@ fn grain_overlay_rules() {
         // perpendicular to their shared polygon edge
         let n = gs.boundary_normal(gi as usize, gj as usize);
         assert!((j.nj[0] * n[0] + j.nj[1] * n[1]).abs() > 1.0 - 1e-12);
-        let edge = gs
-            .boundary_edges()
-            .into_iter()
-            .find(|(a, b, _, _)| (*a, *b) == (gi as usize, gj as usize) || (*a, *b) == (gj as usize, gi as usize));
+        let edge = gs.boundary_edges().into_iter().find(|(a, b, _, _)| {
+            (*a, *b) == (gi as usize, gj as usize) || (*a, *b) == (gj as usize, gi as usize)
+        });
         if let Some((_, _, p0, p1)) = edge {
             let t = [p1[0] - p0[0], p1[1] - p0[1]];
             let l = (t[0] * t[0] + t[1] * t[1]).sqrt();
@@ -151,7 +165,10 @@ fn stiffness_readings_differ_as_defined() {
         // B adds the linear spring per bond area, so it is stiffer
         assert!(jb.kn_a > ja.kn_a && jb.ks_a > ja.ks_a);
         // reading A: sj_kn A = f_n Ebar/(R1+R2) * 2 Rmin
-        let (r1, r2) = (a.engine.particles.r[ja.i as usize], a.engine.particles.r[ja.j as usize]);
+        let (r1, r2) = (
+            a.engine.particles.r[ja.i as usize],
+            a.engine.particles.r[ja.j as usize],
+        );
         let m1 = &pa.minerals[a.engine.particles.material[ja.i as usize] as usize];
         let m2 = &pa.minerals[a.engine.particles.material[ja.j as usize] as usize];
         let ebar = 0.5 * (m1.bond.pb_emod + m2.bond.pb_emod);
@@ -205,7 +222,10 @@ fn lattice_is_regular_and_fully_bonded() {
     let n = s.engine.particles.len();
     // interior particles have 6 bonds: bonds ~ 3 n minus the boundary
     let bonds = s.engine.bonds.len();
-    assert!(bonds as f64 > 2.6 * n as f64 && bonds <= 3 * n, "{bonds} bonds for {n}");
+    assert!(
+        bonds as f64 > 2.6 * n as f64 && bonds <= 3 * n,
+        "{bonds} bonds for {n}"
+    );
     for b in &s.engine.bonds {
         let g = s.engine.gap(b.i as usize, b.j as usize);
         assert!(g.abs() < 1e-12, "gap {g}");

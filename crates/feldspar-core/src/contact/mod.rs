@@ -73,7 +73,8 @@ impl Pair {
         let d = sub(self.x2, self.x1);
         let dist = norm(d);
         let n = if dist > 0.0 {
-            [d[0] / dist, d[1] / dist]
+            let inv = 1.0 / dist;
+            [d[0] * inv, d[1] * inv]
         } else {
             [1.0, 0.0]
         };

@@ -69,6 +69,10 @@ pub struct BondProps {
     pub tan_fa: f64,
     /// Moment contribution factor beta in [0, 1].
     pub mcf: f64,
+    /// 1 / A (precomputed).
+    pub inv_area: f64,
+    /// beta R_bar / I (precomputed): sigma_max = -F_n/A + this |M|.
+    pub bend: f64,
 }
 
 /// Parallel-bond material parameters (PFC names), before they are applied to a contact.
@@ -129,6 +133,8 @@ impl BondProps {
             coh: m.pb_coh,
             tan_fa: m.pb_fa.to_radians().tan(),
             mcf: m.pb_mcf,
+            inv_area: 1.0 / area,
+            bend: m.pb_mcf * rbar / inertia,
         }
     }
 
@@ -174,15 +180,16 @@ pub struct StepLoss {
     pub friction: f64,
     /// Strain energy released by a failure this step (J).
     pub broken: f64,
+    /// Overlap of the linear part g_r - g_c (m), negative when apart.
+    pub overlap: f64,
 }
 
 /// Peak stresses of a bond: (sigma_max, tau, tau_c) as defined in the module docs.
 #[inline(always)]
 pub fn bond_stresses(p: &BondProps, pb_fn: f64, pb_fs: f64, pb_m: f64) -> (f64, f64, f64) {
-    let a = p.area();
-    let sigma = -pb_fn / a;
-    let sigma_max = sigma + p.mcf * pb_m.abs() * p.rbar / p.inertia();
-    let tau = pb_fs.abs() / a;
+    let sigma = -pb_fn * p.inv_area;
+    let sigma_max = sigma + p.bend * pb_m.abs();
+    let tau = pb_fs.abs() * p.inv_area;
     let tau_c = p.coh - sigma.min(p.ten) * p.tan_fa;
     (sigma_max, tau, tau_c)
 }
@@ -204,6 +211,7 @@ pub fn bond_step(p: &BondProps, s: &mut BondState, k: &Pair, dt: f64) -> (SlotFo
     let mut loss = StepLoss {
         friction,
         broken: 0.0,
+        overlap: p.rgap - g.gap,
     };
     let mut m = 0.0;
     if s.status == BondStatus::Bonded {
