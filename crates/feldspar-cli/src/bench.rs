@@ -67,7 +67,10 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
     let specimen = match (!o.rebuild && cache.exists()).then(|| Specimen::load(&cache)) {
         Some(Ok(s)) if s.params == params => {
             cached = true;
-            eprintln!("bench: reusing the cached specimen {} (delete it or pass --rebuild to build anew)", cache.display());
+            eprintln!(
+                "bench: reusing the cached specimen {} (delete it or pass --rebuild to build anew)",
+                cache.display()
+            );
             s
         }
         _ => {
@@ -76,9 +79,11 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
                 rmin * 1e3,
                 cache.display()
             );
-            let s = feldspar_specimen::build(&params).map_err(|e| CliError::Runtime(e.to_string()))?;
+            let s =
+                feldspar_specimen::build(&params).map_err(|e| CliError::Runtime(e.to_string()))?;
             std::fs::create_dir_all(&o.cache).map_err(|e| io_error(&o.cache, e))?;
-            s.save(&cache).map_err(|e| CliError::Runtime(e.to_string()))?;
+            s.save(&cache)
+                .map_err(|e| CliError::Runtime(e.to_string()))?;
             s
         }
     };
@@ -131,11 +136,21 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
         println!("  threads                   {threads}");
         println!(
             "  setup                     {setup_seconds:.2} s ({})",
-            if cached { "cached specimen" } else { "specimen built" }
+            if cached {
+                "cached specimen"
+            } else {
+                "specimen built"
+            }
         );
-        println!("  steps                     {} after {} warm-up steps", o.steps, o.warmup);
+        println!(
+            "  steps                     {} after {} warm-up steps",
+            o.steps, o.warmup
+        );
         println!("  time                      {seconds:.3} s");
-        println!("  steps per second          {:.1}", o.steps as f64 / seconds.max(1e-12));
+        println!(
+            "  steps per second          {:.1}",
+            o.steps as f64 / seconds.max(1e-12)
+        );
         println!("  contact-steps per second  {cps:.3e}");
         println!("  state hash                {hash:#018x}");
     }

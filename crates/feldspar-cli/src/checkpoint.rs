@@ -52,7 +52,12 @@ struct CheckpointRef<'a> {
 }
 
 /// Writes `dir/checkpoint.bin` atomically.
-pub fn save(dir: &Path, config: &Config, test: &LabTest, wall_seconds: f64) -> Result<(), CliError> {
+pub fn save(
+    dir: &Path,
+    config: &Config,
+    test: &LabTest,
+    wall_seconds: f64,
+) -> Result<(), CliError> {
     let path = dir.join(CHECKPOINT_FILE);
     let c = CheckpointRef {
         format: FORMAT,
@@ -65,8 +70,12 @@ pub fn save(dir: &Path, config: &Config, test: &LabTest, wall_seconds: f64) -> R
     let mut bytes = Vec::with_capacity(1 << 20);
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&FORMAT.to_le_bytes());
-    bincode::serialize_into(&mut bytes, &c)
-        .map_err(|e| CliError::Runtime(format!("{}: cannot encode the checkpoint: {e}", path.display())))?;
+    bincode::serialize_into(&mut bytes, &c).map_err(|e| {
+        CliError::Runtime(format!(
+            "{}: cannot encode the checkpoint: {e}",
+            path.display()
+        ))
+    })?;
     feldspar_report::atomic::write_atomic(&path, &bytes)?;
     Ok(())
 }
@@ -90,7 +99,10 @@ pub fn load(dir: &Path) -> Result<Checkpoint, CliError> {
                 ))
             }
         } else {
-            CliError::Input(format!("{}: cannot read the checkpoint: {e}", path.display()))
+            CliError::Input(format!(
+                "{}: cannot read the checkpoint: {e}",
+                path.display()
+            ))
         }
     })?;
     if bytes.len() < 12 || &bytes[..8] != MAGIC {

@@ -85,10 +85,30 @@ pub fn table(ucs: &Summary, bts: &Summary) -> String {
     let row = |name: &str, ours: String, model: String, lab: &str| {
         format!("{name:<24}{ours:>12}{model:>14}{lab:>16}\n")
     };
-    s.push_str(&row("UCS (MPa)", opt(ucs.peak_stress_mpa, 1), format!("{m_ucs:.1}"), "113.1-159.3"));
-    s.push_str(&row("BTS (MPa)", opt(bts.tensile_strength_mpa, 2), format!("{m_bts:.1}"), "7.8-11.0"));
-    s.push_str(&row("E (GPa)", opt(ucs.youngs_modulus_gpa, 1), format!("{m_e:.1}"), "49.5"));
-    s.push_str(&row("Poisson's ratio", opt(ucs.poisson_ratio, 3), "-".into(), "0.24"));
+    s.push_str(&row(
+        "UCS (MPa)",
+        opt(ucs.peak_stress_mpa, 1),
+        format!("{m_ucs:.1}"),
+        "113.1-159.3",
+    ));
+    s.push_str(&row(
+        "BTS (MPa)",
+        opt(bts.tensile_strength_mpa, 2),
+        format!("{m_bts:.1}"),
+        "7.8-11.0",
+    ));
+    s.push_str(&row(
+        "E (GPa)",
+        opt(ucs.youngs_modulus_gpa, 1),
+        format!("{m_e:.1}"),
+        "49.5",
+    ));
+    s.push_str(&row(
+        "Poisson's ratio",
+        opt(ucs.poisson_ratio, 3),
+        "-".into(),
+        "0.24",
+    ));
     s.push_str(&row("UCS/BTS", opt(ratio, 1), format!("{m_ratio:.1}"), "-"));
     s.push_str(&row(
         "strain at UCS peak (%)",
@@ -96,7 +116,10 @@ pub fn table(ucs: &Summary, bts: &Summary) -> String {
         "-".into(),
         "0.35-0.40",
     ));
-    s.push_str(&format!("\n{:<24}{:>12}{:>14}\n", "", "UCS test", "BTS test"));
+    s.push_str(&format!(
+        "\n{:<24}{:>12}{:>14}\n",
+        "", "UCS test", "BTS test"
+    ));
     let pair = |name: &str, a: String, b: String| format!("{name:<24}{a:>12}{b:>14}\n");
     let c = |x: &Summary| x.cracks;
     s.push_str(&pair(
@@ -119,17 +142,32 @@ pub fn table(ucs: &Summary, bts: &Summary) -> String {
         c(ucs).intergrain_shear.to_string(),
         c(bts).intergrain_shear.to_string(),
     ));
-    s.push_str(&pair("cracks in all", c(ucs).total.to_string(), c(bts).total.to_string()));
-    s.push_str(&pair("particles", ucs.particles.to_string(), bts.particles.to_string()));
+    s.push_str(&pair(
+        "cracks in all",
+        c(ucs).total.to_string(),
+        c(bts).total.to_string(),
+    ));
+    s.push_str(&pair(
+        "particles",
+        ucs.particles.to_string(),
+        bts.particles.to_string(),
+    ));
     s.push_str(&pair("steps", ucs.steps.to_string(), bts.steps.to_string()));
     s.push_str(&pair(
         "wall time (s)",
         format!("{:.1}", ucs.wall_seconds),
         format!("{:.1}", bts.wall_seconds),
     ));
-    s.push_str(&format!(
-        "\nStudy: Zhou et al. 2017, PFC2D grain-based model at rmin 0.1 mm (about 55,560 disks);\n\
-         quick resolution has about 16 times fewer disks, so expect some difference.\n\n"
-    ));
+    s.push_str(
+        "\nStudy: Zhou et al. 2017, PFC2D grain-based model at rmin 0.1 mm (about 55,560 disks);\n",
+    );
+    if ucs.rmin_mm > 0.1 {
+        s.push_str(&format!(
+            "rmin {} mm has about {:.0} times fewer disks, so expect some difference.\n",
+            ucs.rmin_mm,
+            (ucs.rmin_mm / 0.1).powi(2)
+        ));
+    }
+    s.push('\n');
     s
 }

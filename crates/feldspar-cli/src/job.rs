@@ -97,9 +97,9 @@ fn test_json_name(kind: TestKind) -> &'static str {
 fn specimen_error(e: SpecimenError) -> CliError {
     use feldspar_specimen::genesis::GenesisError;
     match e {
-        SpecimenError::Genesis(GenesisError::Engine(e)) => CliError::Runtime(format!(
-            "building the specimen failed: {e}"
-        )),
+        SpecimenError::Genesis(GenesisError::Engine(e)) => {
+            CliError::Runtime(format!("building the specimen failed: {e}"))
+        }
         other => CliError::Input(other.to_string()),
     }
 }
@@ -187,7 +187,11 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
                 return specimen_only(config, loaded, opts, &mut progress, t0);
             };
             prepare_folder(out)?;
-            progress.specimen_start(if loaded.is_some() { "loading" } else { "building" });
+            progress.specimen_start(if loaded.is_some() {
+                "loading"
+            } else {
+                "building"
+            });
             let ts = Instant::now();
             let specimen = make_specimen(&config, loaded)?;
             progress.specimen_done(
@@ -209,7 +213,11 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
             }
             checkpoint::save(out, &config, &lab, t0.elapsed().as_secs_f64())?;
             if signals.raised() {
-                return Err(interrupted(out, 0, "signal received while building the specimen"));
+                return Err(interrupted(
+                    out,
+                    0,
+                    "signal received while building the specimen",
+                ));
             }
             (config, lab, 0.0)
         }
@@ -221,7 +229,10 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
                 let src = from.join("particles_start.vtu");
                 if src.exists() {
                     let bytes = std::fs::read(&src).map_err(|e| io_error(&src, e))?;
-                    feldspar_report::atomic::write_atomic(&out.join("particles_start.vtu"), &bytes)?;
+                    feldspar_report::atomic::write_atomic(
+                        &out.join("particles_start.vtu"),
+                        &bytes,
+                    )?;
                 }
             }
             resumed_from = Some(c.version.clone());
@@ -281,7 +292,11 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
         if signals.raised() {
             progress.test_end();
             checkpoint::save(out, &config, &lab, wall(&t0))?;
-            return Err(interrupted(out, lab.specimen.engine.step, "signal received"));
+            return Err(interrupted(
+                out,
+                lab.specimen.engine.step,
+                "signal received",
+            ));
         }
         if lab.phase != Phase::Done && last_checkpoint.elapsed() >= interval {
             checkpoint::save(out, &config, &lab, wall(&t0))?;
@@ -312,7 +327,11 @@ fn specimen_only(
 ) -> Result<Summary, CliError> {
     let out = &opts.out;
     prepare_folder(out)?;
-    progress.specimen_start(if loaded.is_some() { "loading" } else { "building" });
+    progress.specimen_start(if loaded.is_some() {
+        "loading"
+    } else {
+        "building"
+    });
     let ts = Instant::now();
     let specimen = make_specimen(&config, loaded)?;
     progress.specimen_done(

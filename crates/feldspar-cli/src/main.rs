@@ -388,7 +388,10 @@ fn cmd_run(a: RunArgs, signals: &Signals) -> Result<(), CliError> {
         }
         (Start::Resume(Box::new(c), dir.clone()), out)
     } else {
-        let path = a.config.as_ref().expect("clap requires CONFIG without --resume");
+        let path = a
+            .config
+            .as_ref()
+            .expect("clap requires CONFIG without --resume");
         let mut ov = overrides(&a.set, a.seed);
         if let Some(s) = a.checkpoint_interval {
             ov.push(format!("output.checkpoint_interval={s:?}"));
@@ -423,15 +426,29 @@ fn cmd_run(a: RunArgs, signals: &Signals) -> Result<(), CliError> {
 /// The short table printed after `feldspar run`.
 fn run_table(s: &outputs::Summary, out: &Path) -> String {
     let f = |v: Option<f64>, p: usize| v.map_or("-".to_string(), |x| format!("{x:.p$}"));
-    let mut t = format!("\n{} test, {} resolution (rmin {} mm), seed {}\n", s.test.to_uppercase(), s.resolution, s.rmin_mm, s.seed);
+    let mut t = format!(
+        "\n{} test, {} resolution (rmin {} mm), seed {}\n",
+        s.test.to_uppercase(),
+        s.resolution,
+        s.rmin_mm,
+        s.seed
+    );
     match s.test.as_str() {
         "ucs" => {
-            t += &format!("  UCS               {} MPa at {} % strain\n", f(s.peak_stress_mpa, 2), f(s.strain_at_peak.map(|e| 100.0 * e), 3));
+            t += &format!(
+                "  UCS               {} MPa at {} % strain\n",
+                f(s.peak_stress_mpa, 2),
+                f(s.strain_at_peak.map(|e| 100.0 * e), 3)
+            );
             t += &format!("  Young's modulus   {} GPa\n", f(s.youngs_modulus_gpa, 2));
             t += &format!("  Poisson's ratio   {}\n", f(s.poisson_ratio, 3));
         }
         "bts" => {
-            t += &format!("  BTS               {} MPa at {} % strain\n", f(s.tensile_strength_mpa, 2), f(s.strain_at_peak.map(|e| 100.0 * e), 3));
+            t += &format!(
+                "  BTS               {} MPa at {} % strain\n",
+                f(s.tensile_strength_mpa, 2),
+                f(s.strain_at_peak.map(|e| 100.0 * e), 3)
+            );
         }
         _ => {}
     }
@@ -440,7 +457,10 @@ fn run_table(s: &outputs::Summary, out: &Path) -> String {
         "  cracks            {} (intragrain tensile {}, intragrain shear {}, intergrain tensile {}, intergrain shear {})\n",
         c.total, c.intragrain_tensile, c.intragrain_shear, c.intergrain_tensile, c.intergrain_shear
     );
-    t += &format!("  particles         {}\n  steps             {}\n  wall time         {:.1} s\n", s.particles, s.steps, s.wall_seconds);
+    t += &format!(
+        "  particles         {}\n  steps             {}\n  wall time         {:.1} s\n",
+        s.particles, s.steps, s.wall_seconds
+    );
     if !s.stop_reason.is_empty() {
         t += &format!("  stopped           {}\n", s.stop_reason);
     }
@@ -459,7 +479,11 @@ fn cmd_specimen(a: SpecimenArgs) -> Result<(), CliError> {
     let loaded = job::load_specimen(&config)?;
     std::fs::create_dir_all(&out).map_err(|e| error::io_error(&out, e))?;
     let mut progress = Progress::new(mode, "specimen", "none");
-    progress.specimen_start(if loaded.is_some() { "loading" } else { "building" });
+    progress.specimen_start(if loaded.is_some() {
+        "loading"
+    } else {
+        "building"
+    });
     let t = Instant::now();
     let specimen = job::make_specimen(&config, loaded)?;
     let secs = t.elapsed().as_secs_f64();
@@ -474,17 +498,29 @@ fn cmd_specimen(a: SpecimenArgs) -> Result<(), CliError> {
             println!("{v}");
         }
         _ => {
-            println!("\nspecimen of {} (seed {})", a.config.display(), config.seed);
+            println!(
+                "\nspecimen of {} (seed {})",
+                a.config.display(),
+                config.seed
+            );
             println!("  particles              {}", r.particles);
             println!("  porosity               {:.4}", r.porosity);
             println!("  coordination number    {:.3}", r.coordination_number);
-            println!("  grains                 {} (mean equivalent diameter {:.2} mm)", r.grains, r.mean_grain_diameter_mm);
+            println!(
+                "  grains                 {} (mean equivalent diameter {:.2} mm)",
+                r.grains, r.mean_grain_diameter_mm
+            );
             println!(
                 "  contacts               {} parallel bonds, {} smooth joints, {} linear",
                 r.contacts.parallel_bond, r.contacts.smooth_joint, r.contacts.linear
             );
             for m in &r.mineral_fractions {
-                println!("  {:<22} target {:5.1} %, achieved {:5.1} %", m.mineral, 100.0 * m.target, 100.0 * m.achieved);
+                println!(
+                    "  {:<22} target {:5.1} %, achieved {:5.1} %",
+                    m.mineral,
+                    100.0 * m.target,
+                    100.0 * m.achieved
+                );
             }
             println!("  built in               {secs:.1} s");
             println!("Files in {}; test this specimen with", out.display());
@@ -502,7 +538,9 @@ fn cmd_example(a: ExampleArgs) -> Result<(), CliError> {
     let ex = feldspar_config::examples();
     match a.name {
         None => {
-            println!("Built-in example job files (print one with `feldspar example NAME > job.toml`):\n");
+            println!(
+                "Built-in example job files (print one with `feldspar example NAME > job.toml`):\n"
+            );
             for (name, desc, _) in ex {
                 println!("  {name:<20} {desc}");
             }

@@ -293,7 +293,12 @@ pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError>
 /// A mineral map of the specimen in its current state, with its grain boundaries and `cracks`.
 fn specimen_map(specimen: &Specimen, cracks: &[Crack]) -> MineralMap {
     let p = &specimen.engine.particles;
-    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
     for (x, r) in p.x.iter().zip(&p.r) {
         b[0] = b[0].min(x[0] - r);
         b[1] = b[1].min(x[1] - r);
@@ -307,17 +312,21 @@ fn specimen_map(specimen: &Specimen, cracks: &[Crack]) -> MineralMap {
         .iter()
         .map(|m| mineral_colour(&m.name))
         .collect();
-    let particles = p
-        .x
-        .iter()
-        .zip(&p.r)
-        .zip(&p.material)
-        .map(|((x, r), m)| (*x, *r, mcol.get(*m as usize).copied().unwrap_or([150; 3])))
-        .collect();
+    let particles =
+        p.x.iter()
+            .zip(&p.r)
+            .zip(&p.material)
+            .map(|((x, r), m)| (*x, *r, mcol.get(*m as usize).copied().unwrap_or([150; 3])))
+            .collect();
     let boundaries = specimen
         .grains
         .as_ref()
-        .map(|g| g.boundary_edges().into_iter().map(|(_, _, a, b)| [a, b]).collect())
+        .map(|g| {
+            g.boundary_edges()
+                .into_iter()
+                .map(|(_, _, a, b)| [a, b])
+                .collect()
+        })
         .unwrap_or_default();
     let mut legend: Vec<(String, [u8; 3])> = specimen
         .report
@@ -325,7 +334,11 @@ fn specimen_map(specimen: &Specimen, cracks: &[Crack]) -> MineralMap {
         .iter()
         .map(|f| {
             (
-                format!("{} {:.0} %", f.mineral.replace('_', " "), 100.0 * f.achieved),
+                format!(
+                    "{} {:.0} %",
+                    f.mineral.replace('_', " "),
+                    100.0 * f.achieved
+                ),
                 mineral_colour(&f.mineral),
             )
         })
@@ -416,12 +429,19 @@ pub fn write_summary(dir: &Path, s: &Summary) -> Result<(), CliError> {
 
 /// Writes `config.toml`: the configuration as run.
 pub fn write_config(dir: &Path, config: &Config) -> Result<(), CliError> {
-    feldspar_report::atomic::write_atomic(&dir.join("config.toml"), config.to_toml_string().as_bytes())?;
+    feldspar_report::atomic::write_atomic(
+        &dir.join("config.toml"),
+        config.to_toml_string().as_bytes(),
+    )?;
     Ok(())
 }
 
 /// Writes `specimen.json`: the specimen report with the shape, seed and radius range in mm.
-pub fn write_specimen_json(path: &Path, specimen: &Specimen, config: &Config) -> Result<(), CliError> {
+pub fn write_specimen_json(
+    path: &Path,
+    specimen: &Specimen,
+    config: &Config,
+) -> Result<(), CliError> {
     let mut v = serde_json::to_value(&specimen.report).expect("a report always serialises");
     if let serde_json::Value::Object(m) = &mut v {
         let (r0, r1) = specimen.report.radius_range;
@@ -429,7 +449,10 @@ pub fn write_specimen_json(path: &Path, specimen: &Specimen, config: &Config) ->
         m.insert("seed".into(), config.seed.into());
         m.insert("rmin_mm".into(), (config.specimen.rmin * 1e3).into());
         m.insert("rmax_ratio".into(), config.specimen.rmax_ratio.into());
-        m.insert("radius_range_mm".into(), serde_json::json!([r0 * 1e3, r1 * 1e3]));
+        m.insert(
+            "radius_range_mm".into(),
+            serde_json::json!([r0 * 1e3, r1 * 1e3]),
+        );
         m.insert("area_m2".into(), specimen.area().into());
         m.insert("version".into(), env!("CARGO_PKG_VERSION").into());
     }
@@ -559,8 +582,15 @@ fn write_test_figures(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(), C
     let stress: Vec<f64> = lab.curve.iter().map(|c| c.axial_stress / 1e6).collect();
     match lab.params.kind {
         TestKind::Ucs => {
-            let lateral: Vec<f64> = lab.curve.iter().map(|c| -100.0 * c.lateral_strain).collect();
-            let mut title = format!("UCS: peak {peak:.1} MPa at {:.3} % strain", 100.0 * r.strain_at_peak);
+            let lateral: Vec<f64> = lab
+                .curve
+                .iter()
+                .map(|c| -100.0 * c.lateral_strain)
+                .collect();
+            let mut title = format!(
+                "UCS: peak {peak:.1} MPa at {:.3} % strain",
+                100.0 * r.strain_at_peak
+            );
             if let Some(e) = r.youngs_modulus {
                 title.push_str(&format!(", E {:.1} GPa", e / 1e9));
             }
@@ -597,7 +627,10 @@ fn write_test_figures(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(), C
     }
 
     let _ = info;
-    plots::mineral_map(&dir.join("cracks_map.png"), &specimen_map(&lab.specimen, &lab.cracks))?;
+    plots::mineral_map(
+        &dir.join("cracks_map.png"),
+        &specimen_map(&lab.specimen, &lab.cracks),
+    )?;
 
     let mut roses: Vec<Rose> = colours::CRACK_TYPES
         .iter()
@@ -655,14 +688,21 @@ fn write_test_figures(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(), C
 /// Writes the files of the `specimen` command: `specimen.json`, `minerals.png` and
 /// `grain_sizes.png` (if `output.png`), `particles.vtu` (if `output.vtk`), `specimen.bin` and
 /// `config.toml`.
-pub fn write_specimen_files(dir: &Path, specimen: &Specimen, config: &Config) -> Result<(), CliError> {
+pub fn write_specimen_files(
+    dir: &Path,
+    specimen: &Specimen,
+    config: &Config,
+) -> Result<(), CliError> {
     write_config(dir, config)?;
     if config.output.png {
         plots::mineral_map(&dir.join("minerals.png"), &specimen_map(specimen, &[]))?;
         let mut series = Vec::new();
         if let Some(g) = &specimen.grains {
             let d = g.equivalent_diameters();
-            series.push(cumulative("all grains", d.iter().map(|x| x * 1e3).collect()));
+            series.push(cumulative(
+                "all grains",
+                d.iter().map(|x| x * 1e3).collect(),
+            ));
             if specimen.minerals.len() > 1 {
                 for (k, m) in specimen.minerals.iter().enumerate() {
                     let dm: Vec<f64> = g
@@ -684,7 +724,10 @@ pub fn write_specimen_files(dir: &Path, specimen: &Specimen, config: &Config) ->
                 "Grain sizes: {} grains, mean equivalent diameter {:.2} mm",
                 specimen.report.grains, specimen.report.mean_grain_diameter_mm
             ),
-            &PlotAxes::new("equivalent grain diameter sqrt(4A/pi) (mm)", "cumulative fraction of grains (%)"),
+            &PlotAxes::new(
+                "equivalent grain diameter sqrt(4A/pi) (mm)",
+                "cumulative fraction of grains (%)",
+            ),
             &series,
         )?;
     }

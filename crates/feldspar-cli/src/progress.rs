@@ -90,8 +90,10 @@ impl Progress {
                     eprintln!("{}: {what} the specimen ...", self.label);
                 } else {
                     let b = ProgressBar::new_spinner().with_style(
-                        ProgressStyle::with_template("{spinner} {prefix} [{elapsed_precise}] {msg}")
-                            .expect("valid template"),
+                        ProgressStyle::with_template(
+                            "{spinner} {prefix} [{elapsed_precise}] {msg}",
+                        )
+                        .expect("valid template"),
                     );
                     b.set_prefix(self.label.clone());
                     b.set_message(format!("{what} the specimen"));
@@ -164,8 +166,7 @@ impl Progress {
                 if let Some(b) = &self.bar {
                     b.set_position((s.axial_strain.max(0.0) * 1e6).round() as u64);
                     b.set_message(msg);
-                } else if self.plain && (self.last_plain.elapsed() >= PLAIN_EVERY || s.step == 0)
-                {
+                } else if self.plain && (self.last_plain.elapsed() >= PLAIN_EVERY || s.step == 0) {
                     self.last_plain = Instant::now();
                     eprintln!("{}: strain {msg}", self.label);
                 }

@@ -137,19 +137,37 @@ fn bad_configs_exit_2_with_one_line_and_write_nothing() {
         let o = feldspar(d.path(), &["run", path.to_str().unwrap(), "--out", "out"]);
         assert_eq!(o.status.code(), Some(2), "{file}: {}", text(&o.stderr));
         let err = text(&o.stderr);
-        assert_eq!(err.lines().count(), 1, "{file}: one line expected, got {err:?}");
+        assert_eq!(
+            err.lines().count(),
+            1,
+            "{file}: one line expected, got {err:?}"
+        );
         assert!(err.starts_with("error: "), "{file}: {err}");
         assert!(err.contains(key), "{file}: {err} should name {key}");
-        assert!(!d.join("out").exists(), "{file}: the output folder was created");
+        assert!(
+            !d.join("out").exists(),
+            "{file}: the output folder was created"
+        );
     }
     // a bad override, a missing file, and the specimen command
     let good = d.write("tiny.toml", TINY_UCS);
     let o = feldspar(
         d.path(),
-        &["run", good.to_str().unwrap(), "--set", "specimen.width=-1", "--out", "out"],
+        &[
+            "run",
+            good.to_str().unwrap(),
+            "--set",
+            "specimen.width=-1",
+            "--out",
+            "out",
+        ],
     );
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o.stderr).contains("specimen.width"), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("specimen.width"),
+        "{}",
+        text(&o.stderr)
+    );
     assert!(!d.join("out").exists());
     let o = feldspar(d.path(), &["run", "no-such-job.toml"]);
     assert_eq!(o.status.code(), Some(2));
@@ -157,7 +175,12 @@ fn bad_configs_exit_2_with_one_line_and_write_nothing() {
     assert!(!d.join("feldspar-out").exists());
     let o = feldspar(
         d.path(),
-        &["specimen", bad_config("unknown-shape.toml").to_str().unwrap(), "--out", "sp"],
+        &[
+            "specimen",
+            bad_config("unknown-shape.toml").to_str().unwrap(),
+            "--out",
+            "sp",
+        ],
     );
     assert_eq!(o.status.code(), Some(2));
     assert!(!d.join("sp").exists());
@@ -187,12 +210,18 @@ fn run_refuses_a_finished_or_unfinished_folder_without_force() {
     assert!(text(&o.stderr).contains("--resume"), "{}", text(&o.stderr));
 
     // --force runs and replaces the old summary
-    let o = feldspar(d.path(), &["run", job, "--out", "done", "--force", "--quiet"]);
+    let o = feldspar(
+        d.path(),
+        &["run", job, "--out", "done", "--force", "--quiet"],
+    );
     assert_ok(&o);
     let s: serde_json::Value = serde_json::from_str(&read(&d.join("done/summary.json"))).unwrap();
     assert_eq!(s["test"], "ucs");
     assert!(s["peak_stress_mpa"].as_f64().unwrap() > 1.0);
-    assert!(!d.join("done/checkpoint.bin").exists(), "a finished run keeps no checkpoint");
+    assert!(
+        !d.join("done/checkpoint.bin").exists(),
+        "a finished run keeps no checkpoint"
+    );
     for f in [
         "config.toml",
         "curve.csv",
@@ -212,7 +241,17 @@ fn run_refuses_a_finished_or_unfinished_folder_without_force() {
     assert!(text(&o.stdout).contains("UCS"));
     assert!(text(&o.stderr).is_empty(), "{}", text(&o.stderr));
     // the config written back is a valid job file giving the same configuration
-    let again = feldspar(d.path(), &["run", "done/config.toml", "--set", "test.kind=none", "--out", "again"]);
+    let again = feldspar(
+        d.path(),
+        &[
+            "run",
+            "done/config.toml",
+            "--set",
+            "test.kind=none",
+            "--out",
+            "again",
+        ],
+    );
     assert_ok(&again);
 }
 
@@ -222,7 +261,12 @@ fn example_lists_and_prints() {
     let o = feldspar(d.path(), &["example"]);
     assert_ok(&o);
     let list = text(&o.stdout);
-    for name in ["alashan-ucs", "alashan-bts", "lattice-ucs", "alashan-ucs-paper"] {
+    for name in [
+        "alashan-ucs",
+        "alashan-bts",
+        "lattice-ucs",
+        "alashan-ucs-paper",
+    ] {
         assert!(list.contains(name), "{list}");
     }
     let o = feldspar(d.path(), &["example", "lattice-ucs"]);
@@ -235,15 +279,24 @@ fn example_lists_and_prints() {
     let o = feldspar(d.path(), &["example", "no-such-example"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("alashan-ucs"));
-    assert!(std::fs::read_dir(d.path()).unwrap().next().is_none(), "example wrote files");
+    assert!(
+        std::fs::read_dir(d.path()).unwrap().next().is_none(),
+        "example wrote files"
+    );
 }
 
 #[test]
 fn help_teaches_each_command() {
     let d = TestDir::new("help");
     for (cmd, words) in [
-        ("run", &["summary.json", "cracks.csv", "--resume", "Examples"][..]),
-        ("specimen", &["specimen.json", "minerals.png", "specimen.bin", "Examples"][..]),
+        (
+            "run",
+            &["summary.json", "cracks.csv", "--resume", "Examples"][..],
+        ),
+        (
+            "specimen",
+            &["specimen.json", "minerals.png", "specimen.bin", "Examples"][..],
+        ),
         ("example", &["NAME", "Examples"][..]),
         ("bench", &["state hash", "specimen-<N>.bin", "Examples"][..]),
         ("demo", &["164.6", "feldspar-out", "Examples"][..]),
@@ -265,14 +318,23 @@ fn threads_do_not_change_results() {
     let d = TestDir::new("threads");
     let job = d.write("tiny.toml", TINY_UCS);
     let job = job.to_str().unwrap();
-    assert_ok(&feldspar(d.path(), &["run", job, "--out", "t1", "--threads", "1", "--quiet"]));
-    assert_ok(&feldspar(d.path(), &["run", job, "--out", "t2", "--threads", "2", "--quiet"]));
+    assert_ok(&feldspar(
+        d.path(),
+        &["run", job, "--out", "t1", "--threads", "1", "--quiet"],
+    ));
+    assert_ok(&feldspar(
+        d.path(),
+        &["run", job, "--out", "t2", "--threads", "2", "--quiet"],
+    ));
     assert_same_results(&d.join("t1"), &d.join("t2"));
     let s: serde_json::Value = serde_json::from_str(&read(&d.join("t1/summary.json"))).unwrap();
     assert_eq!(s["threads"], 1);
     let cracks = s["cracks"]["total"].as_u64().unwrap();
     assert!(cracks > 0, "the tiny specimen should crack");
-    assert_eq!(read(&d.join("t1/cracks.csv")).lines().count() as u64, cracks + 1);
+    assert_eq!(
+        read(&d.join("t1/cracks.csv")).lines().count() as u64,
+        cracks + 1
+    );
 }
 
 #[test]
@@ -280,10 +342,21 @@ fn resume_after_a_stop_gives_the_same_results() {
     let d = TestDir::new("resume");
     let job = d.write("tiny.toml", TINY_UCS);
     let job = job.to_str().unwrap();
-    assert_ok(&feldspar(d.path(), &["run", job, "--out", "full", "--quiet"]));
+    assert_ok(&feldspar(
+        d.path(),
+        &["run", job, "--out", "full", "--quiet"],
+    ));
     let o = feldspar(
         d.path(),
-        &["run", job, "--out", "part", "--stop-after-steps", "30000", "--quiet"],
+        &[
+            "run",
+            job,
+            "--out",
+            "part",
+            "--stop-after-steps",
+            "30000",
+            "--quiet",
+        ],
     );
     assert_eq!(o.status.code(), Some(130), "{}", text(&o.stderr));
     assert!(d.join("part/checkpoint.bin").exists());
@@ -294,7 +367,10 @@ fn resume_after_a_stop_gives_the_same_results() {
     assert_eq!(o.status.code(), Some(2));
     // resuming needs no job file and no config.toml
     std::fs::remove_file(d.join("part/config.toml")).unwrap();
-    let o = feldspar(d.path(), &["run", "--resume", "part", "--threads", "1", "--quiet"]);
+    let o = feldspar(
+        d.path(),
+        &["run", "--resume", "part", "--threads", "1", "--quiet"],
+    );
     assert_ok(&o);
     assert_same_results(&d.join("full"), &d.join("part"));
     assert!(!d.join("part/checkpoint.bin").exists());
@@ -332,22 +408,38 @@ fn resume_after_sigkill_gives_the_same_results() {
     let d = TestDir::new("kill");
     let job = d.write("tiny.toml", TINY_UCS);
     let job = job.to_str().unwrap();
-    assert_ok(&feldspar(d.path(), &["run", job, "--out", "full", "--quiet"]));
+    assert_ok(&feldspar(
+        d.path(),
+        &["run", job, "--out", "full", "--quiet"],
+    ));
     let mut child = Command::new(BIN)
-        .args(["run", job, "--out", "killed", "--checkpoint-interval", "0.2", "--quiet"])
+        .args([
+            "run",
+            job,
+            "--out",
+            "killed",
+            "--checkpoint-interval",
+            "0.2",
+            "--quiet",
+        ])
         .current_dir(d.path())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .unwrap();
     let ckpt = d.join("killed/checkpoint.bin");
-    assert!(wait_for(&ckpt, &mut child, Duration::from_secs(60)), "no checkpoint appeared");
+    assert!(
+        wait_for(&ckpt, &mut child, Duration::from_secs(60)),
+        "no checkpoint appeared"
+    );
     let delay = random_ms(1500);
     std::thread::sleep(Duration::from_millis(delay));
     let _ = child.kill(); // SIGKILL
     let status = child.wait().unwrap();
     let finished = d.join("killed/summary.json").exists();
-    eprintln!("killed after {delay} ms past the first checkpoint: {status:?}, finished: {finished}");
+    eprintln!(
+        "killed after {delay} ms past the first checkpoint: {status:?}, finished: {finished}"
+    );
     if !finished {
         assert!(ckpt.exists());
         let o = feldspar(d.path(), &["run", "--resume", "killed", "--quiet"]);
@@ -375,7 +467,10 @@ fn sigterm_writes_a_checkpoint_and_exits_130() {
         .spawn()
         .unwrap();
     let ckpt = d.join("term/checkpoint.bin");
-    assert!(wait_for(&ckpt, &mut child, Duration::from_secs(60)), "no checkpoint appeared");
+    assert!(
+        wait_for(&ckpt, &mut child, Duration::from_secs(60)),
+        "no checkpoint appeared"
+    );
     std::thread::sleep(Duration::from_millis(300));
     let killed = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
@@ -398,7 +493,13 @@ fn sigterm_writes_a_checkpoint_and_exits_130() {
     assert!(lines.len() >= 2);
     assert_eq!(lines[0]["phase"], "specimen");
     for l in &lines {
-        for k in ["phase", "step", "axial_strain", "axial_stress_mpa", "cracks"] {
+        for k in [
+            "phase",
+            "step",
+            "axial_strain",
+            "axial_stress_mpa",
+            "cracks",
+        ] {
             assert!(l.get(k).is_some(), "{l} lacks {k}");
         }
     }
@@ -417,11 +518,26 @@ fn specimen_command_writes_a_loadable_specimen() {
     let o = feldspar(d.path(), &["specimen", job.to_str().unwrap(), "--quiet"]);
     assert_ok(&o);
     let sp = d.join("feldspar-out/tiny-specimen");
-    for f in ["specimen.json", "minerals.png", "grain_sizes.png", "particles.vtu", "specimen.bin", "config.toml"] {
+    for f in [
+        "specimen.json",
+        "minerals.png",
+        "grain_sizes.png",
+        "particles.vtu",
+        "specimen.bin",
+        "config.toml",
+    ] {
         assert!(sp.join(f).exists(), "{f} missing");
     }
     let r: serde_json::Value = serde_json::from_str(&read(&sp.join("specimen.json"))).unwrap();
-    for k in ["particles", "porosity", "coordination_number", "grains", "mean_grain_diameter_mm", "radius_range", "packing"] {
+    for k in [
+        "particles",
+        "porosity",
+        "coordination_number",
+        "grains",
+        "mean_grain_diameter_mm",
+        "radius_range",
+        "packing",
+    ] {
         assert!(r.get(k).is_some(), "specimen.json lacks {k}");
     }
     assert!(r["particles"].as_u64().unwrap() > 100);
@@ -454,13 +570,29 @@ fn specimen_command_writes_a_loadable_specimen() {
     assert_ok(&o);
     let s: serde_json::Value = serde_json::from_str(&read(&d.join("loaded/summary.json"))).unwrap();
     assert_eq!(s["particles"], r["particles"]);
-    assert!(s["stop_reason"].as_str().unwrap().contains("strain limit"), "{s}");
-    assert!(!d.join("loaded/stress_strain.png").exists(), "output.png = false");
-    assert!(!d.join("loaded/particles_end.vtu").exists(), "output.vtk = false");
+    assert!(
+        s["stop_reason"].as_str().unwrap().contains("strain limit"),
+        "{s}"
+    );
+    assert!(
+        !d.join("loaded/stress_strain.png").exists(),
+        "output.png = false"
+    );
+    assert!(
+        !d.join("loaded/particles_end.vtu").exists(),
+        "output.vtk = false"
+    );
     // a specimen file that is not one
     let o = feldspar(
         d.path(),
-        &["run", job.to_str().unwrap(), "--set", "specimen.load=tiny.toml", "--out", "bad"],
+        &[
+            "run",
+            job.to_str().unwrap(),
+            "--set",
+            "specimen.load=tiny.toml",
+            "--out",
+            "bad",
+        ],
     );
     assert_eq!(o.status.code(), Some(2));
     assert!(!d.join("bad").exists());
@@ -508,6 +640,8 @@ fn brazilian_and_lattice_tests_run() {
             "specimen.height=0.008",
             "--set",
             "specimen.rmin=0.0002",
+            "--set",
+            "test.strain_rate=1.0",
             "--seed",
             "3",
             "--out",
@@ -516,7 +650,8 @@ fn brazilian_and_lattice_tests_run() {
         ],
     );
     assert_ok(&o);
-    let s: serde_json::Value = serde_json::from_str(&read(&d.join("lattice/summary.json"))).unwrap();
+    let s: serde_json::Value =
+        serde_json::from_str(&read(&d.join("lattice/summary.json"))).unwrap();
     assert_eq!(s["seed"], 3);
     assert!(s["youngs_modulus_gpa"].as_f64().unwrap() > 1.0, "{s}");
     assert_eq!(s["cracks"]["total"], 0);
@@ -530,7 +665,15 @@ fn test_kind_none_builds_the_specimen_only() {
     let job = d.write("tiny.toml", TINY_UCS);
     let o = feldspar(
         d.path(),
-        &["run", job.to_str().unwrap(), "--set", "test.kind=none", "--out", "none", "--quiet"],
+        &[
+            "run",
+            job.to_str().unwrap(),
+            "--set",
+            "test.kind=none",
+            "--out",
+            "none",
+            "--quiet",
+        ],
     );
     assert_ok(&o);
     let s: serde_json::Value = serde_json::from_str(&read(&d.join("none/summary.json"))).unwrap();
@@ -542,7 +685,16 @@ fn test_kind_none_builds_the_specimen_only() {
 #[test]
 fn bench_is_thread_independent_and_caches_its_specimen() {
     let d = TestDir::new("bench");
-    let args = ["bench", "--particles", "400", "--steps", "100", "--warmup", "20", "--json"];
+    let args = [
+        "bench",
+        "--particles",
+        "400",
+        "--steps",
+        "100",
+        "--warmup",
+        "20",
+        "--json",
+    ];
     let run = |threads: &str, extra: &[&str]| -> (serde_json::Value, String) {
         let mut a = args.to_vec();
         a.extend_from_slice(&["--threads", threads]);
@@ -574,8 +726,14 @@ fn bench_is_thread_independent_and_caches_its_specimen() {
     assert_eq!(a["threads"], 1);
     assert_eq!(b["threads"], 2);
     assert_eq!(a["state_hash"], b["state_hash"]);
-    assert_eq!(a["state_hash"], c["state_hash"], "a specimen built on 2 threads differs");
+    assert_eq!(
+        a["state_hash"], c["state_hash"],
+        "a specimen built on 2 threads differs"
+    );
     let n = a["particles"].as_u64().unwrap();
-    assert!((250..=600).contains(&n), "{n} particles for --particles 400");
+    assert!(
+        (250..=600).contains(&n),
+        "{n} particles for --particles 400"
+    );
     assert!(a["bonds"].as_u64().unwrap() > n, "a bonded specimen");
 }

@@ -195,7 +195,10 @@ fn alashan_smooth_joint() -> SmoothJointConfig {
     SmoothJointConfig {
         sj_kn_factor: 0.5,
         sj_ks_factor: 0.8,
-        stiffness_reading: StiffnessReading::A,
+        // reading B: decided by feldspar-lab/tests/stiffness_reading.rs (modulus continuous at
+        // unit factors) and by the quick UCS, where B gives E = 49.3 GPa (study: 49.7 GPa) and
+        // A gives 38.7 GPa with the study's parameters
+        stiffness_reading: StiffnessReading::B,
         sj_ten: 10e6,
         sj_coh: 60e6,
         sj_fa: 40.0,

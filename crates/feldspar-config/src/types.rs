@@ -250,7 +250,8 @@ pub struct SmoothJointConfig {
     /// Shear stiffness factor on the reference stiffness, dimensionless, > 0 (>= 0 when grains
     /// are disabled).
     pub sj_ks_factor: f64,
-    /// Reading of the stiffness factors. Default `A`.
+    /// Reading of the stiffness factors. Default `B` for the alashan-granite preset (see
+    /// feldspar-lab/tests/stiffness_reading.rs), `A` for `material = "none"`.
     pub stiffness_reading: StiffnessReading,
     /// Bond tensile strength (`sj_ten`), Pa, >= 0; infinite = unbreakable in tension.
     pub sj_ten: f64,

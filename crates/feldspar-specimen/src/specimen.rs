@@ -17,10 +17,12 @@
 //! normal is the normal of that boundary. The vessel walls are removed afterwards.
 //!
 //! Smooth-joint stiffness factors (pfc-models.md section 4, "SJM stiffness factor"): reading
-//! **A** (default) sj_kn = f_n k_bar_n, sj_ks = f_s k_bar_s with k_bar_n = E_bar*/(R_1 + R_2)
+//! **A** sj_kn = f_n k_bar_n, sj_ks = f_s k_bar_s with k_bar_n = E_bar*/(R_1 + R_2)
 //! the parallel-bond stiffness that contact would have inside a grain (the two minerals'
 //! E_bar* and kappa_bar* averaged); reading **B** takes the whole bonded contact's stiffness
 //! per bond area, sj_kn = f_n (k_bar_n + k_n/A_bar), sj_ks = f_s (k_bar_s + k_s/A_bar).
+//! Feldspar's configurations default to B: it keeps the modulus continuous at unit factors and
+//! reproduces the study's E (`feldspar-lab/tests/stiffness_reading.rs`).
 
 use crate::genesis::{
     equilibrate, pack_rectangle, spatial_sort, GenesisError, PackingParams, PackingReport,

@@ -1,0 +1,65 @@
+//! Settles the two readings of the smooth-joint stiffness factors (pfc-models.md section 4)
+//! with an elastic test: with factors f_n = f_s = 1, a grain boundary should be as stiff as the
+//! grain interior, so the Young's modulus of a grain-based specimen should equal that of the same
+//! packing bonded throughout by parallel bonds. Reading B (factor times bond + linear stiffness
+//! per bond area) has this continuity; reading A (factor times the bond stiffness alone) makes
+//! every boundary softer by the missing linear spring.
+
+use feldspar_lab::{LabTest, ModulusMethod, TestKind, TestParams};
+use feldspar_specimen::specimen::{build, StiffnessReading};
+
+fn modulus(grains: bool, reading: StiffnessReading) -> f64 {
+    let c = feldspar_config::parse_str(
+        "",
+        "stiffness-reading",
+        &[
+            "specimen.width=0.008".into(),
+            "specimen.height=0.016".into(),
+            "specimen.rmin=0.0002".into(),
+            "grains.min_diameter=0.002".into(),
+            "grains.max_diameter=0.003".into(),
+        ],
+    )
+    .unwrap();
+    let mut sp = feldspar_lab::specimen_params(&c);
+    for m in &mut sp.minerals {
+        m.bond.pb_ten = f64::INFINITY;
+        m.bond.pb_coh = f64::INFINITY;
+    }
+    sp.joint.sj_ten = f64::INFINITY;
+    sp.joint.sj_coh = f64::INFINITY;
+    sp.joint.sj_kn_factor = 1.0;
+    sp.joint.sj_ks_factor = 1.0;
+    sp.joint.reading = reading;
+    if !grains {
+        sp.grains = None;
+    }
+    let s = build(&sp).unwrap();
+    let tp = TestParams {
+        kind: TestKind::Ucs,
+        platen_velocity: 0.02,
+        seating_stress: 0.1e6,
+        stop_fraction: 0.8,
+        max_strain: 3e-4,
+        platen_emod: 60e9,
+        platen_fric: 0.0,
+        modulus_method: ModulusMethod::LinearFit,
+        record_every: 50,
+    };
+    let mut t = LabTest::new(s, tp).unwrap();
+    t.run(5000, |_| {}).unwrap();
+    // slope of the curve between 1e-4 and 3e-4 strain (the test stops at the strain limit,
+    // so the peak is the last point and LinearFit covers 10-50 % of it)
+    let r = t.result();
+    r.youngs_modulus.unwrap()
+}
+
+#[test]
+fn reading_b_keeps_the_modulus_continuous_at_unit_factors() {
+    let e0 = modulus(false, StiffnessReading::A);
+    let eb = modulus(true, StiffnessReading::B);
+    let ea = modulus(true, StiffnessReading::A);
+    eprintln!("E bonded throughout {e0:.4e}, reading B {eb:.4e}, reading A {ea:.4e}");
+    assert!((eb - e0).abs() / e0 < 0.06, "B: {eb} vs {e0}");
+    assert!(ea < 0.95 * e0, "A: {ea} vs {e0}");
+}
