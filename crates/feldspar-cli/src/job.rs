@@ -50,6 +50,19 @@ impl Signals {
             let _ = signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&flag));
             let _ = signal_hook::flag::register(sig, Arc::clone(&flag));
         }
+        // tell the user at once that the signal was seen (the job notices it between chunks)
+        let seen = Arc::clone(&flag);
+        std::thread::spawn(move || loop {
+            if seen.load(Ordering::Relaxed) {
+                eprintln!(
+                    "\nsignal received: a checkpoint is written as soon as the current step \
+                     chunk (or the specimen build) ends; press Ctrl-C again to quit at once \
+                     without it"
+                );
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(100));
+        });
         Signals(flag)
     }
 

@@ -251,7 +251,11 @@ struct DemoArgs {
 #[derive(Args, Debug)]
 struct RunArgs {
     /// The job file (TOML; see `feldspar example`). Not given with --resume.
-    #[arg(value_name = "CONFIG.toml", required_unless_present = "resume")]
+    #[arg(
+        value_name = "CONFIG.toml",
+        required_unless_present = "resume",
+        conflicts_with = "resume"
+    )]
     config: Option<PathBuf>,
     /// Output folder [default: ./feldspar-out/<job file stem>; with --resume: DIR].
     #[arg(long, value_name = "DIR")]
@@ -578,11 +582,11 @@ fn cmd_demo(a: DemoArgs, signals: &Signals) -> Result<(), CliError> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let signals = Signals::install();
+    // only the commands that checkpoint catch SIGINT/SIGTERM; the others stop at once
     let result = match cli.command {
-        None => cmd_demo(cli.demo, &signals),
-        Some(Command::Demo(a)) => cmd_demo(a, &signals),
-        Some(Command::Run(a)) => cmd_run(a, &signals),
+        None => cmd_demo(cli.demo, &Signals::install()),
+        Some(Command::Demo(a)) => cmd_demo(a, &Signals::install()),
+        Some(Command::Run(a)) => cmd_run(a, &Signals::install()),
         Some(Command::Specimen(a)) => cmd_specimen(a),
         Some(Command::Example(a)) => cmd_example(a),
         Some(Command::Bench(a)) => cmd_bench(a),

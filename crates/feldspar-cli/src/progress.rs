@@ -156,8 +156,10 @@ impl Progress {
             })),
             ProgressMode::Bars => {
                 let msg = format!(
-                    "{:.3} %  stress {mpa:7.2} MPa  peak {:7.2} MPa  cracks {}  step {}  ({})",
+                    "{:.3} % (limit {} %)  stress {mpa:7.2} MPa  peak {:7.2} MPa  cracks {}  \
+                     step {}  ({})",
                     100.0 * s.axial_strain,
+                    100.0 * self.max_strain,
                     s.peak / 1e6,
                     s.cracks,
                     s.step,

@@ -164,7 +164,9 @@ pub fn pack_rectangle(pp: &PackingParams) -> Result<(Engine, PackingReport), Gen
     let mut grow = 1.02;
     let mut ok_scale = scale;
     let mut ok_x = x.clone();
-    let tol = 2e-3 * pp.rmin;
+    // overlaps up to 1 % of R_min are left to the DEM stage (soft packing contacts resolve them
+    // in a few steps); a stricter tolerance stalls the Jacobi sweeps on large packings
+    let tol = 1e-2 * pp.rmin;
     let mut r: Vec<f64> = radii.iter().map(|r| r * scale).collect();
     let mut first = true;
     let mut first_pending = true;
@@ -198,6 +200,9 @@ pub fn pack_rectangle(pp: &PackingParams) -> Result<(Engine, PackingReport), Gen
         if scale > 1.2 {
             break;
         }
+    }
+    if std::env::var_os("FELDSPAR_TRACE").is_some() {
+        eprintln!("geometric stage done: scale {ok_scale:.4} ({} disks)", ok_x.len());
     }
     // 3. DEM grain scaling
     let settings = Settings {
@@ -323,10 +328,18 @@ fn scale_to_pressure(
                 break;
             }
         }
+        // faster growth while the pack is loose
+        let cap = if p < 0.1 * target {
+            1e-3
+        } else if p < 0.5 * target {
+            3e-4
+        } else {
+            1e-4
+        };
         let alpha = scaling_factor(e, area, target, p)
             .map(|a| 0.1 * a)
-            .unwrap_or(1e-4)
-            .clamp(-1e-4, 1e-4);
+            .unwrap_or(cap)
+            .clamp(-1e-4, cap);
         scale_radii(e, alpha);
         report.radius_scale *= 1.0 + alpha;
         grown += alpha.abs() * rmax;

@@ -264,7 +264,13 @@ impl Specimen {
         if bytes.len() < 8 || &bytes[..8] != MAGIC {
             return Err(err("not a Feldspar specimen file (bad header)".into()));
         }
-        let mut s: Specimen = bincode::deserialize(&bytes[8..])
+        // bounded decoding: a corrupt length prefix cannot make it allocate beyond the file size
+        use bincode::Options;
+        let opts = bincode::options()
+            .with_fixint_encoding()
+            .with_limit(bytes.len() as u64);
+        let mut s: Specimen = opts
+            .deserialize(&bytes[8..])
             .map_err(|e| err(format!("corrupt or incompatible specimen file: {e}")))?;
         s.validate().map_err(err)?;
         s.engine.restore_caches();
