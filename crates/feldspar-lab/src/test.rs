@@ -63,6 +63,18 @@ pub struct TestParams {
     pub modulus_method: ModulusMethod,
     /// Record a curve point every this many steps.
     pub record_every: u64,
+    /// Adaptive loading: the platens move `fast_factor` times faster until the first crack,
+    /// then slow down linearly over `ramp_steps` steps to the set velocity and stay there.
+    /// 1 = constant rate.
+    #[serde(default = "one")]
+    pub fast_factor: f64,
+    /// Steps of the slow-down ramp.
+    #[serde(default)]
+    pub ramp_steps: u64,
+}
+
+fn one() -> f64 {
+    1.0
 }
 
 /// Test phase.
@@ -131,6 +143,18 @@ pub enum LabError {
     /// Bad setup.
     #[error("test setup: {0}")]
     Setup(String),
+    /// Kinetic energy ran away.
+    #[error("runaway kinetic energy at step {step} (time {time:.6e} s): kinetic {kinetic:.3e} J exceeds half the work done by the platens ({work:.3e} J); the test is no longer quasi-static: lower test.loading_rate, or numerics.timestep_safety")]
+    Runaway {
+        /// Step.
+        step: u64,
+        /// Time (s).
+        time: f64,
+        /// Kinetic energy (J).
+        kinetic: f64,
+        /// Platen work (J).
+        work: f64,
+    },
 }
 
 /// Results of a finished test.
@@ -183,6 +207,9 @@ pub struct LabTest {
     pub lateral_w0: f64,
     /// Why it stopped.
     pub stop_reason: String,
+    /// Step at which the slow-down began (adaptive loading), if it has.
+    #[serde(default)]
+    pub slowdown_step: Option<u64>,
 }
 
 impl LabTest {
@@ -278,10 +305,44 @@ impl LabTest {
             lateral: (left, right),
             lateral_w0: 0.0,
             stop_reason: String::new(),
+            slowdown_step: None,
         };
+        t.set_platen_speed(params.platen_velocity * params.fast_factor.max(1.0));
         t.lateral_w0 = t.lateral_width();
-        t.record();
+        t.record()?;
         Ok(t)
+    }
+
+    fn set_platen_speed(&mut self, v: f64) {
+        let w = &mut self.specimen.engine.walls;
+        w[0].velocity = [0.0, v];
+        w[1].velocity = [0.0, -v];
+    }
+
+    /// Current platen speed (m/s).
+    pub fn platen_speed(&self) -> f64 {
+        self.specimen.engine.walls[0].velocity[1]
+    }
+
+    /// Adaptive loading: fast until the first crack, then a linear ramp down to the set rate.
+    fn control_rate(&mut self) {
+        let p = self.params;
+        if p.fast_factor <= 1.0 {
+            return;
+        }
+        let step = self.specimen.engine.step;
+        if self.slowdown_step.is_none() && !self.cracks.is_empty() {
+            self.slowdown_step = Some(step);
+        }
+        if let Some(s0) = self.slowdown_step {
+            let f = if p.ramp_steps == 0 {
+                1.0
+            } else {
+                ((step - s0) as f64 / p.ramp_steps as f64).min(1.0)
+            };
+            let factor = p.fast_factor + (1.0 - p.fast_factor) * f;
+            self.set_platen_speed(p.platen_velocity * factor);
+        }
     }
 
     fn lateral_width(&self) -> f64 {
@@ -325,13 +386,33 @@ impl LabTest {
         (self.lateral_width() - self.lateral_w0) / self.lateral_w0
     }
 
-    fn record(&mut self) {
+    fn record(&mut self) -> Result<(), LabError> {
         let e = &self.specimen.engine;
         let en = if e.settings.track_energy {
             e.energy()
         } else {
             e.energy
         };
+        let kinetic = if e.settings.track_energy {
+            en.kinetic
+        } else {
+            e.kinetic_energy()
+        };
+        let work = self
+            .specimen
+            .engine
+            .walls
+            .iter()
+            .map(|w| w.work)
+            .sum::<f64>();
+        if e.settings.track_energy && work > 0.0 && kinetic > 0.5 * work {
+            return Err(LabError::Runaway {
+                step: e.step,
+                time: e.time,
+                kinetic,
+                work,
+            });
+        }
         self.curve.push(CurvePoint {
             time: e.time,
             step: e.step,
@@ -346,6 +427,7 @@ impl LabTest {
             damping: en.damping,
             bond_break: en.bond_break,
         });
+        Ok(())
     }
 
     /// Current status.
@@ -409,8 +491,9 @@ impl LabTest {
                 self.stop_reason = format!("axial strain limit {} reached", self.params.max_strain);
                 self.phase = Phase::Done;
             }
+            self.control_rate();
             if self.specimen.engine.step % every == 0 || self.phase == Phase::Done {
-                self.record();
+                self.record()?;
             }
         }
         Ok(self.status())

@@ -24,7 +24,10 @@ fn ucs_energy_balance_closes_within_one_percent() {
     assert_eq!(tp.kind, TestKind::Ucs);
     let mut t = LabTest::new(s, tp).unwrap();
     let r = t.run(5000, |_| {}).unwrap();
-    assert!(r.crack_counts.total() > 20, "the test must break bonds: {r:?}");
+    assert!(
+        r.crack_counts.total() > 20,
+        "the test must break bonds: {r:?}"
+    );
     let e = t.specimen.engine.energy();
     let err = e.balance_error();
     eprintln!("{e:?} error {err:.2e} cracks {}", r.crack_counts.total());

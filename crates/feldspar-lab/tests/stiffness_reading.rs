@@ -45,6 +45,8 @@ fn modulus(grains: bool, reading: StiffnessReading) -> f64 {
         platen_fric: 0.0,
         modulus_method: ModulusMethod::LinearFit,
         record_every: 50,
+        fast_factor: 1.0,
+        ramp_steps: 0,
     };
     let mut t = LabTest::new(s, tp).unwrap();
     t.run(5000, |_| {}).unwrap();

@@ -1,0 +1,39 @@
+//! Loading-rate convergence study on the quick Alashan specimen:
+//! `cargo run --release -p feldspar-lab --example convergence -- ucs 0.04 0.02 0.01 0.005 0.0025`
+//! Prints one markdown row per rate (constant rate), then one for the adaptive schedule at
+//! 0.01 m/s (4x faster until the first crack).
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let kind = args.first().cloned().unwrap_or("ucs".into());
+    let rates: Vec<f64> = args.iter().skip(1).map(|s| s.parse().unwrap()).collect();
+    let c = feldspar_config::parse_str("", "convergence", &[format!("test.kind={kind}")]).unwrap();
+    let spec = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
+    println!("| test | platen velocity (m/s) | schedule | peak (MPa) | E (GPa) | nu | cracks | steps | wall (s) |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    let mut runs: Vec<(f64, bool)> = rates.iter().map(|&r| (r, false)).collect();
+    runs.push((0.01, true));
+    for (rate, adaptive) in runs {
+        let mut tp = feldspar_lab::test_params(&c).unwrap();
+        tp.platen_velocity = rate;
+        if !adaptive {
+            tp.fast_factor = 1.0;
+        }
+        let t0 = std::time::Instant::now();
+        let mut t = feldspar_lab::LabTest::new(spec.clone(), tp).unwrap();
+        let r = t.run(50_000, |_| {}).unwrap();
+        println!(
+            "| {kind} | {rate} | {} | {:.2} | {} | {} | {} | {} | {:.0} |",
+            if adaptive { "adaptive" } else { "constant" },
+            r.peak_stress / 1e6,
+            r.youngs_modulus
+                .map(|e| format!("{:.2}", e / 1e9))
+                .unwrap_or("-".into()),
+            r.poisson_ratio
+                .map(|e| format!("{:.3}", e))
+                .unwrap_or("-".into()),
+            r.crack_counts.total(),
+            r.steps,
+            t0.elapsed().as_secs_f64()
+        );
+    }
+}
