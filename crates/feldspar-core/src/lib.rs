@@ -48,5 +48,6 @@ pub use contact::{
 pub use energy::EnergyLedger;
 pub use engine::{Engine, EngineError, Settings};
 pub use events::{BondBreak, BondModel, FailureMode};
+pub use measure::MemoryUse;
 pub use particles::Particles;
 pub use walls::Wall;

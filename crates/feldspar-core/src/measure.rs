@@ -71,3 +71,44 @@ impl Engine {
         -0.5 * (s[0][0] + s[1][1])
     }
 }
+
+/// Memory held by the engine's per-particle and per-contact arrays.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct MemoryUse {
+    /// Bytes per particle (state, mirror, incidence offsets).
+    pub bytes_per_particle: usize,
+    /// Bytes per parallel-bonded contact (properties, state, force slot, two incidence entries).
+    pub bytes_per_bond: usize,
+    /// Bytes per smooth joint.
+    pub bytes_per_joint: usize,
+    /// Bytes per linear contact or candidate.
+    pub bytes_per_linear: usize,
+    /// Total bytes of these arrays for the current model.
+    pub total: usize,
+}
+
+impl Engine {
+    /// Sizes of the flat arrays (the capacity actually held may be larger).
+    pub fn memory_use(&self) -> MemoryUse {
+        use crate::contact::*;
+        use std::mem::size_of;
+        let slot = size_of::<SlotForce>() + 2 * size_of::<u32>();
+        // x, v, w, r, mass, inertia, material, fixity, force, torque, x_ref, kin, inc_start
+        let per_particle = 16 + 16 + 8 + 8 + 8 + 8 + 2 + 1 + 16 + 8 + 16 + 48 + 4;
+        let per_bond = size_of::<BondProps>() + size_of::<BondState>() + slot;
+        let per_joint = size_of::<JointProps>() + size_of::<JointState>() + slot;
+        let per_linear = size_of::<LinearContact>() + slot;
+        let per_wall = size_of::<WallContact>() + slot - size_of::<u32>();
+        MemoryUse {
+            bytes_per_particle: per_particle,
+            bytes_per_bond: per_bond,
+            bytes_per_joint: per_joint,
+            bytes_per_linear: per_linear,
+            total: per_particle * self.particles.len()
+                + per_bond * self.bonds.len()
+                + per_joint * self.joints.len()
+                + per_linear * self.linear.len()
+                + per_wall * self.wall_contacts.len(),
+        }
+    }
+}

@@ -59,6 +59,8 @@ fn main() {
     let t = std::time::Instant::now();
     e.cycle(steps).unwrap();
     let secs = t.elapsed().as_secs_f64();
+    let mem = e.memory_use();
+    eprintln!("memory: {mem:?}");
     println!(
         "{{\"code\": \"feldspar\", \"particles\": {}, \"contacts\": {}, \"bonds\": {}, \"steps\": {steps}, \"seconds\": {secs}, \"contact_steps_per_second\": {}, \"threads\": {}}}",
         e.particles.len(), contacts, e.bonds.len(), contacts as f64 * steps as f64 / secs, rayon::current_num_threads()
