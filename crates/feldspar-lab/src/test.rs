@@ -492,7 +492,7 @@ impl LabTest {
                 self.phase = Phase::Done;
             }
             self.control_rate();
-            if self.specimen.engine.step % every == 0 || self.phase == Phase::Done {
+            if self.specimen.engine.step.is_multiple_of(every) || self.phase == Phase::Done {
                 self.record()?;
             }
         }

@@ -117,7 +117,7 @@ impl PackingParams {
         if !(0.0..0.5).contains(&self.cloud_porosity) {
             return bad("cloud_porosity", "must be in [0, 0.5)");
         }
-        if !(self.installation_stress > 0.0) {
+        if self.installation_stress.is_nan() || self.installation_stress <= 0.0 {
             return bad("installation_stress", "must be > 0");
         }
         let n = self.width * self.height * (1.0 - self.cloud_porosity)
@@ -202,7 +202,10 @@ pub fn pack_rectangle(pp: &PackingParams) -> Result<(Engine, PackingReport), Gen
         }
     }
     if std::env::var_os("FELDSPAR_TRACE").is_some() {
-        eprintln!("geometric stage done: scale {ok_scale:.4} ({} disks)", ok_x.len());
+        eprintln!(
+            "geometric stage done: scale {ok_scale:.4} ({} disks)",
+            ok_x.len()
+        );
     }
     // 3. DEM grain scaling
     let settings = Settings {

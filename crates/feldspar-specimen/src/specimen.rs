@@ -356,7 +356,7 @@ fn check(params: &SpecimenParams) -> Result<(), SpecimenError> {
             &format!("fractions sum to {sum}, not 1"),
         );
     }
-    if !(params.rmin > 0.0) {
+    if params.rmin.is_nan() || params.rmin <= 0.0 {
         return bad("specimen.rmin", "must be > 0");
     }
     Ok(())
@@ -494,8 +494,7 @@ pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
     };
     // finalisation: minerals, zero state, bonds
     engine.materials = params.minerals.iter().map(|m| m.linear).collect();
-    for i in 0..n {
-        let m = mineral_of[i];
+    for (i, &m) in mineral_of.iter().enumerate() {
         engine.particles.material[i] = m;
         let rho = params.minerals[m as usize].linear.density;
         let r = engine.particles.r[i];
