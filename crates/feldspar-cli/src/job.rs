@@ -217,7 +217,7 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
                     "{m} (test.kind and specimen.shape must match: ucs needs a rectangle or \
                      lattice, bts a disk)"
                 )),
-                LabError::Engine(e) => CliError::Runtime(e.to_string()),
+                other => CliError::Runtime(other.to_string()),
             })?;
             outputs::write_config(out, &config)?;
             outputs::write_specimen_json(&out.join("specimen.json"), &lab.specimen, &config)?;
@@ -302,7 +302,8 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
         let secs = tc.elapsed().as_secs_f64().max(1e-6);
         chunk = ((n as f64 / secs * 0.5) as u64).clamp(50, 2000);
         progress.update(&status);
-        if signals.raised() {
+        // a signal in the last chunk: finishing (writing the results) is quicker than a checkpoint
+        if signals.raised() && lab.phase != Phase::Done {
             progress.test_end();
             checkpoint::save(out, &config, &lab, wall(&t0))?;
             return Err(interrupted(

@@ -539,20 +539,24 @@ fn cmd_specimen(a: SpecimenArgs) -> Result<(), CliError> {
 }
 
 fn cmd_example(a: ExampleArgs) -> Result<(), CliError> {
+    use std::io::Write;
     let ex = feldspar_config::examples();
+    // a closed pipe (`feldspar example | head`) is not an error
+    let mut out = std::io::stdout().lock();
     match a.name {
         None => {
-            println!(
+            let _ = writeln!(
+                out,
                 "Built-in example job files (print one with `feldspar example NAME > job.toml`):\n"
             );
             for (name, desc, _) in ex {
-                println!("  {name:<20} {desc}");
+                let _ = writeln!(out, "  {name:<20} {desc}");
             }
             Ok(())
         }
         Some(n) => match ex.iter().find(|(name, _, _)| *name == n) {
             Some((_, _, text)) => {
-                print!("{text}");
+                let _ = out.write_all(text.as_bytes());
                 Ok(())
             }
             None => Err(CliError::Input(format!(

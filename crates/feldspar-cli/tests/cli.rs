@@ -346,6 +346,10 @@ fn resume_after_a_stop_gives_the_same_results() {
         d.path(),
         &["run", job, "--out", "full", "--quiet"],
     ));
+    // stop halfway through the test
+    let steps = summary_numbers(&d.join("full"))["steps"].as_u64().unwrap();
+    assert!(steps > 100, "{steps} steps");
+    let half = (steps / 2).to_string();
     let o = feldspar(
         d.path(),
         &[
@@ -354,7 +358,7 @@ fn resume_after_a_stop_gives_the_same_results() {
             "--out",
             "part",
             "--stop-after-steps",
-            "30000",
+            &half,
             "--quiet",
         ],
     );
@@ -736,4 +740,34 @@ fn bench_is_thread_independent_and_caches_its_specimen() {
         "{n} particles for --particles 400"
     );
     assert!(a["bonds"].as_u64().unwrap() > n, "a bonded specimen");
+}
+
+#[test]
+fn engine_failure_exits_1_and_keeps_the_checkpoint() {
+    let d = TestDir::new("fail");
+    let job = d.write("tiny.toml", TINY_UCS);
+    // platens at 200 m/s crush the tiny specimen: the overlap limit stops the engine
+    let o = feldspar(
+        d.path(),
+        &[
+            "run",
+            job.to_str().unwrap(),
+            "--set",
+            "test.loading_rate=200",
+            "--set",
+            "test.stop_fraction=0.001",
+            "--set",
+            "test.max_strain=0.5",
+            "--out",
+            "fail",
+            "--quiet",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
+    let err = text(&o.stderr);
+    assert!(err.starts_with("error: "), "{err}");
+    assert!(err.contains("loading rate"), "says what to change: {err}");
+    assert!(err.contains("checkpoint"), "{err}");
+    assert!(d.join("fail/checkpoint.bin").exists());
+    assert!(!d.join("fail/summary.json").exists());
 }

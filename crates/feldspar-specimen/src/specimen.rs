@@ -228,8 +228,9 @@ pub enum SpecimenError {
     },
 }
 
-/// Magic header of saved specimen files.
-const MAGIC: &[u8; 8] = b"FSPEC001";
+/// Magic header of saved specimen files, with the layout version: bump the number whenever a
+/// serialised struct of the engine or the specimen changes, so old files get a clear error.
+const MAGIC: &[u8; 8] = b"FSPEC002";
 
 impl Specimen {
     /// Specimen area (m^2): W H, or pi D^2 / 4.
@@ -262,7 +263,15 @@ impl Specimen {
         };
         let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
         if bytes.len() < 8 || &bytes[..8] != MAGIC {
-            return Err(err("not a Feldspar specimen file (bad header)".into()));
+            return Err(err(if bytes.len() >= 8 && &bytes[..5] == b"FSPEC" {
+                format!(
+                    "written by another Feldspar version (format {}, this version reads {}); rebuild it with `feldspar specimen`",
+                    String::from_utf8_lossy(&bytes[5..8]),
+                    String::from_utf8_lossy(&MAGIC[5..8])
+                )
+            } else {
+                "not a Feldspar specimen file (bad header)".into()
+            }));
         }
         // bounded decoding: a corrupt length prefix cannot make it allocate beyond the file size
         use bincode::Options;
