@@ -119,8 +119,8 @@ pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
             cfg::ModulusMethod::LinearFit => ModulusMethod::LinearFit,
         },
         record_every: 200,
-        // adaptive loading: 4x faster until the first crack, then a 60,000-step ramp down
+        // adaptive loading: 4x faster until the first crack, then a 20,000-step ramp down
         fast_factor: if t.adaptive_rate { 4.0 } else { 1.0 },
-        ramp_steps: 60_000,
+        ramp_steps: 20_000,
     })
 }

@@ -425,64 +425,94 @@ pub fn spatial_sort(e: &mut Engine) {
 }
 
 /// Jacobi push-apart of overlapping disks inside [0,w] x [0,h]; true when the largest overlap
-/// fell below `tol` within `max_iter` iterations.
-fn relax(x: &mut [[f64; 2]], r: &[f64], w: f64, h: f64, tol: f64, max_iter: usize) -> bool {
+/// fell below `tol` within `max_iter` iterations. Each iteration computes every disk's new
+/// position from the old ones (in parallel, summing its neighbours in a fixed order), so the
+/// result does not depend on the number of threads.
+fn relax(x: &mut Vec<[f64; 2]>, r: &[f64], w: f64, h: f64, tol: f64, max_iter: usize) -> bool {
+    use feldspar_core::reduce::CHUNK;
+    use rayon::prelude::*;
     let n = x.len();
     let rmax = r.iter().cloned().fold(0.0, f64::max);
     let skin = 0.3 * rmax;
-    let mut pairs = candidate_pairs(x, r, skin, |_, _| false);
-    let mut anchor = x.to_vec();
-    let mut disp = vec![[0.0f64; 2]; n];
-    for _ in 0..max_iter {
-        // refresh the pair list when something moved more than skin/2
-        let moved = x
-            .iter()
-            .zip(&anchor)
-            .map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2))
-            .fold(0.0, f64::max)
-            .sqrt();
-        if 2.0 * moved > skin {
-            pairs = candidate_pairs(x, r, skin, |_, _| false);
-            anchor.copy_from_slice(x);
-        }
-        for d in disp.iter_mut() {
-            *d = [0.0; 2];
-        }
-        let mut worst: f64 = 0.0;
+    let csr = |x: &[[f64; 2]]| {
+        let pairs = candidate_pairs(x, r, skin, |_, _| false);
+        let mut start = vec![0u32; n + 1];
         for &(i, j) in &pairs {
-            let (i, j) = (i as usize, j as usize);
-            let dx = x[j][0] - x[i][0];
-            let dy = x[j][1] - x[i][1];
-            let d = (dx * dx + dy * dy).sqrt();
-            let ov = r[i] + r[j] - d;
-            if ov > 0.0 {
-                worst = worst.max(ov);
-                let (nx, ny) = if d > 0.0 {
-                    (dx / d, dy / d)
-                } else {
-                    (1.0, 0.0)
-                };
-                // heavier push on the smaller disk
-                let wi = r[j] / (r[i] + r[j]);
-                let wj = 1.0 - wi;
-                let s = 0.6 * ov;
-                disp[i][0] -= s * wi * nx;
-                disp[i][1] -= s * wi * ny;
-                disp[j][0] += s * wj * nx;
-                disp[j][1] += s * wj * ny;
-            }
+            start[i as usize + 1] += 1;
+            start[j as usize + 1] += 1;
         }
         for i in 0..n {
-            x[i][0] += disp[i][0];
-            x[i][1] += disp[i][1];
-            let ov_l = r[i] - x[i][0];
-            let ov_r = x[i][0] + r[i] - w;
-            let ov_b = r[i] - x[i][1];
-            let ov_t = x[i][1] + r[i] - h;
-            worst = worst.max(ov_l).max(ov_r).max(ov_b).max(ov_t);
-            x[i][0] = x[i][0].clamp(r[i].min(w / 2.0), (w - r[i]).max(w / 2.0));
-            x[i][1] = x[i][1].clamp(r[i].min(h / 2.0), (h - r[i]).max(h / 2.0));
+            start[i + 1] += start[i];
         }
+        let mut fill = start.clone();
+        let mut nb = vec![0u32; start[n] as usize];
+        for &(i, j) in &pairs {
+            nb[fill[i as usize] as usize] = j;
+            fill[i as usize] += 1;
+            nb[fill[j as usize] as usize] = i;
+            fill[j as usize] += 1;
+        }
+        (start, nb)
+    };
+    let (mut start, mut nb) = csr(x);
+    let mut anchor = x.clone();
+    let mut next = x.clone();
+    for _ in 0..max_iter {
+        // refresh the neighbour lists when something moved more than skin/2
+        let moved = x
+            .par_iter()
+            .zip(anchor.par_iter())
+            .map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2))
+            .reduce(|| 0.0, f64::max)
+            .sqrt();
+        if 2.0 * moved > skin {
+            (start, nb) = csr(x);
+            anchor.copy_from_slice(x);
+        }
+        let xs: &[[f64; 2]] = x;
+        let worst = next
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .map(|(c, out)| {
+                let mut worst: f64 = 0.0;
+                for (k, o) in out.iter_mut().enumerate() {
+                    let i = c * CHUNK + k;
+                    let mut d = [0.0f64; 2];
+                    for &j in &nb[start[i] as usize..start[i + 1] as usize] {
+                        let j = j as usize;
+                        let dx = xs[j][0] - xs[i][0];
+                        let dy = xs[j][1] - xs[i][1];
+                        let dist = (dx * dx + dy * dy).sqrt();
+                        let ov = r[i] + r[j] - dist;
+                        if ov > 0.0 {
+                            worst = worst.max(ov);
+                            let (nx, ny) = if dist > 0.0 {
+                                (dx / dist, dy / dist)
+                            } else if i < j {
+                                (1.0, 0.0)
+                            } else {
+                                (-1.0, 0.0)
+                            };
+                            // heavier push on the smaller disk
+                            let s = 0.6 * ov * r[j] / (r[i] + r[j]);
+                            d[0] -= s * nx;
+                            d[1] -= s * ny;
+                        }
+                    }
+                    let mut p = [xs[i][0] + d[0], xs[i][1] + d[1]];
+                    worst = worst
+                        .max(r[i] - p[0])
+                        .max(p[0] + r[i] - w)
+                        .max(r[i] - p[1])
+                        .max(p[1] + r[i] - h);
+                    p[0] = p[0].clamp(r[i].min(w / 2.0), (w - r[i]).max(w / 2.0));
+                    p[1] = p[1].clamp(r[i].min(h / 2.0), (h - r[i]).max(h / 2.0));
+                    *o = p;
+                }
+                worst
+            })
+            .reduce(|| 0.0, f64::max);
+        std::mem::swap(x, &mut next);
         if worst < tol {
             return true;
         }
