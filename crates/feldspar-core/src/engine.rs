@@ -671,10 +671,10 @@ impl Engine {
         }
         self.gather();
         if self.acc[..cb].iter().any(|a| a.flag) {
-            self.collect_bond_events(cb);
+            self.collect_bond_events();
         }
         if self.acc[cb..cb + cj].iter().any(|a| a.flag) {
-            self.collect_joint_events(cb, cj);
+            self.collect_joint_events(cb);
         }
     }
 
@@ -729,67 +729,91 @@ impl Engine {
             });
     }
 
-    fn collect_bond_events(&mut self, cb: usize) {
-        for c in 0..cb {
-            if !self.acc[c].flag {
-                continue;
+    /// Contacts of one store that broke in this force pass, in contact order: the store's
+    /// chunks start at `first_chunk` in the accumulator, `broke(k)` reads and clears the flag.
+    fn broken_in_pass(
+        acc: &[ChunkAcc],
+        first_chunk: usize,
+        len: usize,
+        mut broke: impl FnMut(usize) -> bool,
+    ) -> Vec<usize> {
+        let mut out = Vec::new();
+        for c in 0..n_chunks(len) {
+            if acc[first_chunk + c].flag {
+                out.extend((c * CHUNK..((c + 1) * CHUNK).min(len)).filter(|&k| broke(k)));
             }
-            for k in c * CHUNK..((c + 1) * CHUNK).min(self.bonds.len()) {
-                if !self.bond_state[k].just_broke {
-                    continue;
-                }
-                self.bond_state[k].just_broke = false;
-                let b = self.bonds[k];
-                let g = self.pair(b.i, b.j).geometry();
-                self.events.push(BondBreak {
-                    step: self.step,
-                    time: self.time,
-                    position: g.xc,
-                    i: b.i,
-                    j: b.j,
-                    normal: g.n,
-                    mode: if self.bond_state[k].status == BondStatus::BrokenTension {
-                        FailureMode::Tension
-                    } else {
-                        FailureMode::Shear
-                    },
-                    model: BondModel::ParallelBond,
-                    size: 2.0 * b.rbar,
-                    energy: self.bond_state[k].break_energy,
-                });
-            }
+        }
+        out
+    }
+
+    /// Event of a failed bond of `status` between `i` and `j`.
+    #[allow(clippy::too_many_arguments)]
+    fn event(
+        &self,
+        i: u32,
+        j: u32,
+        normal: Option<[f64; 2]>,
+        status: BondStatus,
+        model: BondModel,
+        size: f64,
+        energy: f64,
+    ) -> BondBreak {
+        let g = self.pair(i, j).geometry();
+        BondBreak {
+            step: self.step,
+            time: self.time,
+            position: g.xc,
+            i,
+            j,
+            normal: normal.unwrap_or(g.n),
+            mode: if status == BondStatus::BrokenTension {
+                FailureMode::Tension
+            } else {
+                FailureMode::Shear
+            },
+            model,
+            size,
+            energy,
         }
     }
 
-    fn collect_joint_events(&mut self, cb: usize, cj: usize) {
-        for c in 0..cj {
-            if !self.acc[cb + c].flag {
-                continue;
-            }
-            for k in c * CHUNK..((c + 1) * CHUNK).min(self.joints.len()) {
-                if !self.joint_state[k].just_broke {
-                    continue;
-                }
-                self.joint_state[k].just_broke = false;
-                let jp = self.joints[k];
-                let g = self.pair(jp.i, jp.j).geometry();
-                self.events.push(BondBreak {
-                    step: self.step,
-                    time: self.time,
-                    position: g.xc,
-                    i: jp.i,
-                    j: jp.j,
-                    normal: jp.nj,
-                    mode: if self.joint_state[k].status == BondStatus::BrokenTension {
-                        FailureMode::Tension
-                    } else {
-                        FailureMode::Shear
-                    },
-                    model: BondModel::SmoothJoint,
-                    size: 2.0 * jp.radius,
-                    energy: self.joint_state[k].break_energy,
-                });
-            }
+    fn collect_bond_events(&mut self) {
+        let states = &mut self.bond_state;
+        let broken = Self::broken_in_pass(&self.acc, 0, self.bonds.len(), |k| {
+            std::mem::take(&mut states[k].just_broke)
+        });
+        for k in broken {
+            let (b, s) = (self.bonds[k], self.bond_state[k]);
+            let ev = self.event(
+                b.i,
+                b.j,
+                None,
+                s.status,
+                BondModel::ParallelBond,
+                2.0 * b.rbar,
+                s.break_energy,
+            );
+            self.events.push(ev);
+        }
+    }
+
+    fn collect_joint_events(&mut self, cb: usize) {
+        let states = &mut self.joint_state;
+        let broken = Self::broken_in_pass(&self.acc, cb, self.joints.len(), |k| {
+            std::mem::take(&mut states[k].just_broke)
+        });
+        for k in broken {
+            let (jp, s) = (self.joints[k], self.joint_state[k]);
+            let ev = self.event(
+                jp.i,
+                jp.j,
+                Some(jp.nj),
+                s.status,
+                BondModel::SmoothJoint,
+                2.0 * jp.radius,
+                s.break_energy,
+            );
+            self.events.push(ev);
         }
     }
 
