@@ -156,9 +156,9 @@ fn preset_beats_sizes_and_per_mineral_sizes_beat_grains() {
     .unwrap();
     assert_eq!(
         (c.grains.min_diameter, c.grains.max_diameter),
-        (1.6e-3, 2.4e-3)
+        (1.2e-3, 2.8e-3)
     );
-    assert_eq!(c.grain_diameters("quartz"), Some((1.6e-3, 2e-3)));
-    assert_eq!(c.grain_diameters("biotite"), Some((1.6e-3, 2.4e-3)));
+    assert_eq!(c.grain_diameters("quartz"), Some((1.2e-3, 2e-3)));
+    assert_eq!(c.grain_diameters("biotite"), Some((1.2e-3, 2.8e-3)));
     assert_eq!(c.grain_diameters("calcite"), None);
 }

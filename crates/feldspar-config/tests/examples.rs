@@ -110,7 +110,7 @@ fn paper_and_series_examples() {
     assert_eq!(c.grains.preset, Some(GrainPreset::A));
     assert_eq!(
         (c.grains.min_diameter, c.grains.max_diameter),
-        (0.9e-3, 1.1e-3)
+        (0.6e-3, 1.4e-3)
     );
 }
 
@@ -124,12 +124,12 @@ fn grain_presets_have_the_study_means_and_widening_spread() {
         GrainPreset::D,
         GrainPreset::E,
     ];
-    let mut last_ratio = 1.0;
+    let mut last_width = 0.0;
     for (p, mean) in presets.iter().zip(means) {
         let (lo, hi) = p.diameters();
         assert!(((lo + hi) / 2.0 - mean).abs() < 1e-12, "{p:?}");
-        assert!(hi / lo > last_ratio, "{p:?}: spread must widen from A to E");
-        last_ratio = hi / lo;
+        assert!(hi - lo > last_width, "{p:?}: spread must widen from A to E");
+        last_width = hi - lo;
     }
-    assert_eq!(GrainPreset::E.diameters(), (3e-3, 5e-3));
+    assert_eq!(GrainPreset::E.diameters(), (2.4e-3, 5.6e-3));
 }

@@ -65,3 +65,28 @@ fn reading_b_keeps_the_modulus_continuous_at_unit_factors() {
     assert!((eb - e0).abs() / e0 < 0.06, "B: {eb} vs {e0}");
     assert!(ea < 0.95 * e0, "A: {ea} vs {e0}");
 }
+
+/// The configuration's grain-size series and the grain module's are one table.
+#[test]
+fn grain_series_presets_agree() {
+    use feldspar_config::GrainPreset;
+    use feldspar_specimen::grains::{series_preset, GrainSizeDistribution};
+    for (p, name) in [
+        (GrainPreset::A, "A"),
+        (GrainPreset::B, "B"),
+        (GrainPreset::C, "C"),
+        (GrainPreset::D, "D"),
+        (GrainPreset::E, "E"),
+    ] {
+        let (lo, hi) = p.diameters();
+        match series_preset(name) {
+            Some(GrainSizeDistribution::Uniform {
+                min_diameter,
+                max_diameter,
+            }) => {
+                assert!((min_diameter - lo).abs() < 1e-12 && (max_diameter - hi).abs() < 1e-12)
+            }
+            other => panic!("{name}: {other:?}"),
+        }
+    }
+}
