@@ -19,7 +19,7 @@ fn main() {
         density: 2650.0,
         eliminate_floaters: true,
         seed: 1,
-        skin_ratio: 0.5,
+        skin_ratio: 0.25,
     };
     let t = std::time::Instant::now();
     let (e, rep) = pack_rectangle(&pp).unwrap();

@@ -160,7 +160,7 @@ pub fn pack_rectangle(pp: &PackingParams) -> Result<(Engine, PackingReport), Gen
         .collect();
     // 2. geometric relaxation with radius expansion
     let cov0 = covered / area;
-    let mut scale = (0.60 / cov0).sqrt();
+    let mut scale = (0.72 / cov0).sqrt();
     let mut grow = 1.02;
     let mut ok_scale = scale;
     let mut ok_x = x.clone();

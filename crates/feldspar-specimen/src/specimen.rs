@@ -414,7 +414,7 @@ pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
             density: mean(&|m| m.linear.density),
             eliminate_floaters: params.eliminate_floaters,
             seed: params.seed,
-            skin_ratio: 0.5,
+            skin_ratio: 0.25,
         };
         let (e, rep) = pack_rectangle(&pp)?;
         engine = e;
