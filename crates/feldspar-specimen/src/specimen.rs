@@ -557,7 +557,7 @@ pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
     engine.energy = Default::default();
     engine.prepare().map_err(GenesisError::from)?;
     counts.linear = engine.linear.iter().filter(|c| c.fn_ > 0.0).count();
-    let report = report(&engine, params, &grain_of, grains.as_ref(), counts, packing);
+    let report = report(&engine, params, grains.as_ref(), counts, packing);
     Ok(Specimen {
         engine,
         shape: params.shape,
@@ -615,7 +615,6 @@ fn joint_material(
 fn report(
     e: &Engine,
     params: &SpecimenParams,
-    grain_of: &[u32],
     grains: Option<&GrainStructure>,
     contacts: ContactCounts,
     packing: Option<PackingReport>,
@@ -647,7 +646,6 @@ fn report(
             achieved_particles: by_mineral[k] / total,
         })
         .collect();
-    let _ = grain_of;
     let diam = grains.map(|g| g.equivalent_diameters()).unwrap_or_default();
     SpecimenReport {
         particles: n,
