@@ -156,12 +156,57 @@ pub(crate) struct RawSpecimen {
     pub resolution: Option<Resolution>,
     pub rmin: Option<Length>,
     pub rmax_ratio: Option<Number>,
+    pub radius_bins: Option<RawRadiusBins>,
     pub width: Option<Length>,
     pub height: Option<Length>,
     pub diameter: Option<Length>,
     pub installation_stress: Option<Stress>,
     pub packing: Option<Packing>,
     pub load: Option<String>,
+}
+
+/// `specimen.radius_bins`: an array of bin tables (inline or `[[specimen.radius_bins]]`).
+#[derive(Debug, Default)]
+pub(crate) struct RawRadiusBins(pub Vec<RawRadiusBin>);
+
+impl<'de> Deserialize<'de> for RawRadiusBins {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawRadiusBins;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(
+                    "an array of bins such as \
+                     [{ lo = 1.0, hi = 1.2, volume_fraction = 0.6 }, \
+                     { lo = 1.2, hi = 1.55, volume_fraction = 0.4 }]",
+                )
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<RawRadiusBins, A::Error> {
+                let mut bins = Vec::new();
+                while let Some(b) = seq.next_element::<RawRadiusBin>()? {
+                    bins.push(b);
+                }
+                Ok(RawRadiusBins(bins))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// One radius bin; radii in multiples of `specimen.rmin`.
+#[derive(Debug, Default, Clone, Copy, Deserialize)]
+#[serde(
+    deny_unknown_fields,
+    default,
+    expecting = "a table { lo = ..., hi = ..., volume_fraction = ... }"
+)]
+pub(crate) struct RawRadiusBin {
+    pub lo: Option<Number>,
+    pub hi: Option<Number>,
+    pub volume_fraction: Option<Number>,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -5,11 +5,11 @@ use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 use crate::error::{ErrorKind, Fault};
-use crate::raw::{RawConfig, RawMineral, RawSmoothJoint};
+use crate::raw::{Number, RawConfig, RawMineral, RawRadiusBins, RawSmoothJoint};
 use crate::types::{
     Config, GrainsConfig, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig, OutputConfig,
-    Packing, Resolution, Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig,
-    TestKind, MATERIALS,
+    Packing, RadiusBin, Resolution, Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading,
+    TestConfig, TestKind, MATERIALS,
 };
 
 /// One mineral of a preset, in the units of the study's Table 1.
@@ -275,6 +275,33 @@ fn smooth_joint(
     })
 }
 
+/// `specimen.radius_bins`: every bin needs all three keys; absent means none (uniform radii).
+fn radius_bins(raw: Option<RawRadiusBins>) -> Result<Vec<RadiusBin>, Fault> {
+    let Some(RawRadiusBins(bins)) = raw else {
+        return Ok(Vec::new());
+    };
+    bins.iter()
+        .enumerate()
+        .map(|(k, b)| {
+            let need = |v: Option<Number>, field: &str| {
+                v.map(|q| q.0).ok_or_else(|| {
+                    Fault::new(
+                        ErrorKind::Missing,
+                        format!("specimen.radius_bins[{k}].{field}"),
+                        "missing value; each radius bin needs lo, hi and volume_fraction, \
+                         e.g. { lo = 1.0, hi = 1.2, volume_fraction = 0.6 }",
+                    )
+                })
+            };
+            Ok(RadiusBin {
+                lo: need(b.lo, "lo")?,
+                hi: need(b.hi, "hi")?,
+                volume_fraction: need(b.volume_fraction, "volume_fraction")?,
+            })
+        })
+        .collect()
+}
+
 /// Resolves the file as written into a complete configuration (not yet range-checked).
 pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
     let seed = match raw.seed {
@@ -330,6 +357,7 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         } else {
             s.rmax_ratio.map_or(1.55, |q| q.0)
         },
+        radius_bins: radius_bins(s.radius_bins)?,
         width: s.width.map_or(0.04, |q| q.0),
         height: s.height.map_or(0.08, |q| q.0),
         diameter: s.diameter.map_or(0.04, |q| q.0),

@@ -270,7 +270,13 @@ pub(crate) fn find_at(root: &Node, key: &str) -> At {
                 best = table_at;
             }
         }
-        match entries.iter().find(|e| e.key == seg) {
+        // `name[2]` (an element of an array, as in `specimen.radius_bins[2].hi`), unless a key
+        // is spelled that way.
+        let (name, indices) = match entries.iter().any(|e| e.key == seg) {
+            true => (seg, ""),
+            false => split_indices(seg),
+        };
+        match entries.iter().find(|e| e.key == name) {
             Some(e) => {
                 if e.key_at != At::None {
                     best = e.key_at.clone();
@@ -279,10 +285,34 @@ pub(crate) fn find_at(root: &Node, key: &str) -> At {
             }
             None => return best,
         }
+        for index in indices
+            .split(']')
+            .filter_map(|p| p.strip_prefix('['))
+            .map(str::parse::<usize>)
+        {
+            let (Kind::Array(items), Ok(index)) = (&node.kind, index) else {
+                return best;
+            };
+            let Some(item) = items.get(index) else {
+                return best;
+            };
+            if item.at != At::None {
+                best = item.at.clone();
+            }
+            node = item;
+        }
     }
     if node.at != At::None && !matches!(node.kind, Kind::Table(_)) {
         node.at.clone()
     } else {
         best
+    }
+}
+
+/// `"name[1][2]"` -> (`"name"`, `"[1][2]"`); a segment without a trailing index is all name.
+fn split_indices(seg: &str) -> (&str, &str) {
+    match seg.find('[') {
+        Some(k) if k > 0 && seg.ends_with(']') => seg.split_at(k),
+        _ => (seg, ""),
     }
 }

@@ -110,9 +110,20 @@ pub struct SpecimenConfig {
     /// Minimum particle radius, m, > 0. Resolved: the file's `rmin`, else `resolution`'s value
     /// (quick 0.4 mm, paper 0.1 mm).
     pub rmin: f64,
-    /// Rmax/Rmin, >= 1; radii are uniform in [rmin, rmin * rmax_ratio]. Default 1.55
-    /// (the study); always 1 for a lattice (equal radii rmin).
+    /// Rmax/Rmin, >= 1; radii are uniform in [rmin, rmin * rmax_ratio] unless `radius_bins`
+    /// are given. Default 1.55 (the study); always 1 for a lattice (equal radii rmin).
     pub rmax_ratio: f64,
+    /// Radius size distribution (`specimen.radius_bins`, PFC `ball distribute ... bin`): each
+    /// bin holds radii uniform in [`lo`, `hi`] x `rmin` (multiples of `rmin`, so `resolution`
+    /// scales them), covering `volume_fraction` of the solid area. Each bin
+    /// 1 <= lo <= hi <= `rmax_ratio`, fractions in (0, 1] summing to 1 (within 1e-6); not for a
+    /// lattice. Default empty: radii uniform in [rmin, rmin * rmax_ratio] (the study).
+    ///
+    /// [`lo`]: RadiusBin::lo
+    /// [`hi`]: RadiusBin::hi
+    // always serialised (no skip_serializing_if): checkpoints are bincode, which cannot skip
+    #[serde(default)]
+    pub radius_bins: Vec<RadiusBin>,
     /// Width (x), m, > 0, for rectangle and lattice. Default 0.04 (40 mm).
     pub width: f64,
     /// Height (y, loading axis), m, > 0, for rectangle and lattice. Default 0.08 (80 mm).
@@ -126,6 +137,23 @@ pub struct SpecimenConfig {
     /// A saved specimen to load instead of generating one. Default none. A relative path is
     /// kept as written (relative to the working directory of the run).
     pub load: Option<PathBuf>,
+}
+
+/// One bin of `specimen.radius_bins` (PFC `ball distribute ... bin`); radii in multiples of
+/// `specimen.rmin`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RadiusBin {
+    /// Smallest radius of the bin, x rmin, >= 1.
+    pub lo: f64,
+    /// Largest radius of the bin, x rmin, in [`lo`, `rmax_ratio`].
+    ///
+    /// [`lo`]: RadiusBin::lo
+    /// [`rmax_ratio`]: SpecimenConfig::rmax_ratio
+    pub hi: f64,
+    /// Fraction of the solid area (PFC's volume fraction in 2D) held by the bin's disks, in
+    /// (0, 1]; the fractions of all bins sum to 1 (within 1e-6).
+    pub volume_fraction: f64,
 }
 
 impl SpecimenConfig {

@@ -1,7 +1,7 @@
 //! Range and consistency checks of a resolved [`Config`].
 
 use crate::error::{ConfigError, ErrorKind, Fault, Location};
-use crate::types::{Config, LoadingRate, Shape, TestKind, MATERIALS, MINERAL_NAMES};
+use crate::types::{Config, LoadingRate, RadiusBin, Shape, TestKind, MATERIALS, MINERAL_NAMES};
 
 /// The allowed range of a number.
 #[derive(Clone, Copy)]
@@ -115,6 +115,18 @@ impl Config {
                 "specimen.rmax_ratio",
                 "a lattice has equal radii, so rmax_ratio must be 1",
             ));
+        }
+        if !s.radius_bins.is_empty() {
+            if s.shape == Shape::Lattice {
+                return Err(Fault::new(
+                    ErrorKind::Conflict,
+                    "specimen.radius_bins",
+                    "a lattice has equal radii rmin, so radius_bins must be absent or empty \
+                     (they are for shape = \"rectangle\" or \"disk\")",
+                )
+                .near("specimen.shape"));
+            }
+            radius_bins(&s.radius_bins, s.rmax_ratio)?;
         }
         check("specimen.width", s.width, "m", R::Positive)?;
         check("specimen.height", s.height, "m", R::Positive)?;
@@ -297,6 +309,62 @@ impl Config {
         )?;
         Ok(())
     }
+}
+
+/// `specimen.radius_bins` against `rmax_ratio` (already checked >= 1): each bin
+/// 1 <= lo <= hi <= rmax_ratio (multiples of rmin), fractions in (0, 1] summing to 1.
+fn radius_bins(bins: &[RadiusBin], rmax_ratio: f64) -> Result<(), Fault> {
+    let out = |key: String, x: f64, allowed: String| {
+        Err(Fault::new(
+            ErrorKind::OutOfRange,
+            key,
+            format!("{x} is out of range: {allowed}"),
+        ))
+    };
+    for (k, b) in bins.iter().enumerate() {
+        let key = |field: &str| format!("specimen.radius_bins[{k}].{field}");
+        if !R::Closed(1.0, rmax_ratio).contains(b.lo) {
+            return out(
+                key("lo"),
+                b.lo,
+                format!(
+                    "must be in [1, {rmax_ratio}] (a multiple of specimen.rmin, at most \
+                     specimen.rmax_ratio = {rmax_ratio})"
+                ),
+            );
+        }
+        if !R::Closed(b.lo, rmax_ratio).contains(b.hi) {
+            return out(
+                key("hi"),
+                b.hi,
+                format!(
+                    "must be in [{}, {rmax_ratio}] (a multiple of specimen.rmin, from this bin's \
+                     lo to specimen.rmax_ratio = {rmax_ratio})",
+                    b.lo
+                ),
+            );
+        }
+        check(
+            &key("volume_fraction"),
+            b.volume_fraction,
+            "",
+            R::OpenClosed(0.0, 1.0),
+        )?;
+    }
+    let sum: f64 = bins.iter().map(|b| b.volume_fraction).sum();
+    if (sum - 1.0).abs() > 1e-6 {
+        let terms: Vec<String> = bins.iter().map(|b| b.volume_fraction.to_string()).collect();
+        return Err(Fault::new(
+            ErrorKind::OutOfRange,
+            "specimen.radius_bins",
+            format!(
+                "the volume fractions of the radius bins sum to {}, not 1 (within 1e-6): {}",
+                (sum * 1e9).round() / 1e9,
+                terms.join(" + ")
+            ),
+        ));
+    }
+    Ok(())
 }
 
 pub(crate) fn shape_name(s: Shape) -> &'static str {

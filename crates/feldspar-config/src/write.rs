@@ -122,6 +122,25 @@ impl Config {
         );
         w.f("rmin", s.rmin, "m, minimum particle radius");
         w.f("rmax_ratio", s.rmax_ratio, "Rmax/Rmin");
+        if !s.radius_bins.is_empty() {
+            let bins: Vec<String> = s
+                .radius_bins
+                .iter()
+                .map(|b| {
+                    format!(
+                        "{{ lo = {}, hi = {}, volume_fraction = {} }}",
+                        num(b.lo),
+                        num(b.hi),
+                        num(b.volume_fraction)
+                    )
+                })
+                .collect();
+            w.raw(
+                "radius_bins",
+                &format!("[{}]", bins.join(", ")),
+                "x rmin, area fractions (PFC ball distribute bins)",
+            );
+        }
         w.f("width", s.width, "m");
         w.f("height", s.height, "m");
         w.f("diameter", s.diameter, "m (disk)");

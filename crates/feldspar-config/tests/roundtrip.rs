@@ -45,6 +45,10 @@ fn overridden_configs_round_trip() {
         &["minerals.quartz.pb_ten=inf", "smooth_joint.sj_coh=inf"],
         &["specimen.shape=lattice", "grains.enabled=true"],
         &[
+            "specimen.radius_bins=[{lo=1, hi=1.1, volume_fraction=0.3}, {lo=1.1, hi=1.55, volume_fraction=0.7}]",
+            "specimen.resolution=paper",
+        ],
+        &[
             "specimen.installation_stress=0.3e-1 MPa",
             "specimen.rmin=0.123456789 mm",
         ],

@@ -1,10 +1,10 @@
 //! The engine: state, building API and the step (order in the crate docs).
 
-use crate::contact::pbond::{bond_step, contact_energy, BondMaterial};
-use crate::contact::sjoint::{joint_energy, joint_step, JointMaterial};
+use crate::contact::pbond::{bond_step_at, contact_energy, BondMaterial};
+use crate::contact::sjoint::{joint_energy, joint_step_at, JointMaterial};
 use crate::contact::{
-    BondProps, BondState, BondStatus, JointProps, JointState, LinearContact, LinearMaterial, Pair,
-    SlotForce, WallContact,
+    BondProps, BondState, BondStatus, Geometry, JointProps, JointState, LinearContact,
+    LinearMaterial, Pair, SlotForce, WallContact,
 };
 use crate::energy::EnergyLedger;
 use crate::events::{BondBreak, BondModel, FailureMode};
@@ -105,6 +105,39 @@ fn kin_pair(k: &[Kin], i: u32, j: u32) -> Pair {
         w2: b.w,
         r1: a.r,
         r2: b.r,
+    }
+}
+
+/// Contacts per block of the force pass. The kinematics and geometry of a block's contacts are
+/// computed first, then their force laws: the square roots and divisions of eight independent
+/// contacts overlap in the pipeline instead of each stalling its own force law. The arithmetic
+/// is the same, so the results are bit-identical to a contact-by-contact loop.
+const BLOCK: usize = 8;
+
+/// Run `body(k, item, pair, geometry)` over `items` (contact `k` of a chunk) in blocks of
+/// [`BLOCK`]; `ends(k, item)` gives the two particles of contact `k`.
+#[inline(always)]
+fn blocked<T>(
+    items: &mut [T],
+    kin: &[Kin],
+    ends: impl Fn(usize, &T) -> (u32, u32),
+    mut body: impl FnMut(usize, &mut T, &Pair, &Geometry),
+) {
+    let mut pairs = [Pair::default(); BLOCK];
+    let mut geos = [Geometry::default(); BLOCK];
+    let n = items.len();
+    let mut start = 0;
+    while start < n {
+        let m = (n - start).min(BLOCK);
+        for q in 0..m {
+            let (i, j) = ends(start + q, &items[start + q]);
+            pairs[q] = kin_pair(kin, i, j);
+            geos[q] = pairs[q].geometry();
+        }
+        for q in 0..m {
+            body(start + q, &mut items[start + q], &pairs[q], &geos[q]);
+        }
+        start += m;
     }
 }
 
@@ -556,7 +589,6 @@ impl Engine {
         let (s_j, rest) = rest.split_at_mut(nj);
         let (s_l, s_w) = rest.split_at_mut(nl);
         let kin = &self.kin;
-        let pair = |i: u32, j: u32| kin_pair(kin, i, j);
         let limit = self.settings.max_overlap_ratio;
         let walls = &self.walls;
         rayon::scope(|sc| {
@@ -571,16 +603,20 @@ impl Engine {
                             max_val: f64::NEG_INFINITY,
                             ..Default::default()
                         };
-                        for ((pr, st), out) in props.iter().zip(states.iter_mut()).zip(outs) {
-                            let k = pair(pr.i, pr.j);
-                            let (slot, loss) = bond_step(pr, st, &k, dt);
-                            *out = slot;
-                            r.dissipated += loss.friction;
-                            r.broken += loss.broken;
-                            r.flag |= st.just_broke;
-                            // health: overlap beyond the limit (no extra square root)
-                            r.max_val = r.max_val.max(loss.overlap - limit * k.r1.min(k.r2));
-                        }
+                        blocked(
+                            states,
+                            kin,
+                            |q, _| (props[q].i, props[q].j),
+                            |q, st, k, g| {
+                                let (slot, loss) = bond_step_at(&props[q], st, k, g, dt);
+                                outs[q] = slot;
+                                r.dissipated += loss.friction;
+                                r.broken += loss.broken;
+                                r.flag |= st.just_broke;
+                                // health: overlap beyond the limit (no extra square root)
+                                r.max_val = r.max_val.max(loss.overlap - limit * k.r1.min(k.r2));
+                            },
+                        );
                         *a = r;
                     });
             });
@@ -595,14 +631,18 @@ impl Engine {
                             max_val: f64::NEG_INFINITY,
                             ..Default::default()
                         };
-                        for ((pr, st), out) in props.iter().zip(states.iter_mut()).zip(outs) {
-                            let k = pair(pr.i, pr.j);
-                            let (slot, diss, broken) = joint_step(pr, st, &k, dt);
-                            *out = slot;
-                            r.dissipated += diss;
-                            r.broken += broken;
-                            r.flag |= st.just_broke;
-                        }
+                        blocked(
+                            states,
+                            kin,
+                            |q, _| (props[q].i, props[q].j),
+                            |q, st, k, g| {
+                                let (slot, diss, broken) = joint_step_at(&props[q], st, k, g, dt);
+                                outs[q] = slot;
+                                r.dissipated += diss;
+                                r.broken += broken;
+                                r.flag |= st.just_broke;
+                            },
+                        );
                         *a = r;
                     });
             });
@@ -616,16 +656,20 @@ impl Engine {
                             max_val: f64::NEG_INFINITY,
                             ..Default::default()
                         };
-                        for (c, out) in cs.iter_mut().zip(outs) {
-                            let k = pair(c.i, c.j);
-                            let (slot, diss) = c.step(&k, dt);
-                            *out = slot;
-                            r.dissipated += diss;
-                            if c.fn_ > 0.0 {
-                                let ov = c.fn_ / c.kn;
-                                r.max_val = r.max_val.max(ov - limit * k.r1.min(k.r2));
-                            }
-                        }
+                        blocked(
+                            cs,
+                            kin,
+                            |_, c| (c.i, c.j),
+                            |q, c, k, g| {
+                                let (slot, diss) = c.step_at(k, g, dt);
+                                outs[q] = slot;
+                                r.dissipated += diss;
+                                if c.fn_ > 0.0 {
+                                    let ov = c.fn_ / c.kn;
+                                    r.max_val = r.max_val.max(ov - limit * k.r1.min(k.r2));
+                                }
+                            },
+                        );
                         *a = r;
                     });
             });

@@ -3,6 +3,7 @@
 use crate::test::{ModulusMethod, TestKind, TestParams};
 use feldspar_config as cfg;
 use feldspar_core::{BondMaterial, LinearMaterial, Settings};
+use feldspar_specimen::genesis::{RadiusBin, RadiusDistribution};
 use feldspar_specimen::specimen::{
     JointSpec, MineralSpec, SpecimenParams, SpecimenShape, StiffnessReading,
 };
@@ -84,6 +85,7 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
         },
         grains,
         installation_gap: 0.0,
+        radii: radius_distribution(s),
         eliminate_floaters: true,
         seed: c.seed,
         settings: Settings {
@@ -94,6 +96,25 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
             max_overlap_ratio: 0.5,
             track_energy: c.numerics.energy,
         },
+    }
+}
+
+/// The radius distribution of genesis: `specimen.radius_bins` (multiples of rmin) as PFC
+/// `ball distribute` bins, or uniform in [rmin, rmin * rmax_ratio] when there are none.
+fn radius_distribution(s: &cfg::SpecimenConfig) -> RadiusDistribution {
+    if s.radius_bins.is_empty() {
+        RadiusDistribution::Uniform
+    } else {
+        RadiusDistribution::Bins(
+            s.radius_bins
+                .iter()
+                .map(|b| RadiusBin {
+                    lo: b.lo,
+                    hi: b.hi,
+                    volume_fraction: b.volume_fraction,
+                })
+                .collect(),
+        )
     }
 }
 
@@ -123,4 +144,43 @@ pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
         fast_factor: if t.adaptive_rate { 4.0 } else { 1.0 },
         ramp_steps: 20_000,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn radius_bins_reach_the_specimen_params() {
+        let text = "[specimen]\nrmax_ratio = 1.55\nradius_bins = [\
+            { lo = 1.0, hi = 1.2, volume_fraction = 0.6 }, \
+            { lo = 1.2, hi = 1.55, volume_fraction = 0.4 }]\n";
+        let c = cfg::parse_str(text, "bins.toml", &[]).unwrap();
+        let p = specimen_params(&c);
+        assert_eq!(
+            p.radii,
+            RadiusDistribution::Bins(vec![
+                RadiusBin {
+                    lo: 1.0,
+                    hi: 1.2,
+                    volume_fraction: 0.6
+                },
+                RadiusBin {
+                    lo: 1.2,
+                    hi: 1.55,
+                    volume_fraction: 0.4
+                },
+            ])
+        );
+        assert_eq!(p.radii.validate(p.rmax_ratio), Ok(()));
+        assert_eq!((p.rmin, p.rmax_ratio), (0.4e-3, 1.55));
+    }
+
+    #[test]
+    fn no_radius_bins_is_uniform() {
+        let p = specimen_params(&cfg::default_config());
+        assert_eq!(p.radii, RadiusDistribution::Uniform);
+        let c = cfg::parse_str("[specimen]\nradius_bins = []\n", "empty.toml", &[]).unwrap();
+        assert_eq!(specimen_params(&c).radii, RadiusDistribution::Uniform);
+    }
 }

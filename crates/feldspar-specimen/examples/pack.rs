@@ -20,6 +20,8 @@ fn main() {
         eliminate_floaters: true,
         seed: 1,
         skin_ratio: 0.25,
+        damping: 0.5,
+        radii: RadiusDistribution::Uniform,
     };
     let t = std::time::Instant::now();
     let (e, rep) = pack_rectangle(&pp).unwrap();

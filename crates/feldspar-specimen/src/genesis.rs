@@ -1,21 +1,31 @@
 //! Bonded-material genesis in the manner of PFC (fistPkg25 `mpMake`, pfc-models.md section 5.1).
 //!
-//! 1. **Vessel and grain cloud.** Radii are drawn uniformly in [R_min, R_max] until the disks
+//! 1. **Vessel and grain cloud.** Radii are drawn from the [`RadiusDistribution`] (uniform in
+//!    [R_min, R_max], or PFC `ball distribute` bins of given area fractions) until the disks
 //!    cover (1 - n_c) of the vessel (cloud porosity n_c, PFC's `pk_nc`, default 0.08 for grain
 //!    scaling); centres are placed at random, overlaps allowed. The particle count is fixed here.
-//! 2. **Relaxation.** Overlaps are removed while all radii are scaled by a common factor
-//!    (radius expansion with friction off, done geometrically: Jacobi push-apart iterations on a
-//!    cell grid, the radii grown as long as the packing can still be relaxed free of overlaps).
-//!    This plays the role of PFC's isotropic relaxation phase (`_mpPackIsoState`) and is much
-//!    cheaper than cycling stiff contacts from a heavily overlapped cloud.
+//! 2. **Relaxation.** Overlaps are removed geometrically (Jacobi push-apart iterations on a cell
+//!    grid) with all radii scaled by a common factor, shrunk until the cloud relaxes free of
+//!    overlaps. This plays the role of PFC's isotropic relaxation phase (`_mpPackIsoState`) and
+//!    is much cheaper than cycling stiff contacts from a heavily overlapped cloud. The stage
+//!    stops at the first scale that relaxes: pushing the geometric packing towards jamming
+//!    costs more (about 30 s of 56,722 disks) than the extra DEM steps it saves (measured with
+//!    `examples/pack.rs`).
 //! 3. **Grain scaling to the material pressure P_m** (`pk_procCode = 1`): the DEM with
-//!    frictionless linear contacts of the material's E* in a vessel of frictionless walls;
-//!    radii are multiplied by (1 + alpha), alpha = dim A (P_m - P) / sum_c k_n (R_1 + R_2) d,
-//!    cycling to equilibrium (mean force ratio below `pk_ARatLimit` = 8e-3) between scalings,
-//!    until |P - P_m| / P_m <= `pk_PTol` (0.01). P is the average (measurement) stress.
+//!    frictionless linear contacts in a vessel of frictionless walls; radii are multiplied by
+//!    (1 + alpha), alpha = dim A (P_m - P) / sum_c k_n (R_1 + R_2) d, cycling to equilibrium
+//!    (mean force ratio below `pk_ARatLimit` = 8e-3) between scalings, until
+//!    |P - P_m| / P_m <= `pk_PTol` (0.01). P is the average (measurement) stress.
 //! 4. **Floaters** (PFC 4 / Potyondy & Cundall 2004, optional, on by default): particles with
 //!    fewer than 3 load-carrying contacts are grown by 2 % at a time (at most 5 times) and the
 //!    assembly re-equilibrated.
+//!
+//! Only the static end state of the packing matters, so its dynamics are chosen for speed:
+//! every disk gets the same mass (that of the smallest disk at the packing density, its moment
+//! of inertia m R^2 / 2 from its own radius), so that no disk lags behind the time step that the
+//! smallest one sets, and the local damping is [`PackingParams::damping`] (0.5 by default; at
+//! 14,204 disks 0.5 reached the end state in 19,250 steps against 27,500 at PFC's usual 0.7 and
+//! 23,750 at 0.3). The specimen sets the real densities afterwards.
 //!
 //! Because grain scaling multiplies the drawn radii by a common factor, the final radii are the
 //! drawn ones times that factor (reported in [`PackingReport::radius_scale`]), as in PFC.
@@ -54,6 +64,100 @@ pub struct PackingParams {
     pub seed: u64,
     /// Verlet skin as a fraction of R_min.
     pub skin_ratio: f64,
+    /// Local damping coefficient of the packing DEM (0.5 in the specimen builder).
+    pub damping: f64,
+    /// How the cloud's radii are drawn.
+    pub radii: RadiusDistribution,
+}
+
+/// One bin of a [`RadiusDistribution::Bins`] distribution (PFC `ball distribute ... bin`):
+/// radii uniform in [`lo`, `hi`] x R_min, the bin's disks covering `volume_fraction` of the
+/// solid area.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RadiusBin {
+    /// Smallest radius of the bin, as a multiple of R_min (>= 1).
+    pub lo: f64,
+    /// Largest radius of the bin, as a multiple of R_min (>= `lo`, <= R_max / R_min).
+    pub hi: f64,
+    /// Fraction of the solid area (PFC's volume fraction in 2D) held by the bin; the fractions
+    /// of all bins sum to 1.
+    pub volume_fraction: f64,
+}
+
+/// Distribution from which the cloud's radii are drawn.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub enum RadiusDistribution {
+    /// Uniform in [R_min, R_max] by number (PFC `ball generate radius` and the default of
+    /// `ball distribute`; the study's choice).
+    #[default]
+    Uniform,
+    /// PFC `ball distribute ... bin`: each bin gets its share of the solid area, radii uniform
+    /// by number within a bin. Weighting the small radii packs more disks in the same area.
+    Bins(Vec<RadiusBin>),
+}
+
+impl RadiusDistribution {
+    /// Check the bins against R_max / R_min = `rmax_ratio`: each `1 <= lo <= hi <= rmax_ratio`,
+    /// fractions positive and summing to 1 within 1e-6.
+    pub fn validate(&self, rmax_ratio: f64) -> Result<(), String> {
+        let RadiusDistribution::Bins(bins) = self else {
+            return Ok(());
+        };
+        if bins.is_empty() {
+            return Err("at least one radius bin is needed".into());
+        }
+        let tol = 1e-9 * rmax_ratio;
+        for (k, b) in bins.iter().enumerate() {
+            if !(b.lo >= 1.0 - tol && b.hi >= b.lo && b.hi <= rmax_ratio + tol) {
+                return Err(format!(
+                    "bin {}: radii {} to {} x rmin must satisfy 1 <= lo <= hi <= rmax_ratio = {rmax_ratio}",
+                    k + 1,
+                    b.lo,
+                    b.hi
+                ));
+            }
+            if !(b.volume_fraction > 0.0 && b.volume_fraction <= 1.0) {
+                return Err(format!(
+                    "bin {}: volume_fraction {} must be in (0, 1]",
+                    k + 1,
+                    b.volume_fraction
+                ));
+            }
+        }
+        let sum: f64 = bins.iter().map(|b| b.volume_fraction).sum();
+        if (sum - 1.0).abs() > 1e-6 {
+            return Err(format!("the volume fractions sum to {sum}, not 1"));
+        }
+        Ok(())
+    }
+
+    /// Draw radii until they cover `target` (m^2): by bin in order, each bin until its share.
+    fn draw(&self, rng: &mut ChaCha8Rng, rmin: f64, rmax_ratio: f64, target: f64) -> Vec<f64> {
+        let uniform = [RadiusBin {
+            lo: 1.0,
+            hi: rmax_ratio,
+            volume_fraction: 1.0,
+        }];
+        let bins: &[RadiusBin] = match self {
+            RadiusDistribution::Uniform => &uniform,
+            RadiusDistribution::Bins(b) => b,
+        };
+        let mut radii = Vec::new();
+        for b in bins {
+            let share = b.volume_fraction * target;
+            let mut covered = 0.0;
+            while covered < share {
+                let r = if b.hi > b.lo {
+                    rmin * rng.gen_range(b.lo..b.hi)
+                } else {
+                    rmin * b.lo
+                };
+                covered += std::f64::consts::PI * r * r;
+                radii.push(r);
+            }
+        }
+        radii
+    }
 }
 
 /// What the packing achieved.
@@ -143,64 +247,36 @@ pub fn pack_rectangle(pp: &PackingParams) -> Result<(Engine, PackingReport), Gen
     let rmax = pp.rmin * pp.rmax_ratio;
     // 1. cloud
     let target = (1.0 - pp.cloud_porosity) * area;
-    let mut radii = Vec::new();
-    let mut covered = 0.0;
-    while covered < target {
-        let r = if pp.rmax_ratio > 1.0 {
-            rng.gen_range(pp.rmin..rmax)
-        } else {
-            pp.rmin
-        };
-        covered += std::f64::consts::PI * r * r;
-        radii.push(r);
-    }
+    let radii = pp.radii.draw(&mut rng, pp.rmin, pp.rmax_ratio, target);
+    let covered: f64 = radii.iter().map(|r| std::f64::consts::PI * r * r).sum();
     let mut x: Vec<[f64; 2]> = radii
         .iter()
         .map(|_| [rng.gen_range(0.0..w), rng.gen_range(0.0..h)])
         .collect();
-    // 2. geometric relaxation with radius expansion
+    // 2. geometric relaxation: shrink from 72 % coverage until the cloud relaxes
     let cov0 = covered / area;
     let mut scale = (0.72 / cov0).sqrt();
-    let mut grow = 1.02;
-    let mut ok_scale = scale;
-    let mut ok_x = x.clone();
     // overlaps up to 1 % of R_min are left to the DEM stage (soft packing contacts resolve them
     // in a few steps); a stricter tolerance stalls the Jacobi sweeps on large packings
     let tol = 1e-2 * pp.rmin;
-    let mut r: Vec<f64> = radii.iter().map(|r| r * scale).collect();
-    let mut first = true;
-    let mut first_pending = true;
+    let mut r: Vec<f64> = Vec::with_capacity(radii.len());
+    let mut iterations = 2000;
     loop {
-        for (ri, r0) in r.iter_mut().zip(&radii) {
-            *ri = r0 * scale;
-        }
-        let relaxed = relax(&mut x, &r, w, h, tol, if first { 2000 } else { 500 });
+        r.clear();
+        r.extend(radii.iter().map(|r0| r0 * scale));
+        let relaxed = relax(&mut x, &r, w, h, tol, iterations);
         if std::env::var_os("FELDSPAR_TRACE").is_some() {
             eprintln!("relax: scale {scale:.4} relaxed {relaxed}");
         }
-        first = false;
-        if first_pending && !relaxed {
-            // the random cloud has not spread yet: shrink and keep relaxing
-            scale *= 0.95;
-            continue;
-        }
-        first_pending = false;
-        if relaxed {
-            ok_scale = scale;
-            ok_x.clone_from(&x);
-            scale *= grow;
-        } else {
-            x.clone_from(&ok_x);
-            grow = grow.sqrt();
-            if grow < 1.0005 || ok_scale >= 1.2 {
-                break;
-            }
-            scale = ok_scale * grow;
-        }
-        if scale > 1.2 {
+        if relaxed || scale < 0.5 {
             break;
         }
+        // the random cloud has not spread yet: shrink and keep relaxing
+        scale *= 0.95;
+        iterations = 500;
     }
+    let ok_scale = scale;
+    let ok_x = x;
     if std::env::var_os("FELDSPAR_TRACE").is_some() {
         eprintln!(
             "geometric stage done: scale {ok_scale:.4} ({} disks)",
@@ -209,7 +285,7 @@ pub fn pack_rectangle(pp: &PackingParams) -> Result<(Engine, PackingReport), Gen
     }
     // 3. DEM grain scaling
     let settings = Settings {
-        damping: 0.7,
+        damping: pp.damping,
         timestep_safety: 0.8,
         skin: pp.skin_ratio * pp.rmin,
         fixed_dt: None,
@@ -237,6 +313,14 @@ pub fn pack_rectangle(pp: &PackingParams) -> Result<(Engine, PackingReport), Gen
     wall([w + pad, h], [-pad, h]);
     wall([0.0, h + pad], [0.0, -pad]);
     spatial_sort(&mut e);
+    // equal masses (module docs): that of the smallest disk
+    let r_small = e.particles.r.iter().cloned().fold(f64::MAX, f64::min);
+    let m_small = pp.density * std::f64::consts::PI * r_small * r_small;
+    for i in 0..e.particles.len() {
+        let r = e.particles.r[i];
+        e.particles.mass[i] = m_small;
+        e.particles.inertia[i] = 0.5 * m_small * r * r;
+    }
     e.prepare()?;
     let mut report = PackingReport {
         radius_scale: ok_scale,
@@ -518,4 +602,98 @@ fn relax(x: &mut Vec<[f64; 2]>, r: &[f64], w: f64, h: f64, tol: f64, max_iter: u
         }
     }
     false
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn two_bins() -> RadiusDistribution {
+        RadiusDistribution::Bins(vec![
+            RadiusBin {
+                lo: 1.0,
+                hi: 1.1,
+                volume_fraction: 0.7,
+            },
+            RadiusBin {
+                lo: 1.4,
+                hi: 1.55,
+                volume_fraction: 0.3,
+            },
+        ])
+    }
+
+    #[test]
+    fn bins_get_their_share_of_the_solid_area() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let rmin = 1e-4;
+        let target = 0.04 * 0.04;
+        let radii = two_bins().draw(&mut rng, rmin, 1.55, target);
+        let area = |r: &f64| std::f64::consts::PI * r * r;
+        let total: f64 = radii.iter().map(area).sum();
+        let small: f64 = radii.iter().filter(|&&r| r <= 1.1 * rmin).map(area).sum();
+        assert!(total >= target && total < target * 1.001);
+        assert!((small / total - 0.7).abs() < 2e-3, "{}", small / total);
+        assert!(radii
+            .iter()
+            .all(|&r| (rmin..=1.1 * rmin).contains(&r) || (1.4 * rmin..=1.55 * rmin).contains(&r)));
+        // weighting the area towards small radii gives more disks than uniform radii
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let uniform = RadiusDistribution::Uniform.draw(&mut rng, rmin, 1.55, target);
+        assert!(radii.len() as f64 > 1.1 * uniform.len() as f64);
+        assert!(uniform.iter().all(|&r| (rmin..1.55 * rmin).contains(&r)));
+    }
+
+    #[test]
+    fn bad_bins_are_refused_with_the_reason() {
+        let bin = |lo, hi, f| RadiusBin {
+            lo,
+            hi,
+            volume_fraction: f,
+        };
+        let check = |bins: Vec<RadiusBin>, what: &str| {
+            let msg = RadiusDistribution::Bins(bins).validate(1.55).unwrap_err();
+            assert!(msg.contains(what), "{msg}");
+        };
+        check(vec![], "at least one");
+        check(vec![bin(0.9, 1.2, 1.0)], "1 <= lo");
+        check(vec![bin(1.0, 1.6, 1.0)], "1 <= lo");
+        check(vec![bin(1.3, 1.2, 1.0)], "1 <= lo");
+        check(vec![bin(1.0, 1.2, 0.0)], "volume_fraction");
+        check(vec![bin(1.0, 1.2, 0.5), bin(1.2, 1.5, 0.4)], "sum to");
+        assert!(two_bins().validate(1.55).is_ok());
+        assert!(RadiusDistribution::Uniform.validate(1.0).is_ok());
+    }
+
+    #[test]
+    fn a_binned_packing_keeps_its_radii_in_the_scaled_bins() {
+        let pp = PackingParams {
+            width: 0.012,
+            height: 0.012,
+            rmin: 4e-4,
+            rmax_ratio: 1.55,
+            cloud_porosity: 0.08,
+            installation_stress: 0.1e6,
+            stress_tolerance: 0.01,
+            emod: 0.1e6 / 2e-3,
+            kratio: 1.5,
+            density: 2650.0,
+            eliminate_floaters: false,
+            seed: 5,
+            skin_ratio: 0.25,
+            damping: 0.5,
+            radii: two_bins(),
+        };
+        let (e, rep) = pack_rectangle(&pp).unwrap();
+        assert!((rep.pressure - 0.1e6).abs() <= 0.011e6, "{rep:?}");
+        let s = rep.radius_scale;
+        let r0 = pp.rmin * s;
+        // radii are drawn in the bins and scaled by the common factor (floaters not grown)
+        assert!(e.particles.r.iter().all(|&r| (r >= r0 * (1.0 - 1e-9)
+            && r <= 1.1 * r0 * (1.0 + 1e-9))
+            || (r >= 1.4 * r0 * (1.0 - 1e-9) && r <= 1.55 * r0 * (1.0 + 1e-9))));
+        // and the same seed gives the same packing
+        let (e2, _) = pack_rectangle(&pp).unwrap();
+        assert_eq!(e.state_hash(), e2.state_hash());
+    }
 }

@@ -26,6 +26,7 @@
 
 use crate::genesis::{
     equilibrate, pack_rectangle, spatial_sort, GenesisError, PackingParams, PackingReport,
+    RadiusDistribution,
 };
 use crate::grains::{
     Domain, GrainError, GrainParams, GrainSizeDistribution, GrainStructure, MineralTarget,
@@ -115,6 +116,8 @@ pub struct SpecimenParams {
     pub rmin: f64,
     /// R_max / R_min.
     pub rmax_ratio: f64,
+    /// How the packing draws its radii between R_min and R_max (uniform, as the study, or bins).
+    pub radii: RadiusDistribution,
     /// Locked-in isotropic stress of the packing P_m (Pa).
     pub installation_stress: f64,
     /// Cloud porosity of the packing (PFC `pk_nc`).
@@ -230,7 +233,7 @@ pub enum SpecimenError {
 
 /// Magic header of saved specimen files, with the layout version: bump the number whenever a
 /// serialised struct of the engine or the specimen changes, so old files get a clear error.
-const MAGIC: &[u8; 8] = b"FSPEC002";
+const MAGIC: &[u8; 8] = b"FSPEC003";
 
 impl Specimen {
     /// Specimen area (m^2): W H, or pi D^2 / 4.
@@ -415,6 +418,8 @@ pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
             eliminate_floaters: params.eliminate_floaters,
             seed: params.seed,
             skin_ratio: 0.25,
+            damping: 0.5,
+            radii: params.radii.clone(),
         };
         let (e, rep) = pack_rectangle(&pp)?;
         engine = e;

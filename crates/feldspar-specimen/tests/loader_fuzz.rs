@@ -98,6 +98,7 @@ fn feldspar_lab_free_params(c: &feldspar_config::Config) -> SpecimenParams {
         },
         grains: Some((c.grains.min_diameter, c.grains.max_diameter)),
         installation_gap: 0.0,
+        radii: feldspar_specimen::genesis::RadiusDistribution::Uniform,
         eliminate_floaters: true,
         seed: 3,
         settings: Default::default(),
@@ -129,7 +130,7 @@ proptest! {
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
-        let mut b = b"FSPEC002".to_vec();
+        let mut b = b"FSPEC003".to_vec();
         b.extend_from_slice(&bytes);
         let _ = try_load(&b);
         let _ = try_load(&bytes);

@@ -52,6 +52,7 @@ fn params(shape: SpecimenShape, grains: bool) -> SpecimenParams {
         },
         grains: grains.then_some((2e-3, 3e-3)),
         installation_gap: 0.0,
+        radii: feldspar_specimen::genesis::RadiusDistribution::Uniform,
         eliminate_floaters: true,
         seed: 7,
         settings: Settings {
@@ -200,7 +201,7 @@ fn same_seed_same_specimen_and_save_load() {
     assert_eq!(l.engine.state_hash(), a.engine.state_hash());
     assert_eq!(l.engine.bonds, a.engine.bonds);
     // garbage is a clear error, not a panic
-    std::fs::write(&f, b"FSPEC002garbage").unwrap();
+    std::fs::write(&f, b"FSPEC003garbage").unwrap();
     assert!(Specimen::load(&f).is_err());
     std::fs::write(&f, b"hello").unwrap();
     let msg = Specimen::load(&f).unwrap_err().to_string();

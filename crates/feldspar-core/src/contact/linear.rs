@@ -103,7 +103,13 @@ impl LinearContact {
     /// One force-displacement step of this contact.
     #[inline(always)]
     pub fn step(&mut self, p: &Pair, dt: f64) -> (SlotForce, f64) {
-        let g = p.geometry();
+        self.step_at(p, &p.geometry(), dt)
+    }
+
+    /// [`LinearContact::step`] on the geometry `g = p.geometry()` computed beforehand.
+    #[inline(always)]
+    pub fn step_at(&mut self, p: &Pair, g: &Geometry, dt: f64) -> (SlotForce, f64) {
+        let g = *g;
         let (f, diss) = linear_part(
             self.kn,
             self.ks,

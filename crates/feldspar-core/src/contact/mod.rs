@@ -33,7 +33,7 @@ pub struct SlotForce {
 }
 
 /// Kinematics of the two ends of a ball-ball contact.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Pair {
     /// Centre of end 1.
     pub x1: [f64; 2],
@@ -54,7 +54,7 @@ pub struct Pair {
 }
 
 /// Derived geometry of a ball-ball contact.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, Default)]
 pub struct Geometry {
     /// Unit contact normal n_c.
     pub n: [f64; 2],

@@ -18,7 +18,7 @@
 //! On failure the bond force and moment vanish and the contact carries on as linear with friction.
 
 use super::linear::{linear_part, spring_energy};
-use super::{slot_at, Pair, SlotForce};
+use super::{slot_at, Geometry, Pair, SlotForce};
 use crate::events::FailureMode;
 use crate::math::*;
 use serde::{Deserialize, Serialize};
@@ -197,7 +197,20 @@ pub fn bond_stresses(p: &BondProps, pb_fn: f64, pb_fs: f64, pb_m: f64) -> (f64, 
 /// One force-displacement step of a parallel-bonded contact (linear part plus bond).
 #[inline(always)]
 pub fn bond_step(p: &BondProps, s: &mut BondState, k: &Pair, dt: f64) -> (SlotForce, StepLoss) {
-    let g = k.geometry();
+    bond_step_at(p, s, k, &k.geometry(), dt)
+}
+
+/// [`bond_step`] on the geometry `g = k.geometry()` computed beforehand (the force pass computes
+/// the geometry of a block of contacts first, so that their square roots and divisions overlap).
+#[inline(always)]
+pub fn bond_step_at(
+    p: &BondProps,
+    s: &mut BondState,
+    k: &Pair,
+    g: &Geometry,
+    dt: f64,
+) -> (SlotForce, StepLoss) {
+    let g = *g;
     let (mut f, friction) = linear_part(
         p.kn,
         p.ks,

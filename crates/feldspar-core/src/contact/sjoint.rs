@@ -20,7 +20,7 @@
 //!   which is the seed paper's F_n <- F_n + (|F_s*| - mu F_n)(k_n/k_s) tan(psi) (`sj_da` = psi).
 
 use super::linear::spring_energy;
-use super::{slot_at, BondStatus, Pair, SlotForce};
+use super::{slot_at, BondStatus, Geometry, Pair, SlotForce};
 use crate::events::FailureMode;
 use crate::math::*;
 use serde::{Deserialize, Serialize};
@@ -147,7 +147,19 @@ pub fn joint_energy(p: &JointProps, s: &JointState) -> f64 {
 /// by a failure in this step (J).
 #[inline(always)]
 pub fn joint_step(p: &JointProps, s: &mut JointState, k: &Pair, dt: f64) -> (SlotForce, f64, f64) {
-    let g = k.geometry();
+    joint_step_at(p, s, k, &k.geometry(), dt)
+}
+
+/// [`joint_step`] on the geometry `g = k.geometry()` computed beforehand.
+#[inline(always)]
+pub fn joint_step_at(
+    p: &JointProps,
+    s: &mut JointState,
+    k: &Pair,
+    g: &Geometry,
+    dt: f64,
+) -> (SlotForce, f64, f64) {
+    let g = *g;
     let t = tangent(p.nj);
     let ddn = dot(g.vrel, p.nj) * dt;
     let dds = dot(g.vrel, t) * dt;
