@@ -96,14 +96,17 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
         let _ = e.take_events();
         Ok(())
     };
-    for _ in 0..o.warmup {
-        step(e)?;
-    }
-    let t = Instant::now();
-    for _ in 0..o.steps {
-        step(e)?;
-    }
-    let seconds = t.elapsed().as_secs_f64();
+    let (warmup, steps) = (o.warmup, o.steps);
+    let seconds = feldspar_core::reduce::on_pool(|| -> Result<f64, CliError> {
+        for _ in 0..warmup {
+            step(e)?;
+        }
+        let t = Instant::now();
+        for _ in 0..steps {
+            step(e)?;
+        }
+        Ok(t.elapsed().as_secs_f64())
+    })?;
     let particles = e.particles.len();
     let contacts = e.contact_count();
     let bonds = e.bonds.len();

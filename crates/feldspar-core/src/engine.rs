@@ -1,6 +1,6 @@
 //! The engine: state, building API and the step (order in the crate docs).
 
-use crate::contact::pbond::{bond_step_at, contact_energy, BondMaterial};
+use crate::contact::pbond::{bond_step_at, contact_energy, BondClass, BondCoeffs, BondMaterial};
 use crate::contact::sjoint::{joint_energy, joint_step_at, JointMaterial};
 use crate::contact::{
     BondProps, BondState, BondStatus, Geometry, JointProps, JointState, LinearContact,
@@ -165,6 +165,8 @@ pub struct Engine {
     pub walls: Vec<Wall>,
     /// Parallel-bonded contacts (intact, or broken since the last neighbour search).
     pub bonds: Vec<BondProps>,
+    /// The classes that [`BondProps::class`] indexes.
+    pub bond_classes: Vec<BondClass>,
     /// State of each parallel-bonded contact.
     pub bond_state: Vec<BondState>,
     /// Smooth-joint contacts (persistent).
@@ -211,6 +213,7 @@ impl Engine {
             materials: Vec::new(),
             walls: Vec::new(),
             bonds: Vec::new(),
+            bond_classes: Vec::new(),
             bond_state: Vec::new(),
             joints: Vec::new(),
             joint_state: Vec::new(),
@@ -276,16 +279,37 @@ impl Engine {
     /// Install a parallel bond between `i` and `j` (fistPkg `_mpAssignPBbond`): if the disks
     /// overlap, the reference gap takes the current gap so the linear spring starts unloaded.
     pub fn add_bond(&mut self, i: usize, j: usize, m: &BondMaterial) -> usize {
-        let (kn, ks, fric) = self.linear_stiffness(i, j);
+        let p = &self.particles;
+        let (emod, kratio, fric) = LinearMaterial::mixed(
+            &self.materials[p.material[i] as usize],
+            &self.materials[p.material[j] as usize],
+        );
+        let class = BondClass::new(emod, kratio, fric, m);
+        let class = match self.bond_classes.iter().position(|c| *c == class) {
+            Some(k) => k,
+            None => {
+                self.bond_classes.push(class);
+                self.bond_classes.len() - 1
+            }
+        } as u32;
         let rgap = self.gap(i, j).min(0.0);
         let (a, b) = (i.min(j), i.max(j));
-        let p = &self.particles;
-        self.bonds.push(BondProps::new(
-            a as u32, b as u32, p.r[a], p.r[b], kn, ks, fric, rgap, m,
-        ));
+        self.bonds.push(BondProps {
+            i: a as u32,
+            j: b as u32,
+            class,
+            rgap,
+        });
         self.bond_state.push(BondState::default());
         self.needs_rebuild = true;
         self.bonds.len() - 1
+    }
+
+    /// Force-law coefficients of bond `k` (from its class and the current radii).
+    pub fn bond_coeffs(&self, k: usize) -> BondCoeffs {
+        let b = &self.bonds[k];
+        let r = &self.particles.r;
+        self.bond_classes[b.class as usize].coeffs(b.rgap, r[b.i as usize], r[b.j as usize])
     }
 
     /// Install a smooth joint between `i` and `j` with joint normal `normal` (it is flipped to
@@ -327,6 +351,7 @@ impl Engine {
     /// Remove all bonds, joints and contact histories (e.g. before installing the final bonds).
     pub fn clear_contacts(&mut self) {
         self.bonds.clear();
+        self.bond_classes.clear();
         self.bond_state.clear();
         self.joints.clear();
         self.joint_state.clear();
@@ -377,17 +402,19 @@ impl Engine {
             self.rebuild()?;
             // nothing has moved since the last force pass: refresh the forces with zero
             // displacement increments, or the current velocities would be counted twice
-            self.force_pass(0.0);
+            self.force_pass(0.0, false);
         }
         Ok(())
     }
 
-    /// Take `n` steps.
+    /// Take `n` steps (on rayon's pool, see [`crate::reduce::on_pool`]).
     pub fn cycle(&mut self, n: u64) -> Result<(), EngineError> {
-        for _ in 0..n {
-            self.step()?;
-        }
-        Ok(())
+        crate::reduce::on_pool(|| {
+            for _ in 0..n {
+                self.step()?;
+            }
+            Ok(())
+        })
     }
 
     /// One step: motion, walls, time, neighbour search if needed, forces.
@@ -413,7 +440,7 @@ impl Engine {
         if 2.0 * max_disp > skin || max_disp + wall_move > skin {
             self.rebuild()?;
         }
-        self.force_pass(dt);
+        self.force_pass(dt, true);
         if track {
             for w in &mut self.walls {
                 let d = [w.velocity[0] * dt, w.velocity[1] * dt];
@@ -486,15 +513,17 @@ impl Engine {
         let x_ref = &self.x_ref;
         let p = &mut self.particles;
         let acc = &mut self.acc[..nchunk];
-        let (mass, inertia, fixity) = (&p.mass, &p.inertia, &p.fixity);
+        self.kin.resize(p.len(), Kin::default());
+        let (mass, inertia, fixity, radius) = (&p.mass, &p.inertia, &p.fixity, &p.r);
         p.x.par_chunks_mut(CHUNK)
             .zip(p.v.par_chunks_mut(CHUNK))
             .zip(p.w.par_chunks_mut(CHUNK))
             .zip(p.force.par_chunks(CHUNK))
             .zip(p.torque.par_chunks(CHUNK))
+            .zip(self.kin.par_chunks_mut(CHUNK))
             .zip(acc.par_iter_mut())
             .enumerate()
-            .for_each(|(c, (((((xs, vs), ws), fs), ts), a))| {
+            .for_each(|(c, ((((((xs, vs), ws), fs), ts), kin), a))| {
                 let mut damp_work = 0.0;
                 let mut max_d2: f64 = 0.0;
                 let mut bad = false;
@@ -529,6 +558,13 @@ impl Engine {
                         bad = true;
                     }
                     max_d2 = max_d2.max(d2);
+                    // the force pass reads the new kinematics from here
+                    kin[k] = Kin {
+                        x: xs[k],
+                        v: vs[k],
+                        w: ws[k],
+                        r: radius[i],
+                    };
                 }
                 *a = ChunkAcc {
                     dissipated: damp_work,
@@ -566,7 +602,9 @@ impl Engine {
 
     /// Force pass: every contact writes its slot; bond failures become events. The relative
     /// displacement increments are the current velocities times `dt` (0 when nothing moved).
-    fn force_pass(&mut self, dt: f64) {
+    ///
+    /// `kin_fresh`: the motion pass has just written [`Kin`] (otherwise it is refreshed here).
+    fn force_pass(&mut self, dt: f64, kin_fresh: bool) {
         let (nb, nj, nl, nw) = (
             self.bonds.len(),
             self.joints.len(),
@@ -576,7 +614,9 @@ impl Engine {
         let (cb, cj, cl, cw) = (n_chunks(nb), n_chunks(nj), n_chunks(nl), n_chunks(nw));
         let total = cb + cj + cl + cw;
         self.force_chunks = total;
-        self.refresh_kin();
+        if !kin_fresh || self.kin.len() != self.particles.len() {
+            self.refresh_kin();
+        }
         if self.acc.len() < total {
             self.acc.resize(total, ChunkAcc::default());
         }
@@ -589,6 +629,7 @@ impl Engine {
         let (s_j, rest) = rest.split_at_mut(nj);
         let (s_l, s_w) = rest.split_at_mut(nl);
         let kin = &self.kin;
+        let classes = &self.bond_classes;
         let limit = self.settings.max_overlap_ratio;
         let walls = &self.walls;
         rayon::scope(|sc| {
@@ -608,7 +649,9 @@ impl Engine {
                             kin,
                             |q, _| (props[q].i, props[q].j),
                             |q, st, k, g| {
-                                let (slot, loss) = bond_step_at(&props[q], st, k, g, dt);
+                                let pr = &props[q];
+                                let c = classes[pr.class as usize].coeffs(pr.rgap, k.r1, k.r2);
+                                let (slot, loss) = bond_step_at(&c, st, k, g, dt);
                                 outs[q] = slot;
                                 r.dissipated += loss.friction;
                                 r.broken += loss.broken;
@@ -828,13 +871,14 @@ impl Engine {
         });
         for k in broken {
             let (b, s) = (self.bonds[k], self.bond_state[k]);
+            let rbar = self.bond_coeffs(k).rbar;
             let ev = self.event(
                 b.i,
                 b.j,
                 None,
                 s.status,
                 BondModel::ParallelBond,
-                2.0 * b.rbar,
+                2.0 * rbar,
                 s.break_energy,
             );
             self.events.push(ev);
@@ -891,17 +935,18 @@ impl Engine {
         {
             let mut keep_p = Vec::with_capacity(self.bonds.len());
             let mut keep_s = Vec::with_capacity(self.bonds.len());
-            for (p, s) in self.bonds.iter().zip(&self.bond_state) {
+            for (k, (p, s)) in self.bonds.iter().zip(&self.bond_state).enumerate() {
                 if s.status == BondStatus::Bonded {
                     keep_p.push(*p);
                     keep_s.push(*s);
                 } else {
+                    let c = self.bond_coeffs(k);
                     carried.push(LinearContact {
                         i: p.i,
                         j: p.j,
-                        kn: p.kn,
-                        ks: p.ks,
-                        fric: p.fric,
+                        kn: c.kn,
+                        ks: c.ks,
+                        fric: c.fric,
                         rgap: p.rgap,
                         fn_: s.lin_fn,
                         fs: s.lin_fs,
@@ -1050,9 +1095,14 @@ impl Engine {
             kr[i] += ks * p.r[i] * p.r[i] + kb;
         };
         for b in &self.bonds {
-            let (kn, ks) = (b.kn + b.kbn_a, b.ks + b.kbs_a);
-            add(b.i as usize, kn, ks, b.kbn_i);
-            add(b.j as usize, kn, ks, b.kbn_i);
+            let c = self.bond_classes[b.class as usize].coeffs(
+                b.rgap,
+                p.r[b.i as usize],
+                p.r[b.j as usize],
+            );
+            let (kn, ks) = (c.kn + c.kbn_a, c.ks + c.kbs_a);
+            add(b.i as usize, kn, ks, c.kbn_i);
+            add(b.j as usize, kn, ks, c.kbn_i);
         }
         for jt in &self.joints {
             add(jt.i as usize, jt.kn_a, jt.ks_a, 0.0);
@@ -1105,7 +1155,7 @@ impl Engine {
     /// Strain energy stored in all springs, bonds and joints (J).
     pub fn strain_energy(&self) -> f64 {
         let b = det_sum(self.bonds.len(), |k| {
-            contact_energy(&self.bonds[k], &self.bond_state[k])
+            contact_energy(&self.bond_coeffs(k), &self.bond_state[k])
         });
         let j = det_sum(self.joints.len(), |k| {
             joint_energy(&self.joints[k], &self.joint_state[k])

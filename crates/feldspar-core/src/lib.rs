@@ -42,8 +42,8 @@ pub mod walls;
 pub use contact::pbond::BondMaterial;
 pub use contact::sjoint::JointMaterial;
 pub use contact::{
-    BondProps, BondState, BondStatus, JointProps, JointState, LinearContact, LinearMaterial,
-    WallContact,
+    BondClass, BondCoeffs, BondProps, BondState, BondStatus, JointProps, JointState, LinearContact,
+    LinearMaterial, WallContact,
 };
 pub use energy::EnergyLedger;
 pub use engine::{Engine, EngineError, Settings};

@@ -34,6 +34,20 @@ where
     partial.iter().sum()
 }
 
+/// Run `f` on a thread of rayon's pool (directly when already on one).
+///
+/// A step has several parallel passes. Called from outside the pool, each pass hands its work
+/// to the pool and waits for it: two context switches per pass, about a third of the time of a
+/// 3,500-disk specimen on this project's 2-core machine. Inside the pool the passes are split
+/// and joined by work stealing. Wrap stepping loops in it ([`crate::Engine::cycle`] does).
+pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    if rayon::current_thread_index().is_some() {
+        f()
+    } else {
+        rayon::scope(|_| f())
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -398,8 +398,9 @@ fn rigid_rotation_leaves_forces_near_zero() {
         let e = rotate_rigidly(total, steps);
         let th = total / steps as f64;
         let p = &e.particles;
-        for (b, s) in e.bonds.iter().zip(&e.bond_state) {
+        for (k, (b, s)) in e.bonds.iter().zip(&e.bond_state).enumerate() {
             let d = norm(sub(p.x[b.j as usize], p.x[b.i as usize]));
+            let b = e.bond_coeffs(k);
             let want = -b.kbn_a * d * total * th / 2.0;
             assert_close("second-order bond F_n", s.pb_fn, want, 0.02, 0.0);
             assert!(

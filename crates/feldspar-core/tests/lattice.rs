@@ -85,14 +85,15 @@ fn uniaxial(c: &Case) -> Measured {
     if c.prestress_overlap > 0.0 {
         // engage the linear springs: undo the reference gap (overlap delta, force kn delta)
         // and hold it with an equal bond tension, so every contact starts at zero net force
-        for (b, s) in e.bonds.iter_mut().zip(e.bond_state.iter_mut()) {
-            let ov = -b.rgap;
+        for k in 0..e.bonds.len() {
+            let kn = e.bond_coeffs(k).kn;
+            let ov = -e.bonds[k].rgap;
             assert_close("prestress overlap", ov, c.prestress_overlap, 1e-6, 0.0);
-            b.rgap = 0.0;
-            s.pb_fn = -b.kn * ov;
+            e.bonds[k].rgap = 0.0;
+            e.bond_state[k].pb_fn = -kn * ov;
         }
     }
-    let b0 = e.bonds[0];
+    let b0 = e.bond_coeffs(0);
     let (kn, ks) = (b0.kn + b0.kbn_a, b0.ks + b0.kbs_a);
     let h = x0[idx(0, n - 1)][1] - x0[idx(0, 0)][1];
     let width = 2.0 * spacing_r * n as f64;

@@ -291,7 +291,7 @@ fn increments_use_the_step_dt_when_a_search_changes_it() {
     e.add_bond(0, 1, &bm);
     e.particles.fixity = vec![FIXED; 4];
     e.prepare().unwrap();
-    let kbn_a = e.bonds[0].kbn_a;
+    let kbn_a = e.bond_coeffs(0).kbn_a;
     let xb0 = e.particles.x[1][0];
     e.particles.v[1] = [0.01, 0.0];
     e.particles.v[2] = [1.0, 0.0];
@@ -338,7 +338,7 @@ fn pbond_normal_stiffness_compression_and_tension() {
     e.add_bond(0, 1, &bm);
     e.prepare().unwrap();
     let (kbn_a, kbs_a, kbn_i, rbar, ..) = bond_consts(R1, R2, &bm);
-    let b = e.bonds[0];
+    let b = e.bond_coeffs(0);
     assert_close("k_bar_n A", b.kbn_a, kbn_a, 1e-14, 0.0);
     assert_close("k_bar_s A", b.kbs_a, kbs_a, 1e-14, 0.0);
     assert_close("k_bar_n I", b.kbn_i, kbn_i, 1e-14, 0.0);

@@ -1,17 +1,22 @@
 //! Loading-rate convergence study on the quick Alashan specimen:
-//! `cargo run --release -p feldspar-lab --example convergence -- ucs 0.04 0.02 0.01 0.005 0.0025`
-//! Prints one markdown row per rate (constant rate), then one for the adaptive schedule at
-//! 0.01 m/s (4x faster until the first crack).
+//! `cargo run --release -p feldspar-lab --example convergence -- ucs 0.04 0.02 0.01 0.005 0.02a`
+//! Prints one markdown row per platen velocity (m/s): constant rate, or with a trailing `a` the
+//! adaptive schedule (4x faster until the first crack, then a ramp down to the rate).
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let kind = args.first().cloned().unwrap_or("ucs".into());
-    let rates: Vec<f64> = args.iter().skip(1).map(|s| s.parse().unwrap()).collect();
+    let runs: Vec<(f64, bool)> = args
+        .iter()
+        .skip(1)
+        .map(|s| match s.strip_suffix('a') {
+            Some(r) => (r.parse().unwrap(), true),
+            None => (s.parse().unwrap(), false),
+        })
+        .collect();
     let c = feldspar_config::parse_str("", "convergence", &[format!("test.kind={kind}")]).unwrap();
     let spec = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
     println!("| test | platen velocity (m/s) | schedule | peak (MPa) | E (GPa) | nu | cracks | steps | wall (s) |");
     println!("|---|---|---|---|---|---|---|---|---|");
-    let mut runs: Vec<(f64, bool)> = rates.iter().map(|&r| (r, false)).collect();
-    runs.push((0.01, true));
     for (rate, adaptive) in runs {
         let mut tp = feldspar_lab::test_params(&c).unwrap();
         tp.platen_velocity = rate;

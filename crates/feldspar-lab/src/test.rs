@@ -444,6 +444,10 @@ impl LabTest {
 
     /// Advance by up to `steps` steps (fewer if the test ends).
     pub fn advance(&mut self, steps: u64) -> Result<Status, LabError> {
+        feldspar_core::reduce::on_pool(|| self.advance_here(steps))
+    }
+
+    fn advance_here(&mut self, steps: u64) -> Result<Status, LabError> {
         let every = self.params.record_every.max(1);
         for _ in 0..steps {
             if self.phase == Phase::Done {

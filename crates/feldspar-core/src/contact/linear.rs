@@ -31,11 +31,20 @@ impl LinearMaterial {
     /// Between two different materials the moduli and ratios are averaged and the friction is
     /// the smaller one (PFC's inheritance takes min(fric) as well).
     pub fn stiffness(a: &LinearMaterial, b: &LinearMaterial, r1: f64, r2: f64) -> (f64, f64, f64) {
-        let emod = 0.5 * (a.emod + b.emod);
-        let kratio = 0.5 * (a.kratio + b.kratio);
+        let (emod, kratio, fric) = LinearMaterial::mixed(a, b);
         let kn = 2.0 * r1.min(r2) * emod / (r1 + r2);
         let ks = if kratio > 0.0 { kn / kratio } else { 0.0 };
-        (kn, ks, a.fric.min(b.fric))
+        (kn, ks, fric)
+    }
+
+    /// (E*, kappa*, fric) of a contact between materials `a` and `b`: the means of the moduli
+    /// and of the ratios, the smaller friction.
+    pub fn mixed(a: &LinearMaterial, b: &LinearMaterial) -> (f64, f64, f64) {
+        (
+            0.5 * (a.emod + b.emod),
+            0.5 * (a.kratio + b.kratio),
+            a.fric.min(b.fric),
+        )
     }
 }
 

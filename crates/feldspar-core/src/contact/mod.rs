@@ -14,7 +14,7 @@ pub mod sjoint;
 pub mod wall;
 
 pub use linear::{LinearContact, LinearMaterial};
-pub use pbond::{BondProps, BondState, BondStatus};
+pub use pbond::{BondClass, BondCoeffs, BondProps, BondState, BondStatus};
 pub use sjoint::{JointProps, JointState};
 pub use wall::WallContact;
 

@@ -38,20 +38,50 @@ pub enum BondStatus {
     BrokenShear = 2,
 }
 
-/// Constant properties of a parallel-bonded contact.
+/// Per-contact properties of a parallel-bonded contact as stored (24 bytes): the two ends, the
+/// [`BondClass`] it belongs to and the reference gap. Everything else is derived per step from
+/// the class and the two radii by [`BondClass::coeffs`]: streaming 24 instead of 120 bytes per
+/// bond costs two divisions and a few products. (Radii do not change after bonding.)
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct BondProps {
     /// End 1.
     pub i: u32,
     /// End 2.
     pub j: u32,
-    /// Linear normal stiffness k_n (N/m).
+    /// Index into the engine's bond classes.
+    pub class: u32,
+    /// Reference gap of the linear part g_r (m); the initial overlap at bonding.
+    pub rgap: f64,
+}
+
+/// Constants shared by every bond made of one bond material between one pair of linear
+/// materials; the engine keeps one per distinct combination.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+pub struct BondClass {
+    /// Linear part: effective modulus E* (Pa, mean of the two materials', see
+    /// [`super::linear::LinearMaterial::stiffness`]).
+    pub emod: f64,
+    /// Linear part: kn/ks.
+    pub kratio: f64,
+    /// Linear part: friction coefficient.
+    pub fric: f64,
+    /// The bond material.
+    pub bond: BondMaterial,
+    /// tan of the bond friction angle (precomputed).
+    pub tan_fa: f64,
+}
+
+/// Everything the force law of one bond needs (formulas in the module docs), derived from its
+/// [`BondClass`] and radii.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BondCoeffs {
+    /// Linear normal stiffness k_n = 2 min(R_1, R_2) E* / (R_1 + R_2) (N/m).
     pub kn: f64,
-    /// Linear shear stiffness k_s (N/m).
+    /// Linear shear stiffness k_s = k_n / kappa* (N/m).
     pub ks: f64,
     /// Linear friction coefficient.
     pub fric: f64,
-    /// Reference gap of the linear part g_r (m); the initial overlap at bonding.
+    /// Reference gap of the linear part g_r (m).
     pub rgap: f64,
     /// Bond normal stiffness k_bar_n A (N/m).
     pub kbn_a: f64,
@@ -67,12 +97,66 @@ pub struct BondProps {
     pub coh: f64,
     /// tan of the friction angle phi.
     pub tan_fa: f64,
-    /// Moment contribution factor beta in [0, 1].
-    pub mcf: f64,
-    /// 1 / A (precomputed).
+    /// 1 / A.
     pub inv_area: f64,
-    /// beta R_bar / I (precomputed): sigma_max = -F_n/A + this |M|.
+    /// beta R_bar / I: sigma_max = -F_n/A + this |M|.
     pub bend: f64,
+}
+
+impl BondClass {
+    /// The class of bonds of material `m` whose linear part has modulus `emod`, stiffness ratio
+    /// `kratio` and friction `fric`.
+    pub fn new(emod: f64, kratio: f64, fric: f64, m: &BondMaterial) -> BondClass {
+        BondClass {
+            emod,
+            kratio,
+            fric,
+            bond: *m,
+            tan_fa: m.pb_fa.to_radians().tan(),
+        }
+    }
+
+    /// Coefficients of a bond of this class with reference gap `rgap` between disks of radii
+    /// `r1`, `r2`: R_bar = lambda min(R), A = 2 R_bar, I = (2/3) R_bar^3, k_bar_n = E_bar* /
+    /// (R_1 + R_2), k_bar_s = k_bar_n / kappa_bar* (pfc-models.md section 2), and the linear
+    /// part by the deformability method.
+    #[inline(always)]
+    pub fn coeffs(&self, rgap: f64, r1: f64, r2: f64) -> BondCoeffs {
+        let m = &self.bond;
+        let rmin = r1.min(r2);
+        let inv_sum = 1.0 / (r1 + r2);
+        let kn = 2.0 * rmin * self.emod * inv_sum;
+        let ks = if self.kratio > 0.0 {
+            kn / self.kratio
+        } else {
+            0.0
+        };
+        let rbar = m.pb_rmul * rmin;
+        let area = 2.0 * rbar;
+        let kbar_n = m.pb_emod * inv_sum;
+        let kbn_a = kbar_n * area;
+        let inv_rbar = 1.0 / rbar;
+        BondCoeffs {
+            kn,
+            ks,
+            fric: self.fric,
+            rgap,
+            kbn_a,
+            kbs_a: if m.pb_kratio > 0.0 {
+                kbn_a / m.pb_kratio
+            } else {
+                0.0
+            },
+            kbn_i: kbar_n * (2.0 / 3.0) * rbar * rbar * rbar,
+            rbar,
+            ten: m.pb_ten,
+            coh: m.pb_coh,
+            tan_fa: self.tan_fa,
+            inv_area: 0.5 * inv_rbar,
+            // beta R_bar / I = 1.5 beta / R_bar^2
+            bend: 1.5 * m.pb_mcf * inv_rbar * inv_rbar,
+        }
+    }
 }
 
 /// Parallel-bond material parameters (PFC names), before they are applied to a contact.
@@ -94,50 +178,7 @@ pub struct BondMaterial {
     pub pb_mcf: f64,
 }
 
-impl BondProps {
-    /// Bond between particles `i`, `j` of radii `r1`, `r2`, with linear stiffnesses `(kn, ks)`,
-    /// friction `fric`, reference gap `rgap` and bond material `m` (formulas in the module docs).
-    #[allow(clippy::too_many_arguments)]
-    pub fn new(
-        i: u32,
-        j: u32,
-        r1: f64,
-        r2: f64,
-        kn: f64,
-        ks: f64,
-        fric: f64,
-        rgap: f64,
-        m: &BondMaterial,
-    ) -> BondProps {
-        let rbar = m.pb_rmul * r1.min(r2);
-        let area = 2.0 * rbar;
-        let inertia = 2.0 / 3.0 * rbar * rbar * rbar;
-        let kbar_n = m.pb_emod / (r1 + r2);
-        let kbn_a = kbar_n * area;
-        BondProps {
-            i,
-            j,
-            kn,
-            ks,
-            fric,
-            rgap,
-            kbn_a,
-            kbs_a: if m.pb_kratio > 0.0 {
-                kbn_a / m.pb_kratio
-            } else {
-                0.0
-            },
-            kbn_i: kbar_n * inertia,
-            rbar,
-            ten: m.pb_ten,
-            coh: m.pb_coh,
-            tan_fa: m.pb_fa.to_radians().tan(),
-            mcf: m.pb_mcf,
-            inv_area: 1.0 / area,
-            bend: m.pb_mcf * rbar / inertia,
-        }
-    }
-
+impl BondCoeffs {
     /// Bond area A = 2 R_bar (t = 1).
     #[inline(always)]
     pub fn area(&self) -> f64 {
@@ -186,7 +227,7 @@ pub struct StepLoss {
 
 /// Peak stresses of a bond: (sigma_max, tau, tau_c) as defined in the module docs.
 #[inline(always)]
-pub fn bond_stresses(p: &BondProps, pb_fn: f64, pb_fs: f64, pb_m: f64) -> (f64, f64, f64) {
+pub fn bond_stresses(p: &BondCoeffs, pb_fn: f64, pb_fs: f64, pb_m: f64) -> (f64, f64, f64) {
     let sigma = -pb_fn * p.inv_area;
     let sigma_max = sigma + p.bend * pb_m.abs();
     let tau = pb_fs.abs() * p.inv_area;
@@ -196,7 +237,7 @@ pub fn bond_stresses(p: &BondProps, pb_fn: f64, pb_fs: f64, pb_m: f64) -> (f64, 
 
 /// One force-displacement step of a parallel-bonded contact (linear part plus bond).
 #[inline(always)]
-pub fn bond_step(p: &BondProps, s: &mut BondState, k: &Pair, dt: f64) -> (SlotForce, StepLoss) {
+pub fn bond_step(p: &BondCoeffs, s: &mut BondState, k: &Pair, dt: f64) -> (SlotForce, StepLoss) {
     bond_step_at(p, s, k, &k.geometry(), dt)
 }
 
@@ -204,7 +245,7 @@ pub fn bond_step(p: &BondProps, s: &mut BondState, k: &Pair, dt: f64) -> (SlotFo
 /// the geometry of a block of contacts first, so that their square roots and divisions overlap).
 #[inline(always)]
 pub fn bond_step_at(
-    p: &BondProps,
+    p: &BondCoeffs,
     s: &mut BondState,
     k: &Pair,
     g: &Geometry,
@@ -268,7 +309,7 @@ pub fn bond_step_at(
 
 /// Strain energy of the bond: F_n^2/(2 k_bar_n A) + F_s^2/(2 k_bar_s A) + M^2/(2 k_bar_n I).
 #[inline]
-pub fn bond_energy(p: &BondProps, s: &BondState) -> f64 {
+pub fn bond_energy(p: &BondCoeffs, s: &BondState) -> f64 {
     spring_energy(s.pb_fn, p.kbn_a)
         + spring_energy(s.pb_fs, p.kbs_a)
         + spring_energy(s.pb_m, p.kbn_i)
@@ -276,6 +317,6 @@ pub fn bond_energy(p: &BondProps, s: &BondState) -> f64 {
 
 /// Strain energy of the whole contact: linear springs plus bond.
 #[inline]
-pub fn contact_energy(p: &BondProps, s: &BondState) -> f64 {
+pub fn contact_energy(p: &BondCoeffs, s: &BondState) -> f64 {
     spring_energy(s.lin_fn, p.kn) + spring_energy(s.lin_fs, p.ks) + bond_energy(p, s)
 }
