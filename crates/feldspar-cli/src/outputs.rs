@@ -449,6 +449,11 @@ pub fn write_specimen_json(
         m.insert("seed".into(), config.seed.into());
         m.insert("rmin_mm".into(), (config.specimen.rmin * 1e3).into());
         m.insert("rmax_ratio".into(), config.specimen.rmax_ratio.into());
+        // empty: radii uniform in [rmin, rmin * rmax_ratio]
+        m.insert(
+            "radius_bins".into(),
+            serde_json::to_value(&config.specimen.radius_bins).expect("bins serialise"),
+        );
         m.insert(
             "radius_range_mm".into(),
             serde_json::json!([r0 * 1e3, r1 * 1e3]),

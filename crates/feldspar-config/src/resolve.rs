@@ -433,7 +433,12 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         }
         (Some(v), None) => LoadingRate::PlatenVelocity(v.0),
         (None, Some(r)) => LoadingRate::StrainRate(r.0),
-        (None, None) => LoadingRate::PlatenVelocity(0.01),
+        // defaults from the loading-rate convergence study (README): UCS results at 0.02 m/s
+        // with the adaptive schedule are within 1.1 % of a constant 0.005 m/s; the Brazilian
+        // test needs 0.01 m/s at a constant rate (0.9 % from 0.005 m/s)
+        (None, None) => {
+            LoadingRate::PlatenVelocity(if kind == TestKind::Bts { 0.01 } else { 0.02 })
+        }
     };
     let largest_emod = minerals
         .values()
@@ -448,7 +453,9 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         platen_emod: t.platen_emod.map_or(largest_emod, |q| q.0),
         platen_fric: t.platen_fric.map_or(0.0, |q| q.0),
         modulus_method: t.modulus_method.unwrap_or(ModulusMethod::Secant50),
-        adaptive_rate: t.adaptive_rate.unwrap_or(true),
+        // the Brazilian disk cracks late, close to its peak: loading it 4x faster until then
+        // lowered BTS by 9 % in the convergence study, so it loads at a constant rate
+        adaptive_rate: t.adaptive_rate.unwrap_or(kind != TestKind::Bts),
     };
 
     let n = raw.numerics;

@@ -364,7 +364,9 @@ pub enum ModulusMethod {
 pub struct TestConfig {
     /// Which test. Default `Ucs`.
     pub kind: TestKind,
-    /// Platen speed or strain rate. Default `PlatenVelocity(0.01)` (0.01 m/s, the study).
+    /// Platen speed or strain rate. Default `PlatenVelocity(0.02)` for UCS (0.02 m/s with the
+    /// adaptive schedule, within 1.1 % of a constant 0.005 m/s in the README's convergence
+    /// study) and `PlatenVelocity(0.01)` for the Brazilian test (the study's 0.01 m/s).
     pub loading_rate: LoadingRate,
     /// Seating stress the platens are servoed to before loading, Pa, >= 0. Default 1e5
     /// (0.1 MPa). For a Brazilian test the seating force per unit thickness is this stress
@@ -383,7 +385,8 @@ pub struct TestConfig {
     /// How Young's modulus is measured. Default `Secant50`.
     pub modulus_method: ModulusMethod,
     /// Whether the loading rate may be raised while the response is elastic and lowered near
-    /// the peak. Default true.
+    /// the peak. Default true for UCS, false for the Brazilian test (whose first cracks come
+    /// so close to the peak that the fast phase lowered BTS by 9 %).
     pub adaptive_rate: bool,
 }
 

@@ -67,13 +67,19 @@ fn default_config_is_the_study() {
     );
     assert_eq!((j.sj_da, j.sj_rmul), (0.0, 1.0));
     assert_eq!(c.test.kind, TestKind::Ucs);
-    assert_eq!(c.test.loading_rate, LoadingRate::PlatenVelocity(0.01));
+    // the converged rate of the README's study (the study itself quotes 0.01 m/s)
+    assert_eq!(c.test.loading_rate, LoadingRate::PlatenVelocity(0.02));
+    assert!(c.test.adaptive_rate);
     assert_eq!(c.test.platen_emod, 60e9, "largest mineral emod");
     assert_eq!(c.test.stop_fraction, 0.8);
     assert_eq!(c.numerics.damping, 0.7);
     assert_eq!(c.output.checkpoint_interval, 300.0);
-    assert_eq!(c.platen_velocity(), 0.01);
+    assert_eq!(c.platen_velocity(), 0.02);
     c.validate().unwrap();
+    // the Brazilian test loads at the study's rate, constant
+    let b = feldspar_config::parse_str("", "<bts>", &["test.kind=bts".to_string()]).unwrap();
+    assert_eq!(b.test.loading_rate, LoadingRate::PlatenVelocity(0.01));
+    assert!(!b.test.adaptive_rate);
 }
 
 #[test]
