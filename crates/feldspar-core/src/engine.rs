@@ -1094,12 +1094,8 @@ impl Engine {
             kt[i] += kn.max(ks);
             kr[i] += ks * p.r[i] * p.r[i] + kb;
         };
-        for b in &self.bonds {
-            let c = self.bond_classes[b.class as usize].coeffs(
-                b.rgap,
-                p.r[b.i as usize],
-                p.r[b.j as usize],
-            );
+        for (k, b) in self.bonds.iter().enumerate() {
+            let c = self.bond_coeffs(k);
             let (kn, ks) = (c.kn + c.kbn_a, c.ks + c.kbs_a);
             add(b.i as usize, kn, ks, c.kbn_i);
             add(b.j as usize, kn, ks, c.kbn_i);

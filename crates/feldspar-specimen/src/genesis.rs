@@ -200,6 +200,30 @@ pub enum GenesisError {
 }
 
 impl PackingParams {
+    /// A `width` x `height` vessel with radii from `rmin` and the specimen builder's other
+    /// settings: R_max/R_min 1.55 (the study), n_c 0.08, P_m 0.1 MPa within 1 %, packing modulus
+    /// P_m / 2e-3, kappa* 1.5, density 2650 kg/m^3, floaters grown, seed 1, skin 0.25 R_min,
+    /// damping 0.5, uniform radii.
+    pub fn new(width: f64, height: f64, rmin: f64) -> PackingParams {
+        PackingParams {
+            width,
+            height,
+            rmin,
+            rmax_ratio: 1.55,
+            cloud_porosity: 0.08,
+            installation_stress: 0.1e6,
+            stress_tolerance: 0.01,
+            emod: 0.1e6 / 2e-3,
+            kratio: 1.5,
+            density: 2650.0,
+            eliminate_floaters: true,
+            seed: 1,
+            skin_ratio: 0.25,
+            damping: 0.5,
+            radii: RadiusDistribution::Uniform,
+        }
+    }
+
     fn validate(&self) -> Result<(), GenesisError> {
         let bad = |key, msg: &str| {
             Err(GenesisError::Param {
@@ -668,21 +692,10 @@ mod tests {
     #[test]
     fn a_binned_packing_keeps_its_radii_in_the_scaled_bins() {
         let pp = PackingParams {
-            width: 0.012,
-            height: 0.012,
-            rmin: 4e-4,
-            rmax_ratio: 1.55,
-            cloud_porosity: 0.08,
-            installation_stress: 0.1e6,
-            stress_tolerance: 0.01,
-            emod: 0.1e6 / 2e-3,
-            kratio: 1.5,
-            density: 2650.0,
             eliminate_floaters: false,
             seed: 5,
-            skin_ratio: 0.25,
-            damping: 0.5,
             radii: two_bins(),
+            ..PackingParams::new(0.012, 0.012, 4e-4)
         };
         let (e, rep) = pack_rectangle(&pp).unwrap();
         assert!((rep.pressure - 0.1e6).abs() <= 0.011e6, "{rep:?}");
