@@ -1,17 +1,22 @@
 use feldspar_core::*;
 
+/// A linear material of modulus `emod`, kn/ks 2, friction `fric`, granite-like density.
+fn material(emod: f64, fric: f64) -> LinearMaterial {
+    LinearMaterial {
+        emod,
+        kratio: 2.0,
+        fric,
+        density: 2600.0,
+    }
+}
+
 #[test]
 fn two_bonded_disks_push() {
     let mut e = Engine::new(Settings {
         damping: 0.0,
         ..Default::default()
     });
-    let m = e.add_material(LinearMaterial {
-        emod: 1e9,
-        kratio: 2.0,
-        fric: 0.5,
-        density: 2600.0,
-    });
+    let m = e.add_material(material(1e9, 0.5));
     let r = 1e-3;
     e.add_particle([0.0, 0.0], r, m);
     e.add_particle([2.0 * r, 0.0], r, m);
@@ -41,18 +46,8 @@ fn two_bonded_disks_push() {
 #[test]
 fn bonds_of_one_material_share_a_class_and_keep_their_constants() {
     let mut e = Engine::new(Settings::default());
-    let m = e.add_material(LinearMaterial {
-        emod: 1e9,
-        kratio: 2.0,
-        fric: 0.5,
-        density: 2600.0,
-    });
-    let m2 = e.add_material(LinearMaterial {
-        emod: 3e9,
-        kratio: 2.0,
-        fric: 0.3,
-        density: 2600.0,
-    });
+    let m = e.add_material(material(1e9, 0.5));
+    let m2 = e.add_material(material(3e9, 0.3));
     let r = 1e-3;
     for (k, mat) in [m, m, m2].into_iter().enumerate() {
         e.add_particle([2.0 * r * k as f64, 0.0], r * (1.0 + 0.1 * k as f64), mat);
