@@ -92,7 +92,8 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
     let setup_seconds = setup.elapsed().as_secs_f64();
     let e = &mut lab.specimen.engine;
     let step = |e: &mut feldspar_core::Engine| -> Result<(), CliError> {
-        e.step().map_err(|err| CliError::Runtime(err.to_string()))?;
+        e.step_deferred()
+            .map_err(|err| CliError::Runtime(err.to_string()))?;
         let _ = e.take_events();
         Ok(())
     };

@@ -18,7 +18,7 @@ use crate::error::CliError;
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 
 /// Version of the checkpoint layout; a file of another version is refused with a clear message.
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 
 const MAGIC: &[u8; 8] = b"FLDCKPT1";
 

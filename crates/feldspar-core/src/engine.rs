@@ -108,6 +108,23 @@ fn kin_pair(k: &[Kin], i: u32, j: u32) -> Pair {
     }
 }
 
+/// Resultant force and moment on one particle from the slots of its incidence list `inc`
+/// (slot index << 1 | end), summed in list order: end 2 (bit set) receives +f and t2, end 1
+/// receives -f and t1.
+#[inline(always)]
+fn resultant(slots: &[SlotForce], inc: &[u32]) -> ([f64; 2], f64) {
+    let mut f = [0.0; 2];
+    let mut t = 0.0;
+    for &e in inc {
+        let s = &slots[(e >> 1) as usize];
+        let sgn = 2.0 * (e & 1) as f64 - 1.0;
+        f[0] += sgn * s.f[0];
+        f[1] += sgn * s.f[1];
+        t += if e & 1 == 1 { s.t2 } else { s.t1 };
+    }
+    (f, t)
+}
+
 /// Contacts per block of the force pass. The kinematics and geometry of a block's contacts are
 /// computed first, then their force laws: the square roots and divisions of eight independent
 /// contacts overlap in the pipeline instead of each stalling its own force law. The arithmetic
@@ -129,6 +146,18 @@ fn blocked<T>(
     let mut start = 0;
     while start < n {
         let m = (n - start).min(BLOCK);
+        // ask for the next block's particles while this one computes
+        let next = start + m;
+        for (q, item) in items
+            .iter()
+            .enumerate()
+            .take((next + BLOCK).min(n))
+            .skip(next)
+        {
+            let (i, j) = ends(q, item);
+            prefetch(&kin[i as usize]);
+            prefetch(&kin[j as usize]);
+        }
         for q in 0..m {
             let (i, j) = ends(start + q, &items[start + q]);
             pairs[q] = kin_pair(kin, i, j);
@@ -139,6 +168,24 @@ fn blocked<T>(
         }
         start += m;
     }
+}
+
+/// Hint the cache to fetch both lines of `k` (a hint only: it changes no value).
+#[inline(always)]
+fn prefetch(k: &Kin) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let p = k as *const Kin as *const i8;
+        // SAFETY: a prefetch never faults and has no effect on program state; `p` and the last
+        // byte of `k` point into the same live reference.
+        unsafe {
+            _mm_prefetch::<_MM_HINT_T0>(p);
+            _mm_prefetch::<_MM_HINT_T0>(p.add(std::mem::size_of::<Kin>() - 1));
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = k;
 }
 
 /// Per-chunk partial results of a parallel pass, reduced in chunk order.
@@ -203,6 +250,10 @@ pub struct Engine {
     acc: Vec<ChunkAcc>,
     #[serde(skip)]
     kin: Vec<Kin>,
+    /// Strain energy released by each bond (then each joint) that broke in the current force
+    /// pass; written only on failure and read by the event collectors of the same pass.
+    #[serde(skip)]
+    break_energy: Vec<f64>,
 }
 
 impl Engine {
@@ -234,6 +285,7 @@ impl Engine {
             inc: Vec::new(),
             acc: Vec::new(),
             kin: Vec::new(),
+            break_energy: Vec::new(),
         }
     }
 
@@ -403,22 +455,39 @@ impl Engine {
             // nothing has moved since the last force pass: refresh the forces with zero
             // displacement increments, or the current velocities would be counted twice
             self.force_pass(0.0, false);
+            self.sync_resultants();
         }
         Ok(())
     }
 
-    /// Take `n` steps (on rayon's pool, see [`crate::reduce::on_pool`]).
+    /// Take `n` steps (on rayon's pool, see [`crate::reduce::on_pool`]); afterwards
+    /// [`Particles::force`] and [`Particles::torque`] hold the resultants of the new forces,
+    /// as after [`Engine::step`].
     pub fn cycle(&mut self, n: u64) -> Result<(), EngineError> {
         crate::reduce::on_pool(|| {
             for _ in 0..n {
-                self.step()?;
+                self.step_deferred()?;
             }
+            self.sync_resultants();
             Ok(())
         })
     }
 
-    /// One step: motion, walls, time, neighbour search if needed, forces.
+    /// One step: motion, walls, time, neighbour search if needed, forces, and the resultant
+    /// force and moment of every particle in [`Particles::force`] and [`Particles::torque`].
     pub fn step(&mut self) -> Result<(), EngineError> {
+        self.step_deferred()?;
+        self.sync_resultants();
+        Ok(())
+    }
+
+    /// [`Engine::step`] without the last pass: the resultants of the new contact forces are
+    /// summed by the next step's motion pass, which reads the contact forces anyway, so a
+    /// stepping loop saves one pass over the particles per step. Until then
+    /// [`Particles::force`] and [`Particles::torque`] hold the resultants that moved the
+    /// particles in this step; [`Engine::sync_resultants`] brings them up to date. The motion
+    /// is bit-identical to that of [`Engine::step`].
+    pub fn step_deferred(&mut self) -> Result<(), EngineError> {
         self.prepare()?;
         let max_disp = self.motion_pass()?;
         let dt = self.dt;
@@ -502,7 +571,8 @@ impl Engine {
         })
     }
 
-    /// Motion pass: gather forces per particle in incidence order, damp, integrate. Returns the
+    /// Motion pass: sum the contact forces on each particle in incidence order (its resultant,
+    /// stored in [`Particles::force`] and [`Particles::torque`]), damp, integrate. Returns the
     /// largest displacement since the last neighbour search.
     fn motion_pass(&mut self) -> Result<f64, EngineError> {
         let dt = self.dt;
@@ -515,11 +585,12 @@ impl Engine {
         let acc = &mut self.acc[..nchunk];
         self.kin.resize(p.len(), Kin::default());
         let (mass, inertia, fixity, radius) = (&p.mass, &p.inertia, &p.fixity, &p.r);
+        let (slots, inc_start, inc) = (&self.slots, &self.inc_start, &self.inc);
         p.x.par_chunks_mut(CHUNK)
             .zip(p.v.par_chunks_mut(CHUNK))
             .zip(p.w.par_chunks_mut(CHUNK))
-            .zip(p.force.par_chunks(CHUNK))
-            .zip(p.torque.par_chunks(CHUNK))
+            .zip(p.force.par_chunks_mut(CHUNK))
+            .zip(p.torque.par_chunks_mut(CHUNK))
             .zip(self.kin.par_chunks_mut(CHUNK))
             .zip(acc.par_iter_mut())
             .enumerate()
@@ -529,8 +600,12 @@ impl Engine {
                 let mut bad = false;
                 for k in 0..xs.len() {
                     let i = c * CHUNK + k;
-                    let f = fs[k];
-                    let t = ts[k];
+                    let (f, t) = resultant(
+                        slots,
+                        &inc[inc_start[i] as usize..inc_start[i + 1] as usize],
+                    );
+                    fs[k] = f;
+                    ts[k] = t;
                     let fix = fixity[i];
                     if fix & FIX_TRANSLATION == 0 {
                         let inv_m = 1.0 / mass[i];
@@ -621,6 +696,10 @@ impl Engine {
             self.acc.resize(total, ChunkAcc::default());
         }
         self.slots.resize(nb + nj + nl + nw, SlotForce::default());
+        if self.break_energy.len() < nb + nj {
+            self.break_energy.resize(nb + nj, 0.0);
+        }
+        let (brk_b, brk_j) = self.break_energy[..nb + nj].split_at_mut(nb);
         let p = &self.particles;
         let (acc_b, rest) = self.acc[..total].split_at_mut(cb);
         let (acc_j, rest) = rest.split_at_mut(cj);
@@ -638,8 +717,9 @@ impl Engine {
                     .par_chunks(CHUNK)
                     .zip(self.bond_state.par_chunks_mut(CHUNK))
                     .zip(s_b.par_chunks_mut(CHUNK))
+                    .zip(brk_b.par_chunks_mut(CHUNK))
                     .zip(acc_b.par_iter_mut())
-                    .for_each(|(((props, states), outs), a)| {
+                    .for_each(|((((props, states), outs), brk), a)| {
                         let mut r = ChunkAcc {
                             max_val: f64::NEG_INFINITY,
                             ..Default::default()
@@ -655,7 +735,10 @@ impl Engine {
                                 outs[q] = slot;
                                 r.dissipated += loss.friction;
                                 r.broken += loss.broken;
-                                r.flag |= st.just_broke;
+                                if st.just_broke {
+                                    brk[q] = loss.broken;
+                                    r.flag = true;
+                                }
                                 // health: overlap beyond the limit (no extra square root)
                                 r.max_val = r.max_val.max(loss.overlap - limit * k.r1.min(k.r2));
                             },
@@ -668,8 +751,9 @@ impl Engine {
                     .par_chunks(CHUNK)
                     .zip(self.joint_state.par_chunks_mut(CHUNK))
                     .zip(s_j.par_chunks_mut(CHUNK))
+                    .zip(brk_j.par_chunks_mut(CHUNK))
                     .zip(acc_j.par_iter_mut())
-                    .for_each(|(((props, states), outs), a)| {
+                    .for_each(|((((props, states), outs), brk), a)| {
                         let mut r = ChunkAcc {
                             max_val: f64::NEG_INFINITY,
                             ..Default::default()
@@ -683,7 +767,10 @@ impl Engine {
                                 outs[q] = slot;
                                 r.dissipated += diss;
                                 r.broken += broken;
-                                r.flag |= st.just_broke;
+                                if st.just_broke {
+                                    brk[q] = broken;
+                                    r.flag = true;
+                                }
                             },
                         );
                         *a = r;
@@ -756,7 +843,6 @@ impl Engine {
             w.force[0] -= s.f[0];
             w.force[1] -= s.f[1];
         }
-        self.gather();
         if self.acc[..cb].iter().any(|a| a.flag) {
             self.collect_bond_events();
         }
@@ -785,13 +871,17 @@ impl Engine {
             });
     }
 
-    /// Sum the slots acting on each particle, in incidence (slot) order, into
-    /// [`Particles::force`] and [`Particles::torque`].
-    fn gather(&mut self) {
+    /// Bring [`Particles::force`] and [`Particles::torque`] up to date after
+    /// [`Engine::step_deferred`]: the resultant of the current contact forces on each particle,
+    /// summed in incidence (slot) order, the same sums the next motion pass makes.
+    pub fn sync_resultants(&mut self) {
         let slots = &self.slots;
         let inc_start = &self.inc_start;
         let inc = &self.inc;
         let p = &mut self.particles;
+        if inc_start.len() != p.len() + 1 {
+            return;
+        }
         p.force
             .par_chunks_mut(CHUNK)
             .zip(p.torque.par_chunks_mut(CHUNK))
@@ -799,19 +889,10 @@ impl Engine {
             .for_each(|(c, (fs, ts))| {
                 for k in 0..fs.len() {
                     let i = c * CHUNK + k;
-                    let mut f = [0.0; 2];
-                    let mut t = 0.0;
-                    for &e in &inc[inc_start[i] as usize..inc_start[i + 1] as usize] {
-                        let s = &slots[(e >> 1) as usize];
-                        // end 2 (bit set) receives +f and t2, end 1 receives -f and t1
-                        let end2 = (e & 1) as f64;
-                        let sgn = 2.0 * end2 - 1.0;
-                        f[0] += sgn * s.f[0];
-                        f[1] += sgn * s.f[1];
-                        t += if e & 1 == 1 { s.t2 } else { s.t1 };
-                    }
-                    fs[k] = f;
-                    ts[k] = t;
+                    (fs[k], ts[k]) = resultant(
+                        slots,
+                        &inc[inc_start[i] as usize..inc_start[i + 1] as usize],
+                    );
                 }
             });
     }
@@ -879,7 +960,7 @@ impl Engine {
                 s.status,
                 BondModel::ParallelBond,
                 2.0 * rbar,
-                s.break_energy,
+                self.break_energy[k],
             );
             self.events.push(ev);
         }
@@ -899,7 +980,7 @@ impl Engine {
                 s.status,
                 BondModel::SmoothJoint,
                 2.0 * jp.radius,
-                s.break_energy,
+                self.break_energy[self.bonds.len() + k],
             );
             self.events.push(ev);
         }

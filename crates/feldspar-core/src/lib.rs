@@ -23,6 +23,10 @@
 //! 5. **force pass**: every contact computes its force into its own slot, in parallel; bond
 //!    failures become [`BondBreak`] events, collected in contact order.
 //!
+//! The motion pass sums the slots itself, so a stepping loop ([`Engine::step_deferred`],
+//! [`Engine::cycle`]) makes two parallel passes per step; [`Engine::step`] adds a third that
+//! sums the new forces right away, for callers that read [`Particles::force`] between steps.
+//!
 //! Parallel work is split into fixed-size chunks and every reduction is summed chunk by chunk in
 //! index order, so the state after any number of steps is bit-identical for any number of threads.
 //! The core does no I/O.

@@ -453,7 +453,7 @@ impl LabTest {
             if self.phase == Phase::Done {
                 break;
             }
-            self.specimen.engine.step()?;
+            self.specimen.engine.step_deferred()?;
             let events = self.specimen.engine.take_events();
             let strain = self.axial_strain();
             let stress = self.axial_stress();

@@ -69,6 +69,12 @@ pub struct BondClass {
     pub bond: BondMaterial,
     /// tan of the bond friction angle (precomputed).
     pub tan_fa: f64,
+    /// 1 / kratio, 0 when kratio <= 0 (precomputed: the step multiplies instead of dividing).
+    pub ks_per_kn: f64,
+    /// 1 / pb_kratio, 0 when pb_kratio <= 0 (precomputed).
+    pub kbs_per_kbn: f64,
+    /// 1 / pb_rmul (precomputed).
+    pub inv_rmul: f64,
 }
 
 /// Everything the force law of one bond needs (formulas in the module docs), derived from its
@@ -113,6 +119,13 @@ impl BondClass {
             fric,
             bond: *m,
             tan_fa: m.pb_fa.to_radians().tan(),
+            ks_per_kn: if kratio > 0.0 { 1.0 / kratio } else { 0.0 },
+            kbs_per_kbn: if m.pb_kratio > 0.0 {
+                1.0 / m.pb_kratio
+            } else {
+                0.0
+            },
+            inv_rmul: 1.0 / m.pb_rmul,
         }
     }
 
@@ -120,33 +133,31 @@ impl BondClass {
     /// `r1`, `r2`: R_bar = lambda min(R), A = 2 R_bar, I = (2/3) R_bar^3, k_bar_n = E_bar* /
     /// (R_1 + R_2), k_bar_s = k_bar_n / kappa_bar* (pfc-models.md section 2), and the linear
     /// part by the deformability method.
+    ///
+    /// One division per bond: q = 1 / ((R_1 + R_2) min(R)) gives both 1 / (R_1 + R_2) =
+    /// q min(R) and 1 / R_bar = q (R_1 + R_2) / lambda; the stiffness ratios are precomputed
+    /// reciprocals.
     #[inline(always)]
     pub fn coeffs(&self, rgap: f64, r1: f64, r2: f64) -> BondCoeffs {
         let m = &self.bond;
         let rmin = r1.min(r2);
-        let inv_sum = 1.0 / (r1 + r2);
+        let sum = r1 + r2;
+        let q = 1.0 / (sum * rmin);
+        let inv_sum = q * rmin;
         let kn = 2.0 * rmin * self.emod * inv_sum;
-        let ks = if self.kratio > 0.0 {
-            kn / self.kratio
-        } else {
-            0.0
-        };
+        let ks = kn * self.ks_per_kn;
         let rbar = m.pb_rmul * rmin;
         let area = 2.0 * rbar;
         let kbar_n = m.pb_emod * inv_sum;
         let kbn_a = kbar_n * area;
-        let inv_rbar = 1.0 / rbar;
+        let inv_rbar = q * sum * self.inv_rmul;
         BondCoeffs {
             kn,
             ks,
             fric: self.fric,
             rgap,
             kbn_a,
-            kbs_a: if m.pb_kratio > 0.0 {
-                kbn_a / m.pb_kratio
-            } else {
-                0.0
-            },
+            kbs_a: kbn_a * self.kbs_per_kbn,
             kbn_i: kbar_n * (2.0 / 3.0) * rbar * rbar * rbar,
             rbar,
             ten: m.pb_ten,
@@ -209,9 +220,6 @@ pub struct BondState {
     pub status: BondStatus,
     /// Set on the step the bond breaks, cleared when the event is collected.
     pub just_broke: bool,
-    /// Strain energy the bond held when it broke (J); 0 while intact.
-    #[serde(default)]
-    pub break_energy: f64,
 }
 
 /// Result of one parallel-bond step besides the slot.
@@ -287,7 +295,6 @@ pub fn bond_step_at(
         match mode {
             Some(mode) => {
                 loss.broken = bond_energy(p, s);
-                s.break_energy = loss.broken;
                 s.pb_fn = 0.0;
                 s.pb_fs = 0.0;
                 s.pb_m = 0.0;

@@ -129,10 +129,6 @@ pub struct JointState {
     pub status: BondStatus,
     /// Set on the step the bond breaks, cleared when the event is collected.
     pub just_broke: bool,
-    /// Strain energy released when the bond broke (J): what the springs held before the
-    /// failure less what they still hold after it; 0 while intact.
-    #[serde(default)]
-    pub break_energy: f64,
     /// Sliding in the last step (PFC `sj_slip`).
     pub slip: bool,
 }
@@ -217,7 +213,6 @@ pub fn joint_step_at(
     if broken > 0.0 {
         // the failure released what the springs held beyond what they still hold
         broken -= joint_energy(p, s);
-        s.break_energy = broken;
         diss = 0.0;
     }
     let f = [
