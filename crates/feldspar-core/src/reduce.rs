@@ -6,6 +6,8 @@
 //! The result is then the same for 1 or N threads.
 
 use rayon::prelude::*;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::time::{Duration, Instant};
 
 /// Fixed chunk length for all parallel loops of the engine.
 pub const CHUNK: usize = 2048;
@@ -34,19 +36,60 @@ where
     partial.iter().sum()
 }
 
-/// Run `f` on a thread of rayon's pool (directly when already on one).
+/// Run `f` on a thread of rayon's pool (directly when already on one), with the pool's other
+/// threads kept awake for the duration.
 ///
 /// A step has several parallel passes. Called from outside the pool, each pass hands its work
 /// to the pool and waits for it: two context switches per pass, about a third of the time of a
 /// 3,500-disk specimen on this project's 2-core machine. Inside the pool the passes are split
 /// and joined by work stealing. Wrap stepping loops in it ([`crate::Engine::cycle`] does).
+///
+/// Between two passes the other workers find no work and, after a short spin, go to sleep;
+/// waking them for the next pass costs tens of microseconds on a virtual machine, as much as a
+/// whole pass of a small specimen. So each other worker first takes a *keep-awake* task that
+/// runs whatever work the pool offers (`rayon::yield_now`) until `f` returns, or until it has
+/// found nothing to do for [`KEEP_AWAKE_IDLE`] (so that callers on several threads, whose
+/// tasks may nest, always make progress). `f` waits up to that long for the tasks to start on
+/// their own workers, so that the thread running `f` does not pick one up itself. Scheduling
+/// only: results do not change.
 pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     if rayon::current_thread_index().is_some() {
-        f()
-    } else {
-        rayon::scope(|_| f())
+        return f();
     }
+    let others = rayon::current_num_threads().saturating_sub(1);
+    let started = AtomicUsize::new(0);
+    let done = AtomicBool::new(false);
+    rayon::scope(|s| {
+        for _ in 0..others {
+            s.spawn(|_| {
+                started.fetch_add(1, Ordering::AcqRel);
+                let mut idle_since: Option<Instant> = None;
+                while !done.load(Ordering::Acquire) {
+                    if rayon::yield_now() == Some(rayon::Yield::Executed) {
+                        idle_since = None;
+                    } else {
+                        let t = *idle_since.get_or_insert_with(Instant::now);
+                        if t.elapsed() > KEEP_AWAKE_IDLE {
+                            break;
+                        }
+                        std::hint::spin_loop();
+                    }
+                }
+            });
+        }
+        let t0 = Instant::now();
+        while started.load(Ordering::Acquire) < others && t0.elapsed() < KEEP_AWAKE_IDLE {
+            std::hint::spin_loop();
+        }
+        let r = f();
+        done.store(true, Ordering::Release);
+        r
+    })
 }
+
+/// How long a keep-awake task of [`on_pool`] spins without finding work before it lets its
+/// worker sleep (far longer than the gap between two passes of a step).
+pub const KEEP_AWAKE_IDLE: Duration = Duration::from_millis(5);
 
 #[cfg(test)]
 mod tests {
@@ -67,5 +110,29 @@ mod tests {
             .unwrap()
             .install(|| det_sum(n, f));
         assert_eq!(a.to_bits(), b.to_bits());
+    }
+
+    /// Several threads stepping at once through `on_pool` (as parallel tests do) all finish,
+    /// with the results they would get alone, although their keep-awake tasks share a pool.
+    #[test]
+    fn on_pool_from_many_threads_finishes() {
+        let f = |i: usize| ((i as f64) * 0.11).cos() + 1.0 / (2.0 + i as f64);
+        let want = det_sum(20_000, f);
+        let handles: Vec<_> = (0..6)
+            .map(|_| {
+                std::thread::spawn(move || {
+                    on_pool(|| {
+                        let mut s = 0.0;
+                        for _ in 0..200 {
+                            s = det_sum(20_000, f);
+                        }
+                        s
+                    })
+                })
+            })
+            .collect();
+        for h in handles {
+            assert_eq!(h.join().unwrap().to_bits(), want.to_bits());
+        }
     }
 }

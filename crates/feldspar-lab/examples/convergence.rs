@@ -2,19 +2,32 @@
 //! `cargo run --release -p feldspar-lab --example convergence -- ucs 0.04 0.02 0.01 0.005 0.02a`
 //! Prints one markdown row per platen velocity (m/s): constant rate, or with a trailing `a` the
 //! adaptive schedule (4x faster until the first crack, then a ramp down to the rate).
+//! `paper` after the test kind uses the paper-resolution specimen (rmin 0.1 mm):
+//! `... -- ucs paper 0.08a 0.04a`.
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let kind = args.first().cloned().unwrap_or("ucs".into());
+    let paper = args.get(1).is_some_and(|a| a == "paper");
     let runs: Vec<(f64, bool)> = args
         .iter()
-        .skip(1)
+        .skip(if paper { 2 } else { 1 })
         .map(|s| match s.strip_suffix('a') {
             Some(r) => (r.parse().unwrap(), true),
             None => (s.parse().unwrap(), false),
         })
         .collect();
-    let c = feldspar_config::parse_str("", "convergence", &[format!("test.kind={kind}")]).unwrap();
+    let mut sets = vec![format!("test.kind={kind}")];
+    if paper {
+        sets.push("specimen.resolution=paper".into());
+    }
+    let c = feldspar_config::parse_str("", "convergence", &sets).unwrap();
+    let t0 = std::time::Instant::now();
     let spec = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
+    eprintln!(
+        "specimen: {} particles in {:.1} s",
+        spec.engine.particles.len(),
+        t0.elapsed().as_secs_f64()
+    );
     println!("| test | platen velocity (m/s) | schedule | peak (MPa) | E (GPa) | nu | cracks | steps | wall (s) |");
     println!("|---|---|---|---|---|---|---|---|---|");
     for (rate, adaptive) in runs {
