@@ -116,3 +116,47 @@ fn json_round_trip_resumes_identically() {
     assert_eq!(ev_straight, ev);
     assert_eq!(straight.step, resumed.step);
 }
+
+/// Like [`run`], with [`Engine::step_deferred`]: the resultants of each force pass are summed
+/// by the next motion pass instead of at the end of the step.
+fn run_deferred(mut e: Engine, threads: usize, steps: u64) -> (Engine, Vec<BondBreak>) {
+    in_pool(threads, move || {
+        let mut events = Vec::new();
+        for _ in 0..steps {
+            e.step_deferred().unwrap();
+            events.extend(e.take_events());
+        }
+        (e, events)
+    })
+}
+
+/// Deferred stepping moves the particles exactly as `step` does: after 500 steps (and a
+/// checkpoint round trip in the middle, taken between deferred steps, as the lab tests save
+/// theirs) the state hash, ledger and events are the same, and once `sync_resultants` has run
+/// the particle resultants are bit-identical too; `cycle` leaves them synced by itself.
+#[test]
+fn deferred_stepping_matches_step() {
+    let e0 = assembly();
+    let (a, ev_a) = run(e0.clone(), 2, 500);
+    let (half, mut ev_b) = run_deferred(e0.clone(), 2, 250);
+    let text = serde_json::to_string(&half).unwrap();
+    let mut back: Engine = serde_json::from_str(&text).unwrap();
+    back.restore_caches();
+    let (mut b, ev2) = run_deferred(back, 2, 250);
+    ev_b.extend(ev2);
+    assert_eq!(a.state_hash(), b.state_hash());
+    assert_eq!(a.energy(), b.energy());
+    assert_eq!(ev_a, ev_b);
+    assert_ne!(
+        a.particles.force, b.particles.force,
+        "deferred: last step's resultants"
+    );
+    b.sync_resultants();
+    assert_eq!(a.particles.force, b.particles.force);
+    assert_eq!(a.particles.torque, b.particles.torque);
+    let mut c = e0;
+    in_pool(2, || c.cycle(500)).unwrap();
+    assert_eq!(a.state_hash(), c.state_hash());
+    assert_eq!(a.particles.force, c.particles.force);
+    assert_eq!(a.particles.torque, c.particles.torque);
+}
