@@ -67,16 +67,33 @@ fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
         .install(f)
 }
 
-/// Run `steps` steps in a pool of `threads` threads; returns the engine and all events.
-fn run(mut e: Engine, threads: usize, steps: u64) -> (Engine, Vec<BondBreak>) {
+/// Run `steps` steps of `step` in a pool of `threads` threads; returns the engine and all
+/// events.
+fn run_with(
+    mut e: Engine,
+    threads: usize,
+    steps: u64,
+    step: fn(&mut Engine) -> Result<(), EngineError>,
+) -> (Engine, Vec<BondBreak>) {
     in_pool(threads, move || {
         let mut events = Vec::new();
         for _ in 0..steps {
-            e.step().unwrap();
+            step(&mut e).unwrap();
             events.extend(e.take_events());
         }
         (e, events)
     })
+}
+
+/// [`run_with`] [`Engine::step`].
+fn run(e: Engine, threads: usize, steps: u64) -> (Engine, Vec<BondBreak>) {
+    run_with(e, threads, steps, Engine::step)
+}
+
+/// [`run_with`] [`Engine::step_deferred`]: the resultants of each force pass are summed by the
+/// next motion pass instead of at the end of the step.
+fn run_deferred(e: Engine, threads: usize, steps: u64) -> (Engine, Vec<BondBreak>) {
+    run_with(e, threads, steps, Engine::step_deferred)
 }
 
 /// 500 steps in pools of 1, 2 and 3 threads give the same state hash (positions, velocities,
@@ -115,19 +132,6 @@ fn json_round_trip_resumes_identically() {
     assert_eq!(straight.energy(), resumed.energy());
     assert_eq!(ev_straight, ev);
     assert_eq!(straight.step, resumed.step);
-}
-
-/// Like [`run`], with [`Engine::step_deferred`]: the resultants of each force pass are summed
-/// by the next motion pass instead of at the end of the step.
-fn run_deferred(mut e: Engine, threads: usize, steps: u64) -> (Engine, Vec<BondBreak>) {
-    in_pool(threads, move || {
-        let mut events = Vec::new();
-        for _ in 0..steps {
-            e.step_deferred().unwrap();
-            events.extend(e.take_events());
-        }
-        (e, events)
-    })
 }
 
 /// Deferred stepping moves the particles exactly as `step` does: after 500 steps (and a
