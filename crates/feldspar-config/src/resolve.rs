@@ -453,9 +453,9 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         platen_emod: t.platen_emod.map_or(largest_emod, |q| q.0),
         platen_fric: t.platen_fric.map_or(0.0, |q| q.0),
         modulus_method: t.modulus_method.unwrap_or(ModulusMethod::Secant50),
-        // the Brazilian disk cracks late, close to its peak: loading it 4x faster until then
-        // lowered BTS by 9 % in the convergence study, so it loads at a constant rate
-        adaptive_rate: t.adaptive_rate.unwrap_or(kind != TestKind::Bts),
+        // both tests: within 1.3 % of a 4x slower constant rate in the convergence study, in
+        // 23 % (UCS) and 70 % (Brazilian) of the steps of the set rate held constant
+        adaptive_rate: t.adaptive_rate.unwrap_or(true),
     };
 
     let n = raw.numerics;

@@ -384,9 +384,10 @@ pub struct TestConfig {
     pub platen_fric: f64,
     /// How Young's modulus is measured. Default `Secant50`.
     pub modulus_method: ModulusMethod,
-    /// Whether the loading rate may be raised while the response is elastic and lowered near
-    /// the peak. Default true for UCS, false for the Brazilian test (whose first cracks come
-    /// so close to the peak that the fast phase lowered BTS by 9 %).
+    /// Whether the platens move 4x faster until the first crack and then slow down to the
+    /// loading rate over a ramp (20,000 steps for UCS; 5,000 for the Brazilian test, whose
+    /// first cracks come close to its peak: with the longer ramp its BTS came out 9 % low).
+    /// Default true (README, loading-rate convergence).
     pub adaptive_rate: bool,
 }
 

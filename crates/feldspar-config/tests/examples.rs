@@ -76,10 +76,10 @@ fn default_config_is_the_study() {
     assert_eq!(c.output.checkpoint_interval, 300.0);
     assert_eq!(c.platen_velocity(), 0.02);
     c.validate().unwrap();
-    // the Brazilian test loads at the study's rate, constant
+    // the Brazilian test loads at the study's rate, adaptive (with a shorter ramp, job.rs)
     let b = feldspar_config::parse_str("", "<bts>", &["test.kind=bts".to_string()]).unwrap();
     assert_eq!(b.test.loading_rate, LoadingRate::PlatenVelocity(0.01));
-    assert!(!b.test.adaptive_rate);
+    assert!(b.test.adaptive_rate);
 }
 
 #[test]

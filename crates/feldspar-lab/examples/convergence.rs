@@ -2,18 +2,21 @@
 //! `cargo run --release -p feldspar-lab --example convergence -- ucs 0.04 0.02 0.01 0.005 0.02a`
 //! Prints one markdown row per platen velocity (m/s): constant rate, or with a trailing `a` the
 //! adaptive schedule (4x faster until the first crack, then a ramp down to the rate).
+//! `RATEaRAMP` sets the ramp's length in steps (default 20,000): `0.01a2000`.
 //! `paper` after the test kind uses the paper-resolution specimen (rmin 0.1 mm):
 //! `... -- ucs paper 0.08a 0.04a`.
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let kind = args.first().cloned().unwrap_or("ucs".into());
     let paper = args.get(1).is_some_and(|a| a == "paper");
-    let runs: Vec<(f64, bool)> = args
+    // RATE, RATEa (adaptive) or RATEaRAMP (adaptive with a slow-down ramp of RAMP steps)
+    let runs: Vec<(f64, bool, Option<u64>)> = args
         .iter()
         .skip(if paper { 2 } else { 1 })
-        .map(|s| match s.strip_suffix('a') {
-            Some(r) => (r.parse().unwrap(), true),
-            None => (s.parse().unwrap(), false),
+        .map(|s| match s.split_once('a') {
+            Some((r, "")) => (r.parse().unwrap(), true, None),
+            Some((r, ramp)) => (r.parse().unwrap(), true, Some(ramp.parse().unwrap())),
+            None => (s.parse().unwrap(), false, None),
         })
         .collect();
     let mut sets = vec![format!("test.kind={kind}")];
@@ -30,18 +33,23 @@ fn main() {
     );
     println!("| test | platen velocity (m/s) | schedule | peak (MPa) | E (GPa) | nu | cracks | steps | wall (s) |");
     println!("|---|---|---|---|---|---|---|---|---|");
-    for (rate, adaptive) in runs {
+    for (rate, adaptive, ramp) in runs {
         let mut tp = feldspar_lab::test_params(&c).unwrap();
         tp.platen_velocity = rate;
-        if !adaptive {
-            tp.fast_factor = 1.0;
+        tp.fast_factor = if adaptive { 4.0 } else { 1.0 };
+        if let Some(ramp) = ramp {
+            tp.ramp_steps = ramp;
         }
         let t0 = std::time::Instant::now();
         let mut t = feldspar_lab::LabTest::new(spec.clone(), tp).unwrap();
         let r = t.run(50_000, |_| {}).unwrap();
         println!(
             "| {kind} | {rate} | {} | {:.2} | {} | {} | {} | {} | {:.0} |",
-            if adaptive { "adaptive" } else { "constant" },
+            match (adaptive, ramp) {
+                (false, _) => "constant".to_string(),
+                (true, None) => "adaptive".to_string(),
+                (true, Some(r)) => format!("adaptive, {r}-step ramp"),
+            },
             r.peak_stress / 1e6,
             r.youngs_modulus
                 .map(|e| format!("{:.2}", e / 1e9))
