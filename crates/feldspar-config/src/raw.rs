@@ -300,6 +300,7 @@ pub(crate) struct RawTest {
     pub platen_fric: Option<Number>,
     pub modulus_method: Option<ModulusMethod>,
     pub adaptive_rate: Option<bool>,
+    pub adaptive_ramp_steps: Option<Number>,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -456,6 +456,21 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         // both tests: within 1.3 % of a 4x slower constant rate in the convergence study, in
         // 23 % (UCS) and 70 % (Brazilian) of the steps of the set rate held constant
         adaptive_rate: t.adaptive_rate.unwrap_or(true),
+        adaptive_ramp_steps: match t.adaptive_ramp_steps {
+            None if kind == TestKind::Bts => 5_000,
+            None => 20_000,
+            Some(q) if q.0 >= 0.0 && q.0.fract() == 0.0 && q.0 <= 1e12 => q.0 as u64,
+            Some(q) => {
+                return Err(Fault::new(
+                    ErrorKind::OutOfRange,
+                    "test.adaptive_ramp_steps",
+                    format!(
+                        "{} is out of range: must be a whole number of steps, 0 to 1e12",
+                        q.0
+                    ),
+                ))
+            }
+        },
     };
 
     let n = raw.numerics;

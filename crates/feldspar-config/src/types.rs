@@ -385,10 +385,13 @@ pub struct TestConfig {
     /// How Young's modulus is measured. Default `Secant50`.
     pub modulus_method: ModulusMethod,
     /// Whether the platens move 4x faster until the first crack and then slow down to the
-    /// loading rate over a ramp (20,000 steps for UCS; 5,000 for the Brazilian test, whose
-    /// first cracks come close to its peak: with the longer ramp its BTS came out 9 % low).
-    /// Default true (README, loading-rate convergence).
+    /// loading rate over a ramp of [`TestConfig::adaptive_ramp_steps`]. Default true (README,
+    /// loading-rate convergence).
     pub adaptive_rate: bool,
+    /// Steps of the adaptive schedule's slow-down ramp, a whole number >= 0 (0: slow down at
+    /// once). Default 20,000 for UCS and 5,000 for the Brazilian test, whose first cracks come
+    /// close to its peak: with the longer ramp its BTS came out 9 % low.
+    pub adaptive_ramp_steps: u64,
 }
 
 /// Numerical settings.

@@ -236,6 +236,11 @@ impl Config {
             "secant50 | tangent50 | linear_fit",
         );
         w.b("adaptive_rate", t.adaptive_rate, "");
+        w.f(
+            "adaptive_ramp_steps",
+            t.adaptive_ramp_steps as f64,
+            "steps of the slow-down ramp",
+        );
 
         let n = &self.numerics;
         w.header("numerics");

@@ -82,6 +82,22 @@ fn range_errors_point_at_the_value() {
 }
 
 #[test]
+fn ramp_steps_must_be_a_whole_number() {
+    let e = err("[test]\nadaptive_ramp_steps = 2.5\n");
+    assert_eq!(
+        e.to_string(),
+        "jobs/x.toml: key test.adaptive_ramp_steps: 2.5 is out of range: must be a whole number of steps, 0 to 1e12 (line 2, column 23)"
+    );
+    assert_eq!(
+        err("[test]\nadaptive_ramp_steps = -1\n").kind(),
+        Some(ErrorKind::OutOfRange)
+    );
+    let ok =
+        feldspar_config::parse_str("[test]\nadaptive_ramp_steps = 0\n", "x.toml", &[]).unwrap();
+    assert_eq!(ok.test.adaptive_ramp_steps, 0);
+}
+
+#[test]
 fn missing_values_point_at_the_table() {
     let text =
         "material = \"none\"\n[grains]\nenabled = false\n\n[minerals.quartz]\nfraction = 1\n";

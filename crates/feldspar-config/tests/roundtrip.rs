@@ -115,6 +115,7 @@ fn written_form_spells_out_every_value() {
         "platen_fric = ",
         "modulus_method = ",
         "adaptive_rate = ",
+        "adaptive_ramp_steps = ",
         "[numerics]",
         "damping = ",
         "timestep_safety = ",

@@ -140,12 +140,9 @@ pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
             cfg::ModulusMethod::LinearFit => ModulusMethod::LinearFit,
         },
         record_every: 200,
-        // adaptive loading: 4x faster until the first crack, then a ramp down to the set rate;
-        // the Brazilian disk first cracks close to its peak, so its ramp is short (a
-        // 20,000-step ramp kept it fast into the peak and gave a BTS 9 % low; 5,000 steps
-        // match a 4x slower constant rate within 1.3 %, README)
+        // adaptive loading: 4x faster until the first crack, then a ramp down to the set rate
         fast_factor: if t.adaptive_rate { 4.0 } else { 1.0 },
-        ramp_steps: if kind == TestKind::Bts { 5_000 } else { 20_000 },
+        ramp_steps: t.adaptive_ramp_steps,
     })
 }
 
