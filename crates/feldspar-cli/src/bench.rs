@@ -114,6 +114,7 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
     let threads = rayon::current_num_threads();
     let cps = contacts as f64 * o.steps as f64 / seconds.max(1e-12);
     let hash = e.state_hash();
+    let mem = e.memory_use();
     if o.json {
         let v = json!({
             "particles": particles,
@@ -130,6 +131,10 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             "setup_seconds": setup_seconds,
             "specimen_cached": cached,
             "rmin_mm": rmin * 1e3,
+            "engine_bytes": mem.total,
+            "bytes_per_particle": mem.bytes_per_particle,
+            "bytes_per_bond": mem.bytes_per_bond,
+            "bytes_per_linear_contact": mem.bytes_per_linear,
             "version": env!("CARGO_PKG_VERSION"),
         });
         println!("{v}");
@@ -156,6 +161,13 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             o.steps as f64 / seconds.max(1e-12)
         );
         println!("  contact-steps per second  {cps:.3e}");
+        println!(
+            "  engine state              {:.1} MB ({} B per particle, {} B per bond, {} B per linear contact)",
+            mem.total as f64 / 1e6,
+            mem.bytes_per_particle,
+            mem.bytes_per_bond,
+            mem.bytes_per_linear
+        );
         println!("  state hash                {hash:#018x}");
     }
     Ok(())

@@ -320,7 +320,8 @@ struct BenchArgs {
     #[arg(long, value_name = "N", default_value_t = 200)]
     warmup: u64,
     /// Print one JSON object (particles, contacts, bonds, steps, seconds,
-    /// contact_steps_per_second, threads, state_hash, setup_seconds) instead of a table.
+    /// contact_steps_per_second, threads, state_hash, setup_seconds, engine_bytes,
+    /// bytes_per_particle, bytes_per_bond, bytes_per_linear_contact) instead of a table.
     #[arg(long)]
     json: bool,
     /// About this many particles (rmin scaled; default: rmin 0.1 mm, about 55,560).

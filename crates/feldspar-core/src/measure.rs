@@ -95,8 +95,10 @@ impl Engine {
         let slot = size_of::<SlotForce>() + 2 * size_of::<u32>();
         // x, v, w, r, mass, inertia, material, fixity, force, torque, x_ref, kin, inc_start
         let per_particle = 16 + 16 + 8 + 8 + 8 + 8 + 2 + 1 + 16 + 8 + 16 + 48 + 4;
-        let per_bond = size_of::<BondProps>() + size_of::<BondState>() + slot;
-        let per_joint = size_of::<JointProps>() + size_of::<JointState>() + slot;
+        // bonds and joints also hold a break-energy scratch entry (written only on failure)
+        let scratch = size_of::<f64>();
+        let per_bond = size_of::<BondProps>() + size_of::<BondState>() + slot + scratch;
+        let per_joint = size_of::<JointProps>() + size_of::<JointState>() + slot + scratch;
         let per_linear = size_of::<LinearContact>() + slot;
         let per_wall = size_of::<WallContact>() + slot - size_of::<u32>();
         MemoryUse {
