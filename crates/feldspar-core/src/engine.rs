@@ -873,7 +873,8 @@ impl Engine {
 
     /// Bring [`Particles::force`] and [`Particles::torque`] up to date after
     /// [`Engine::step_deferred`]: the resultant of the current contact forces on each particle,
-    /// summed in incidence (slot) order, the same sums the next motion pass makes.
+    /// summed in incidence (slot) order, the same sums the next motion pass makes. Before the
+    /// first force pass (no incidence lists yet) there is nothing to sum and it does nothing.
     pub fn sync_resultants(&mut self) {
         let slots = &self.slots;
         let inc_start = &self.inc_start;
