@@ -2,7 +2,8 @@
 //! `cargo run --release -p feldspar-lab --example convergence -- ucs 0.04 0.02 0.01 0.005 0.02a`
 //! Prints one markdown row per platen velocity (m/s): constant rate, or with a trailing `a` the
 //! adaptive schedule (4x faster until the first crack, then a ramp down to the rate).
-//! `RATEaRAMP` sets the ramp's length in steps (default 20,000): `0.01a2000`.
+//! `RATEaRAMP` sets the ramp's length in steps (`test.adaptive_ramp_steps`; default 20,000 for
+//! UCS, 5,000 for BTS): `0.01a2000`.
 //! `paper` after the test kind uses the paper-resolution specimen (rmin 0.1 mm):
 //! `... -- ucs paper 0.08a 0.04a`.
 fn main() {
@@ -34,12 +35,15 @@ fn main() {
     println!("| test | platen velocity (m/s) | schedule | peak (MPa) | E (GPa) | nu | cracks | steps | wall (s) |");
     println!("|---|---|---|---|---|---|---|---|---|");
     for (rate, adaptive, ramp) in runs {
-        let mut tp = feldspar_lab::test_params(&c).unwrap();
-        tp.platen_velocity = rate;
-        tp.fast_factor = if adaptive { 4.0 } else { 1.0 };
+        // the run's test keys go through the job file's own mapping (job.rs)
+        let mut run_sets = sets.clone();
+        run_sets.push(format!("test.loading_rate={rate}"));
+        run_sets.push(format!("test.adaptive_rate={adaptive}"));
         if let Some(ramp) = ramp {
-            tp.ramp_steps = ramp;
+            run_sets.push(format!("test.adaptive_ramp_steps={ramp}"));
         }
+        let run_config = feldspar_config::parse_str("", "convergence", &run_sets).unwrap();
+        let tp = feldspar_lab::test_params(&run_config).unwrap();
         let t0 = std::time::Instant::now();
         let mut t = feldspar_lab::LabTest::new(spec.clone(), tp).unwrap();
         let r = t.run(50_000, |_| {}).unwrap();
