@@ -11,7 +11,8 @@ use crate::events::{BondBreak, BondModel, FailureMode};
 use crate::grid::candidate_pairs;
 use crate::math::*;
 use crate::particles::{Particles, FIX_ROTATION, FIX_TRANSLATION};
-use crate::reduce::{det_sum, n_chunks, CHUNK};
+use crate::reduce::{det_sum, CHUNK};
+use crate::team::{cut, members, step_chunks, team, Share, STEP_CHUNK};
 use crate::walls::Wall;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -195,6 +196,123 @@ struct ChunkAcc {
     broken: f64,
     max_val: f64,
     flag: bool,
+}
+
+/// One team member's share of the motion pass: particles `first..first + x.len()`.
+struct MotionShare<'a> {
+    first: usize,
+    x: &'a mut [[f64; 2]],
+    v: &'a mut [[f64; 2]],
+    w: &'a mut [f64],
+    force: &'a mut [[f64; 2]],
+    torque: &'a mut [f64],
+    kin: &'a mut [Kin],
+    acc: &'a mut [ChunkAcc],
+}
+
+impl Share for MotionShare<'_> {
+    fn split(self, left: usize, members: usize) -> (Self, Self) {
+        let (at, c) = cut(self.x.len(), left, members);
+        let (x0, x1) = self.x.split_at_mut(at);
+        let (v0, v1) = self.v.split_at_mut(at);
+        let (w0, w1) = self.w.split_at_mut(at);
+        let (f0, f1) = self.force.split_at_mut(at);
+        let (t0, t1) = self.torque.split_at_mut(at);
+        let (k0, k1) = self.kin.split_at_mut(at);
+        let (a0, a1) = self.acc.split_at_mut(c);
+        (
+            MotionShare {
+                first: self.first,
+                x: x0,
+                v: v0,
+                w: w0,
+                force: f0,
+                torque: t0,
+                kin: k0,
+                acc: a0,
+            },
+            MotionShare {
+                first: self.first + at,
+                x: x1,
+                v: v1,
+                w: w1,
+                force: f1,
+                torque: t1,
+                kin: k1,
+                acc: a1,
+            },
+        )
+    }
+}
+
+/// One store's part of a force-pass share: its contacts (`props`, constant), their state, their
+/// slots, their break-energy scratch entries (empty for stores that cannot break) and one
+/// accumulator per chunk.
+struct StoreShare<'a, P, S> {
+    props: &'a [P],
+    state: &'a mut [S],
+    slots: &'a mut [SlotForce],
+    brk: &'a mut [f64],
+    acc: &'a mut [ChunkAcc],
+}
+
+impl<P: Sync, S: Send> StoreShare<'_, P, S> {
+    fn split(self, left: usize, members: usize) -> (Self, Self) {
+        let (at, c) = cut(self.slots.len(), left, members);
+        let (p0, p1) = self.props.split_at(at.min(self.props.len()));
+        let (s0, s1) = self.state.split_at_mut(at.min(self.state.len()));
+        let (o0, o1) = self.slots.split_at_mut(at);
+        let (b0, b1) = self.brk.split_at_mut(at.min(self.brk.len()));
+        let (a0, a1) = self.acc.split_at_mut(c);
+        (
+            StoreShare {
+                props: p0,
+                state: s0,
+                slots: o0,
+                brk: b0,
+                acc: a0,
+            },
+            StoreShare {
+                props: p1,
+                state: s1,
+                slots: o1,
+                brk: b1,
+                acc: a1,
+            },
+        )
+    }
+}
+
+/// One team member's share of the force pass: a contiguous part of each of the four stores.
+/// Linear and wall contacts keep their state in the contact itself (`state`; `props` empty).
+struct ForceShare<'a> {
+    bonds: StoreShare<'a, BondProps, BondState>,
+    joints: StoreShare<'a, JointProps, JointState>,
+    linear: StoreShare<'a, (), LinearContact>,
+    walls: StoreShare<'a, (), WallContact>,
+}
+
+impl Share for ForceShare<'_> {
+    fn split(self, left: usize, members: usize) -> (Self, Self) {
+        let (b0, b1) = self.bonds.split(left, members);
+        let (j0, j1) = self.joints.split(left, members);
+        let (l0, l1) = self.linear.split(left, members);
+        let (w0, w1) = self.walls.split(left, members);
+        (
+            ForceShare {
+                bonds: b0,
+                joints: j0,
+                linear: l0,
+                walls: w0,
+            },
+            ForceShare {
+                bonds: b1,
+                joints: j1,
+                linear: l1,
+                walls: w1,
+            },
+        )
+    }
 }
 
 /// The DEM model: particles, walls, contacts and their state, and the step.
@@ -577,7 +695,7 @@ impl Engine {
     fn motion_pass(&mut self) -> Result<f64, EngineError> {
         let dt = self.dt;
         let alpha = self.settings.damping;
-        let nchunk = n_chunks(self.particles.len());
+        let nchunk = step_chunks(self.particles.len());
         self.acc
             .resize(self.acc.len().max(nchunk), ChunkAcc::default());
         let x_ref = &self.x_ref;
@@ -586,58 +704,66 @@ impl Engine {
         self.kin.resize(p.len(), Kin::default());
         let (mass, inertia, fixity, radius) = (&p.mass, &p.inertia, &p.fixity, &p.r);
         let (slots, inc_start, inc) = (&self.slots, &self.inc_start, &self.inc);
-        p.x.par_chunks_mut(CHUNK)
-            .zip(p.v.par_chunks_mut(CHUNK))
-            .zip(p.w.par_chunks_mut(CHUNK))
-            .zip(p.force.par_chunks_mut(CHUNK))
-            .zip(p.torque.par_chunks_mut(CHUNK))
-            .zip(self.kin.par_chunks_mut(CHUNK))
-            .zip(acc.par_iter_mut())
-            .enumerate()
-            .for_each(|(c, ((((((xs, vs), ws), fs), ts), kin), a))| {
+        let work = MotionShare {
+            first: 0,
+            x: &mut p.x,
+            v: &mut p.v,
+            w: &mut p.w,
+            force: &mut p.force,
+            torque: &mut p.torque,
+            kin: &mut self.kin,
+            acc,
+        };
+        team(work, members(), &|m: MotionShare| {
+            for (c, a) in m.acc.iter_mut().enumerate() {
+                let lo = c * STEP_CHUNK;
+                let hi = (lo + STEP_CHUNK).min(m.x.len());
                 let mut damp_work = 0.0;
                 let mut max_d2: f64 = 0.0;
                 let mut bad = false;
-                for k in 0..xs.len() {
-                    let i = c * CHUNK + k;
+                for k in lo..hi {
+                    let i = m.first + k;
                     let (f, t) = resultant(
                         slots,
                         &inc[inc_start[i] as usize..inc_start[i + 1] as usize],
                     );
-                    fs[k] = f;
-                    ts[k] = t;
+                    m.force[k] = f;
+                    m.torque[k] = t;
                     let fix = fixity[i];
+                    let v = &mut m.v[k];
                     if fix & FIX_TRANSLATION == 0 {
                         let inv_m = 1.0 / mass[i];
                         for d in 0..2 {
-                            let v0 = vs[k][d];
+                            let v0 = v[d];
                             let fd = -alpha * f[d].abs() * sign(v0);
                             let v1 = v0 + (f[d] + fd) * inv_m * dt;
                             damp_work -= fd * 0.5 * (v0 + v1) * dt;
-                            vs[k][d] = v1;
+                            v[d] = v1;
                         }
                     }
+                    let w = &mut m.w[k];
                     if fix & FIX_ROTATION == 0 {
-                        let w0 = ws[k];
+                        let w0 = *w;
                         let td = -alpha * t.abs() * sign(w0);
                         let w1 = w0 + (t + td) / inertia[i] * dt;
                         damp_work -= td * 0.5 * (w0 + w1) * dt;
-                        ws[k] = w1;
+                        *w = w1;
                     }
-                    xs[k][0] += vs[k][0] * dt;
-                    xs[k][1] += vs[k][1] * dt;
-                    let dx = xs[k][0] - x_ref[i][0];
-                    let dy = xs[k][1] - x_ref[i][1];
+                    let x = &mut m.x[k];
+                    x[0] += v[0] * dt;
+                    x[1] += v[1] * dt;
+                    let dx = x[0] - x_ref[i][0];
+                    let dy = x[1] - x_ref[i][1];
                     let d2 = dx * dx + dy * dy;
-                    if !(d2.is_finite() && ws[k].is_finite()) {
+                    if !(d2.is_finite() && w.is_finite()) {
                         bad = true;
                     }
                     max_d2 = max_d2.max(d2);
                     // the force pass reads the new kinematics from here
-                    kin[k] = Kin {
-                        x: xs[k],
-                        v: vs[k],
-                        w: ws[k],
+                    m.kin[k] = Kin {
+                        x: *x,
+                        v: *v,
+                        w: *w,
                         r: radius[i],
                     };
                 }
@@ -647,7 +773,8 @@ impl Engine {
                     max_val: max_d2,
                     flag: bad,
                 };
-            });
+            }
+        });
         let mut max_d2: f64 = 0.0;
         for a in acc.iter() {
             if self.settings.track_energy {
@@ -686,7 +813,12 @@ impl Engine {
             self.linear.len(),
             self.wall_contacts.len(),
         );
-        let (cb, cj, cl, cw) = (n_chunks(nb), n_chunks(nj), n_chunks(nl), n_chunks(nw));
+        let (cb, cj, cl, cw) = (
+            step_chunks(nb),
+            step_chunks(nj),
+            step_chunks(nl),
+            step_chunks(nw),
+        );
         let total = cb + cj + cl + cw;
         self.force_chunks = total;
         if !kin_fresh || self.kin.len() != self.particles.len() {
@@ -711,121 +843,143 @@ impl Engine {
         let classes = &self.bond_classes;
         let limit = self.settings.max_overlap_ratio;
         let walls = &self.walls;
-        rayon::scope(|sc| {
-            sc.spawn(|_| {
-                self.bonds
-                    .par_chunks(CHUNK)
-                    .zip(self.bond_state.par_chunks_mut(CHUNK))
-                    .zip(s_b.par_chunks_mut(CHUNK))
-                    .zip(brk_b.par_chunks_mut(CHUNK))
-                    .zip(acc_b.par_iter_mut())
-                    .for_each(|((((props, states), outs), brk), a)| {
-                        let mut r = ChunkAcc {
-                            max_val: f64::NEG_INFINITY,
-                            ..Default::default()
-                        };
-                        blocked(
-                            states,
-                            kin,
-                            |q, _| (props[q].i, props[q].j),
-                            |q, st, k, g| {
-                                let pr = &props[q];
-                                let c = classes[pr.class as usize].coeffs(pr.rgap, k.r1, k.r2);
-                                let (slot, loss) = bond_step_at(&c, st, k, g, dt);
-                                outs[q] = slot;
-                                r.dissipated += loss.friction;
-                                r.broken += loss.broken;
-                                if st.just_broke {
-                                    brk[q] = loss.broken;
-                                    r.flag = true;
-                                }
-                                // health: overlap beyond the limit (no extra square root)
-                                r.max_val = r.max_val.max(loss.overlap - limit * k.r1.min(k.r2));
-                            },
-                        );
-                        *a = r;
-                    });
-            });
-            sc.spawn(|_| {
-                self.joints
-                    .par_chunks(CHUNK)
-                    .zip(self.joint_state.par_chunks_mut(CHUNK))
-                    .zip(s_j.par_chunks_mut(CHUNK))
-                    .zip(brk_j.par_chunks_mut(CHUNK))
-                    .zip(acc_j.par_iter_mut())
-                    .for_each(|((((props, states), outs), brk), a)| {
-                        let mut r = ChunkAcc {
-                            max_val: f64::NEG_INFINITY,
-                            ..Default::default()
-                        };
-                        blocked(
-                            states,
-                            kin,
-                            |q, _| (props[q].i, props[q].j),
-                            |q, st, k, g| {
-                                let (slot, diss, broken) = joint_step_at(&props[q], st, k, g, dt);
-                                outs[q] = slot;
-                                r.dissipated += diss;
-                                r.broken += broken;
-                                if st.just_broke {
-                                    brk[q] = broken;
-                                    r.flag = true;
-                                }
-                            },
-                        );
-                        *a = r;
-                    });
-            });
-            sc.spawn(|_| {
-                self.linear
-                    .par_chunks_mut(CHUNK)
-                    .zip(s_l.par_chunks_mut(CHUNK))
-                    .zip(acc_l.par_iter_mut())
-                    .for_each(|((cs, outs), a)| {
-                        let mut r = ChunkAcc {
-                            max_val: f64::NEG_INFINITY,
-                            ..Default::default()
-                        };
-                        blocked(
-                            cs,
-                            kin,
-                            |_, c| (c.i, c.j),
-                            |q, c, k, g| {
-                                let (slot, diss) = c.step_at(k, g, dt);
-                                outs[q] = slot;
-                                r.dissipated += diss;
-                                if c.fn_ > 0.0 {
-                                    let ov = c.fn_ / c.kn;
-                                    r.max_val = r.max_val.max(ov - limit * k.r1.min(k.r2));
-                                }
-                            },
-                        );
-                        *a = r;
-                    });
-            });
-            sc.spawn(|_| {
-                self.wall_contacts
-                    .par_chunks_mut(CHUNK)
-                    .zip(s_w.par_chunks_mut(CHUNK))
-                    .zip(acc_w.par_iter_mut())
-                    .for_each(|((cs, outs), a)| {
-                        let mut r = ChunkAcc {
-                            max_val: f64::NEG_INFINITY,
-                            ..Default::default()
-                        };
-                        for (c, out) in cs.iter_mut().zip(outs) {
-                            let i = c.p as usize;
-                            let (slot, diss) =
-                                c.step(&walls[c.wall as usize], p.x[i], p.v[i], p.w[i], p.r[i], dt);
-                            *out = slot;
-                            r.dissipated += diss;
-                            if c.fn_ > 0.0 {
-                                r.max_val = r.max_val.max(c.fn_ / c.kn - limit * p.r[i]);
-                            }
+        let work = ForceShare {
+            bonds: StoreShare {
+                props: &self.bonds,
+                state: &mut self.bond_state,
+                slots: s_b,
+                brk: brk_b,
+                acc: acc_b,
+            },
+            joints: StoreShare {
+                props: &self.joints,
+                state: &mut self.joint_state,
+                slots: s_j,
+                brk: brk_j,
+                acc: acc_j,
+            },
+            linear: StoreShare {
+                props: &[],
+                state: &mut self.linear,
+                slots: s_l,
+                brk: &mut [],
+                acc: acc_l,
+            },
+            walls: StoreShare {
+                props: &[],
+                state: &mut self.wall_contacts,
+                slots: s_w,
+                brk: &mut [],
+                acc: acc_w,
+            },
+        };
+        let fresh = || ChunkAcc {
+            max_val: f64::NEG_INFINITY,
+            ..Default::default()
+        };
+        team(work, members(), &|m: ForceShare| {
+            let b = m.bonds;
+            for ((((props, states), outs), brk), a) in b
+                .props
+                .chunks(STEP_CHUNK)
+                .zip(b.state.chunks_mut(STEP_CHUNK))
+                .zip(b.slots.chunks_mut(STEP_CHUNK))
+                .zip(b.brk.chunks_mut(STEP_CHUNK))
+                .zip(b.acc.iter_mut())
+            {
+                let mut r = fresh();
+                blocked(
+                    states,
+                    kin,
+                    |q, _| (props[q].i, props[q].j),
+                    |q, st, k, g| {
+                        let pr = &props[q];
+                        let c = classes[pr.class as usize].coeffs(pr.rgap, k.r1, k.r2);
+                        let (slot, loss) = bond_step_at(&c, st, k, g, dt);
+                        outs[q] = slot;
+                        r.dissipated += loss.friction;
+                        r.broken += loss.broken;
+                        if st.just_broke {
+                            brk[q] = loss.broken;
+                            r.flag = true;
                         }
-                        *a = r;
-                    });
-            });
+                        // health: overlap beyond the limit (no extra square root)
+                        r.max_val = r.max_val.max(loss.overlap - limit * k.r1.min(k.r2));
+                    },
+                );
+                *a = r;
+            }
+            let j = m.joints;
+            for ((((props, states), outs), brk), a) in j
+                .props
+                .chunks(STEP_CHUNK)
+                .zip(j.state.chunks_mut(STEP_CHUNK))
+                .zip(j.slots.chunks_mut(STEP_CHUNK))
+                .zip(j.brk.chunks_mut(STEP_CHUNK))
+                .zip(j.acc.iter_mut())
+            {
+                let mut r = fresh();
+                blocked(
+                    states,
+                    kin,
+                    |q, _| (props[q].i, props[q].j),
+                    |q, st, k, g| {
+                        let (slot, diss, broken) = joint_step_at(&props[q], st, k, g, dt);
+                        outs[q] = slot;
+                        r.dissipated += diss;
+                        r.broken += broken;
+                        if st.just_broke {
+                            brk[q] = broken;
+                            r.flag = true;
+                        }
+                    },
+                );
+                *a = r;
+            }
+            let l = m.linear;
+            for ((cs, outs), a) in l
+                .state
+                .chunks_mut(STEP_CHUNK)
+                .zip(l.slots.chunks_mut(STEP_CHUNK))
+                .zip(l.acc.iter_mut())
+            {
+                let mut r = fresh();
+                blocked(
+                    cs,
+                    kin,
+                    |_, c| (c.i, c.j),
+                    |q, c, k, g| {
+                        let (slot, diss) = c.step_at(k, g, dt);
+                        outs[q] = slot;
+                        r.dissipated += diss;
+                        if c.fn_ > 0.0 {
+                            let ov = c.fn_ / c.kn;
+                            r.max_val = r.max_val.max(ov - limit * k.r1.min(k.r2));
+                        }
+                    },
+                );
+                *a = r;
+            }
+            let w = m.walls;
+            for ((cs, outs), a) in w
+                .state
+                .chunks_mut(STEP_CHUNK)
+                .zip(w.slots.chunks_mut(STEP_CHUNK))
+                .zip(w.acc.iter_mut())
+            {
+                let mut r = fresh();
+                for (c, out) in cs.iter_mut().zip(outs) {
+                    let i = c.p as usize;
+                    let (slot, diss) =
+                        c.step(&walls[c.wall as usize], p.x[i], p.v[i], p.w[i], p.r[i], dt);
+                    *out = slot;
+                    r.dissipated += diss;
+                    if c.fn_ > 0.0 {
+                        r.max_val = r.max_val.max(c.fn_ / c.kn - limit * p.r[i]);
+                    }
+                }
+                *a = r;
+            }
         });
         // sequential, ordered reductions
         let track = self.settings.track_energy;
@@ -907,9 +1061,9 @@ impl Engine {
         mut broke: impl FnMut(usize) -> bool,
     ) -> Vec<usize> {
         let mut out = Vec::new();
-        for c in 0..n_chunks(len) {
+        for c in 0..step_chunks(len) {
             if acc[first_chunk + c].flag {
-                out.extend((c * CHUNK..((c + 1) * CHUNK).min(len)).filter(|&k| broke(k)));
+                out.extend((c * STEP_CHUNK..((c + 1) * STEP_CHUNK).min(len)).filter(|&k| broke(k)));
             }
         }
         out

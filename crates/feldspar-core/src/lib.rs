@@ -29,6 +29,8 @@
 //!
 //! Parallel work is split into fixed-size chunks and every reduction is summed chunk by chunk in
 //! index order, so the state after any number of steps is bit-identical for any number of threads.
+//! The two passes of a step give each thread the same contiguous share of the particles and of
+//! every contact store in every step ([`team`]), so that a share's data stays in its core's cache.
 //! The core does no I/O.
 #![warn(missing_docs)]
 
@@ -41,6 +43,7 @@ pub mod math;
 pub mod measure;
 pub mod particles;
 pub mod reduce;
+pub mod team;
 pub mod walls;
 
 pub use contact::pbond::BondMaterial;

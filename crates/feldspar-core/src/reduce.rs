@@ -48,7 +48,7 @@ where
 /// waking them for the next pass costs tens of microseconds on a virtual machine, as much as a
 /// whole pass of a small specimen. So each other worker first takes a *keep-awake* task that
 /// runs whatever work the pool offers (`rayon::yield_now`) until `f` returns, or until it has
-/// found nothing to do for [`KEEP_AWAKE_IDLE`] (so that callers on several threads, whose
+/// found nothing to do for [`KEEP_AWAKE_IDLE`] and [`KEEP_AWAKE_IDLE_POLLS`] polls (so that callers on several threads, whose
 /// tasks may nest, always make progress). `f` waits up to that long for the tasks to start on
 /// their own workers, so that the thread running `f` does not pick one up itself. Scheduling
 /// only: results do not change.
@@ -64,12 +64,15 @@ pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
             s.spawn(|_| {
                 started.fetch_add(1, Ordering::AcqRel);
                 let mut idle_since: Option<Instant> = None;
+                let mut idle_polls = 0u32;
                 while !done.load(Ordering::Acquire) {
                     if rayon::yield_now() == Some(rayon::Yield::Executed) {
                         idle_since = None;
+                        idle_polls = 0;
                     } else {
                         let t = *idle_since.get_or_insert_with(Instant::now);
-                        if t.elapsed() > KEEP_AWAKE_IDLE {
+                        idle_polls = idle_polls.saturating_add(1);
+                        if idle_polls >= KEEP_AWAKE_IDLE_POLLS && t.elapsed() > KEEP_AWAKE_IDLE {
                             break;
                         }
                         std::hint::spin_loop();
@@ -90,6 +93,13 @@ pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
 /// How long a keep-awake task of [`on_pool`] spins without finding work before it lets its
 /// worker sleep (far longer than the gap between two passes of a step).
 pub const KEEP_AWAKE_IDLE: Duration = Duration::from_millis(5);
+
+/// Fruitless polls a keep-awake task must also have made before it gives up (about 2 ms of
+/// spinning). Wall time alone is not enough: on a virtual machine the host may stop a worker
+/// for several milliseconds, after which a wall-clock test would see a long idle stretch that
+/// was never spent idle, and the rest of the run would go without its keep-awake task (seen on
+/// this project's 2-core machine a few hundred milliseconds into a run).
+pub const KEEP_AWAKE_IDLE_POLLS: u32 = 20_000;
 
 #[cfg(test)]
 mod tests {
