@@ -96,7 +96,8 @@ fn run_deferred(e: Engine, threads: usize, steps: u64) -> (Engine, Vec<BondBreak
     run_with(e, threads, steps, Engine::step_deferred)
 }
 
-/// 500 steps in pools of 1, 2 and 3 threads give the same state hash (positions, velocities,
+/// 500 steps in pools of 1, 2, 3 and 5 threads (uneven team shares; with five members some
+/// get no wall contacts) give the same state hash (positions, velocities,
 /// spins, every contact force, bit for bit), the same energy ledger and the same bond-failure
 /// events in the same order.
 #[test]
@@ -105,7 +106,7 @@ fn same_state_for_any_thread_count() {
     let (a, ev_a) = run(e0.clone(), 1, 500);
     assert!(ev_a.len() > 5, "bonds broke ({})", ev_a.len());
     assert!(a.rebuilds > 2, "neighbour searches happened");
-    for threads in [2, 3] {
+    for threads in [2, 3, 5] {
         let (b, ev_b) = run(e0.clone(), threads, 500);
         assert_eq!(a.state_hash(), b.state_hash(), "{threads} threads");
         assert_eq!(a.energy(), b.energy(), "{threads} threads");

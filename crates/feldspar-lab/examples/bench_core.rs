@@ -1,26 +1,34 @@
-//! Core throughput on a bonded single-mineral specimen:
-//! `cargo run --release -p feldspar-lab --example bench_core -- RMIN_MM STEPS THREADS`
+//! Core throughput on a bonded single-mineral specimen, or with `grains` on the main job's
+//! grain-based specimen (four minerals, parallel bonds and smooth joints):
+//! `cargo run --release -p feldspar-lab --example bench_core -- RMIN_MM STEPS THREADS [grains]`
+//! (`0.4 10000 2 grains` is the main job's quick UCS specimen, 3,553 disks).
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
     let rmin: f64 = a.first().map(|s| s.parse().unwrap()).unwrap_or(0.2);
     let steps: u64 = a.get(1).map(|s| s.parse().unwrap()).unwrap_or(2000);
     let threads: usize = a.get(2).map(|s| s.parse().unwrap()).unwrap_or(2);
+    let grains = a.get(3).is_some_and(|s| s == "grains");
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build_global()
         .unwrap();
-    let path = format!("/tmp/bench-spec-{rmin}.bin");
+    let path = format!(
+        "/tmp/bench-spec-{rmin}{}.bin",
+        if grains { "-grains" } else { "" }
+    );
     let s = match feldspar_specimen::Specimen::load(std::path::Path::new(&path)) {
         Ok(s) => s,
         Err(_) => {
-            let ov = vec![
-                format!("specimen.rmin={}", rmin * 1e-3),
-                "grains.enabled=false".into(),
-                "minerals.quartz.fraction=1.0".into(),
-                "minerals.alkali_feldspar.fraction=0.0".into(),
-                "minerals.plagioclase.fraction=0.0".into(),
-                "minerals.biotite.fraction=0.0".into(),
-            ];
+            let mut ov = vec![format!("specimen.rmin={}", rmin * 1e-3)];
+            if !grains {
+                ov.extend([
+                    "grains.enabled=false".into(),
+                    "minerals.quartz.fraction=1.0".into(),
+                    "minerals.alkali_feldspar.fraction=0.0".into(),
+                    "minerals.plagioclase.fraction=0.0".into(),
+                    "minerals.biotite.fraction=0.0".into(),
+                ]);
+            }
             let c = feldspar_config::parse_str("", "bench", &ov).unwrap();
             let s = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
             s.save(std::path::Path::new(&path)).unwrap();
@@ -52,9 +60,7 @@ fn main() {
     let secs = t.elapsed().as_secs_f64();
     let n = e.contact_count();
     println!(
-        "particles {} contacts {} (bonds {} linear {} walls {}) steps {steps} threads {threads} {:.3}s  {:.3e} contact-steps/s rebuilds {} hash {:016x}",
-        e.particles.len(), n, e.bonds.len(), e.linear.len(), e.wall_contacts.len(), secs, n as f64 * steps as f64 / secs, e.rebuilds, e.state_hash()
+        "particles {} contacts {} (bonds {} joints {} linear {} walls {}) steps {steps} threads {threads} {:.3}s  {:.3e} contact-steps/s rebuilds {} hash {:016x}",
+        e.particles.len(), n, e.bonds.len(), e.joints.len(), e.linear.len(), e.wall_contacts.len(), secs, n as f64 * steps as f64 / secs, e.rebuilds, e.state_hash()
     );
 }
-#[allow(dead_code)]
-fn _unused() {}
