@@ -283,6 +283,29 @@ impl<P: Sync, S: Send> StoreShare<'_, P, S> {
     }
 }
 
+impl<P, S> StoreShare<'_, P, S> {
+    /// Run `chunk(props, states, slots, break_energies)` on each [`STEP_CHUNK`] chunk of the
+    /// share in order and keep what it returns as that chunk's accumulator. `props` and
+    /// `break_energies` are empty for stores that have none.
+    fn each_chunk(
+        self,
+        mut chunk: impl FnMut(&[P], &mut [S], &mut [SlotForce], &mut [f64]) -> ChunkAcc,
+    ) {
+        let n = self.slots.len();
+        let (has_props, has_brk) = (!self.props.is_empty(), !self.brk.is_empty());
+        for (c, a) in self.acc.iter_mut().enumerate() {
+            let (lo, hi) = (c * STEP_CHUNK, ((c + 1) * STEP_CHUNK).min(n));
+            let part = |present: bool| if present { lo..hi } else { 0..0 };
+            *a = chunk(
+                &self.props[part(has_props)],
+                &mut self.state[lo..hi],
+                &mut self.slots[lo..hi],
+                &mut self.brk[part(has_brk)],
+            );
+        }
+    }
+}
+
 /// One team member's share of the force pass: a contiguous part of each of the four stores.
 /// Linear and wall contacts keep their state in the contact itself (`state`; `props` empty).
 struct ForceShare<'a> {
@@ -878,15 +901,7 @@ impl Engine {
             ..Default::default()
         };
         team(work, members(), &|m: ForceShare| {
-            let b = m.bonds;
-            for ((((props, states), outs), brk), a) in b
-                .props
-                .chunks(STEP_CHUNK)
-                .zip(b.state.chunks_mut(STEP_CHUNK))
-                .zip(b.slots.chunks_mut(STEP_CHUNK))
-                .zip(b.brk.chunks_mut(STEP_CHUNK))
-                .zip(b.acc.iter_mut())
-            {
+            m.bonds.each_chunk(|props, states, outs, brk| {
                 let mut r = fresh();
                 blocked(
                     states,
@@ -907,17 +922,9 @@ impl Engine {
                         r.max_val = r.max_val.max(loss.overlap - limit * k.r1.min(k.r2));
                     },
                 );
-                *a = r;
-            }
-            let j = m.joints;
-            for ((((props, states), outs), brk), a) in j
-                .props
-                .chunks(STEP_CHUNK)
-                .zip(j.state.chunks_mut(STEP_CHUNK))
-                .zip(j.slots.chunks_mut(STEP_CHUNK))
-                .zip(j.brk.chunks_mut(STEP_CHUNK))
-                .zip(j.acc.iter_mut())
-            {
+                r
+            });
+            m.joints.each_chunk(|props, states, outs, brk| {
                 let mut r = fresh();
                 blocked(
                     states,
@@ -934,15 +941,9 @@ impl Engine {
                         }
                     },
                 );
-                *a = r;
-            }
-            let l = m.linear;
-            for ((cs, outs), a) in l
-                .state
-                .chunks_mut(STEP_CHUNK)
-                .zip(l.slots.chunks_mut(STEP_CHUNK))
-                .zip(l.acc.iter_mut())
-            {
+                r
+            });
+            m.linear.each_chunk(|_, cs, outs, _| {
                 let mut r = fresh();
                 blocked(
                     cs,
@@ -958,15 +959,9 @@ impl Engine {
                         }
                     },
                 );
-                *a = r;
-            }
-            let w = m.walls;
-            for ((cs, outs), a) in w
-                .state
-                .chunks_mut(STEP_CHUNK)
-                .zip(w.slots.chunks_mut(STEP_CHUNK))
-                .zip(w.acc.iter_mut())
-            {
+                r
+            });
+            m.walls.each_chunk(|_, cs, outs, _| {
                 let mut r = fresh();
                 for (c, out) in cs.iter_mut().zip(outs) {
                     let i = c.p as usize;
@@ -978,8 +973,8 @@ impl Engine {
                         r.max_val = r.max_val.max(c.fn_ / c.kn - limit * p.r[i]);
                     }
                 }
-                *a = r;
-            }
+                r
+            });
         });
         // sequential, ordered reductions
         let track = self.settings.track_energy;

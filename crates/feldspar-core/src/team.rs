@@ -122,6 +122,30 @@ mod tests {
         }
     }
 
+    /// Member 0 runs on the calling thread, in every pass, whoever else joins.
+    #[test]
+    fn member_zero_runs_on_the_caller() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            crate::reduce::on_pool(|| {
+                let caller = rayon::current_thread_index();
+                for _ in 0..200 {
+                    let mut items = vec![usize::MAX; 4 * STEP_CHUNK];
+                    let first = std::sync::Mutex::new(None);
+                    team(Tags(&mut items, 0), 2, &|t: Tags| {
+                        if t.1 == 0 {
+                            *first.lock().unwrap() = Some(rayon::current_thread_index());
+                        }
+                    });
+                    assert_eq!(first.into_inner().unwrap(), Some(caller));
+                }
+            })
+        });
+    }
+
     /// Every item is processed once, shares are contiguous, start at chunk boundaries
     /// and are as even as whole chunks allow.
     #[test]
