@@ -2,19 +2,20 @@
 //!
 //! The motion pass and the force pass are each cut into chunks of [`STEP_CHUNK`] items
 //! (particles, or contacts of one store). Every chunk writes its own slice of the output and
-//! its own [`ChunkAcc`](crate::engine) accumulator, and the accumulators are reduced in chunk
-//! order afterwards, so the results never depend on who computed a chunk.
+//! its own accumulator, and the accumulators are reduced in chunk order afterwards, so the
+//! results never depend on who computed a chunk.
 //!
-//! *Who* computes a chunk still matters for speed. Left to work stealing, a chunk lands on a
-//! different core from step to step, and its particles, contacts and slots must then travel
-//! from one core's cache to the other's. On this project's 2-core machine that made the
-//! 3,553-disk quick specimen slower on two threads than on one. [`team`] instead gives member
-//! `t` of `T` the same contiguous share of every store in every step (the first half of each
-//! store to member 0 when `T = 2`, and so on), and member 0 always runs on the calling thread:
-//! the split is a tree of [`rayon::join`]s whose left branch the caller keeps. Since stores
-//! and particles are both in spatial (Morton) order, a member's contacts mostly touch its own
-//! particles, and both stay in its core's cache from step to step. One member (one thread)
-//! runs the pass inline without touching the pool.
+//! *How* the chunks are handed out still matters for speed. With rayon's work stealing, the
+//! main job's 3,553-disk quick specimen ran slower on two threads than on one on this
+//! project's 2-core machine: about one context switch per thread per step, from the thread
+//! that finished its part of a pass first and fell asleep in rayon's idle loop, to be woken
+//! (tens of microseconds on a virtual machine) for the next. [`team`] instead gives member `t`
+//! of `T` the same contiguous share of every store in every step (the first half of each store
+//! to member 0 when `T = 2`, and so on); member 0 always runs on the calling thread, which
+//! waits for the other shares by spinning. Since stores and particles are both in spatial
+//! (Morton) order, a member's contacts mostly touch its own particles, so its data can stay in
+//! its core's cache from step to step. One member (one thread) runs the pass inline without
+//! touching the pool.
 //!
 //! A share is split at chunk boundaries only, so the chunking, and with it every result, is
 //! the same for any team size.
