@@ -36,8 +36,8 @@ pub use error::{ConfigError, ErrorKind, Location};
 pub use examples::examples;
 pub use types::{
     Config, GrainPreset, GrainsConfig, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig,
-    OutputConfig, Packing, RadiusBin, Resolution, Shape, SmoothJointConfig, SpecimenConfig,
-    StiffnessReading, TestConfig, TestKind, MATERIALS, MINERAL_NAMES,
+    OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution, Shape, SmoothJointConfig,
+    SpecimenConfig, StiffnessReading, TestConfig, TestKind, MATERIALS, MINERAL_NAMES,
 };
 
 use error::Fault;

@@ -8,7 +8,8 @@ use serde::de::{self, Deserializer, Visitor};
 use serde::Deserialize;
 
 use crate::types::{
-    GrainPreset, ModulusMethod, Packing, Resolution, Shape, StiffnessReading, TestKind,
+    GrainPreset, ModulusMethod, Packing, PackingRelaxation, Resolution, Shape, StiffnessReading,
+    TestKind,
 };
 use crate::units::{parse_quantity, QuantityKind};
 
@@ -162,6 +163,7 @@ pub(crate) struct RawSpecimen {
     pub diameter: Option<Length>,
     pub installation_stress: Option<Stress>,
     pub packing: Option<Packing>,
+    pub packing_relaxation: Option<PackingRelaxation>,
     pub load: Option<String>,
 }
 

@@ -99,6 +99,22 @@ pub enum Packing {
     BoundaryContraction,
 }
 
+/// How the packing stages of genesis step to their static states (`specimen.packing_relaxation`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"fire\" or \"local_damping\""
+)]
+pub enum PackingRelaxation {
+    /// FIRE (Bitzek et al. 2006): undamped motion with velocity mixing, velocities reset when
+    /// the power turns negative. The default: half the steps of local damping, and a step count
+    /// that does not grow with the number of disks.
+    Fire,
+    /// PFC's local damping (coefficient 0.5 while packing), as fistPkg; Feldspar's specimens
+    /// before 2026-12-16 were packed this way.
+    LocalDamping,
+}
+
 /// The specimen: its shape, size, particle sizes and genesis.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -132,8 +148,12 @@ pub struct SpecimenConfig {
     pub diameter: f64,
     /// Isotropic locked-in stress of genesis (PFC `pk_Pm`), Pa, > 0. Default 1e5 (0.1 MPa).
     pub installation_stress: f64,
-    /// Packing procedure. Default `GrainScaling`.
+    /// Packing procedure. Default and only implemented value `GrainScaling`
+    /// (`boundary_contraction` is refused with an error).
     pub packing: Packing,
+    /// How the packing relaxes. Default `Fire`.
+    #[serde(default = "default_relaxation")]
+    pub packing_relaxation: PackingRelaxation,
     /// A saved specimen to load instead of generating one. Default none. A relative path is
     /// kept as written (relative to the working directory of the run).
     pub load: Option<PathBuf>,
@@ -207,6 +227,10 @@ impl GrainPreset {
             GrainPreset::E => (2.4e-3, 5.6e-3),
         }
     }
+}
+
+fn default_relaxation() -> PackingRelaxation {
+    PackingRelaxation::Fire
 }
 
 /// The grain structure (Potyondy's disk-packing GBM).

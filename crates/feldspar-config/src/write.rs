@@ -4,8 +4,8 @@
 use std::fmt::Write as _;
 
 use crate::types::{
-    Config, GrainPreset, LoadingRate, ModulusMethod, Packing, Resolution, StiffnessReading,
-    TestKind,
+    Config, GrainPreset, LoadingRate, ModulusMethod, Packing, PackingRelaxation, Resolution,
+    StiffnessReading, TestKind,
 };
 use crate::validate::shape_name;
 
@@ -149,6 +149,14 @@ impl Config {
             "packing",
             packing(s.packing),
             "grain_scaling | boundary_contraction",
+        );
+        w.s(
+            "packing_relaxation",
+            match s.packing_relaxation {
+                PackingRelaxation::Fire => "fire",
+                PackingRelaxation::LocalDamping => "local_damping",
+            },
+            "fire | local_damping",
         );
         if let Some(p) = &s.load {
             w.s("load", &p.to_string_lossy(), "saved specimen to load");

@@ -178,3 +178,23 @@ fn preset_beats_sizes_and_per_mineral_sizes_beat_grains() {
     assert_eq!(c.grain_diameters("biotite"), Some((1.2e-3, 2.8e-3)));
     assert_eq!(c.grain_diameters("calcite"), None);
 }
+
+#[test]
+fn packing_relaxation_is_fire_unless_local_damping_is_asked_for() {
+    use feldspar_config::PackingRelaxation;
+    let c = feldspar_config::parse_str("", "x.toml", &[]).unwrap();
+    assert_eq!(c.specimen.packing_relaxation, PackingRelaxation::Fire);
+    let c = feldspar_config::parse_str(
+        "[specimen]\npacking_relaxation = \"local_damping\"\n",
+        "x.toml",
+        &[],
+    )
+    .unwrap();
+    assert_eq!(
+        c.specimen.packing_relaxation,
+        PackingRelaxation::LocalDamping
+    );
+    let e = err("[specimen]\npacking_relaxation = \"fire2\"\n");
+    assert_eq!(e.key(), Some("specimen.packing_relaxation"));
+    assert_eq!(e.kind(), Some(ErrorKind::InvalidValue));
+}

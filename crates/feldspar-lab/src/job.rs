@@ -3,7 +3,7 @@
 use crate::test::{ModulusMethod, TestKind, TestParams};
 use feldspar_config as cfg;
 use feldspar_core::{BondMaterial, LinearMaterial, Settings};
-use feldspar_specimen::genesis::{RadiusBin, RadiusDistribution};
+use feldspar_specimen::genesis::{PackingRelaxation, RadiusBin, RadiusDistribution};
 use feldspar_specimen::specimen::{
     JointSpec, MineralSpec, SpecimenParams, SpecimenShape, StiffnessReading,
 };
@@ -87,6 +87,10 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
         installation_gap: 0.0,
         radii: radius_distribution(s),
         eliminate_floaters: true,
+        packing_relaxation: match s.packing_relaxation {
+            cfg::PackingRelaxation::Fire => PackingRelaxation::Fire,
+            cfg::PackingRelaxation::LocalDamping => PackingRelaxation::LocalDamping,
+        },
         seed: c.seed,
         settings: Settings {
             damping: c.numerics.damping,

@@ -23,13 +23,19 @@
 //! Only the static end state of the packing matters, so its dynamics are chosen for speed:
 //! every disk gets the same mass (that of the smallest disk at the packing density, its moment
 //! of inertia m R^2 / 2 from its own radius), so that no disk lags behind the time step that the
-//! smallest one sets, and the local damping is [`PackingParams::damping`] (0.5 by default; at
-//! 14,204 disks 0.5 reached the end state in 19,250 steps against 27,500 at PFC's usual 0.7 and
-//! 23,750 at 0.3). The specimen sets the real densities afterwards.
+//! smallest one sets, and stages 3 and 4 relax with FIRE ([`crate::fire`],
+//! [`PackingRelaxation::Fire`], the default) instead of PFC's local damping. FIRE halves the
+//! steps at 14,000-57,000 disks and its step count does not grow with the number of disks;
+//! PFC's way stays available as [`PackingRelaxation::LocalDamping`] with the coefficient
+//! [`PackingParams::damping`] (0.5 by default; at 14,204 disks 0.5 reached the end state in
+//! 19,250 steps against 27,500 at PFC's usual 0.7 and 23,750 at 0.3). Both stop on the same
+//! criteria (pressure within `pk_PTol`, mean force ratio below 8e-3). The specimen sets the
+//! real densities afterwards.
 //!
 //! Because grain scaling multiplies the drawn radii by a common factor, the final radii are the
 //! drawn ones times that factor (reported in [`PackingReport::radius_scale`]), as in PFC.
 
+use crate::fire::Fire;
 use feldspar_core::grid::candidate_pairs;
 use feldspar_core::{Engine, LinearMaterial, Settings, Wall};
 use rand::{Rng, SeedableRng};
@@ -64,7 +70,10 @@ pub struct PackingParams {
     pub seed: u64,
     /// Verlet skin as a fraction of R_min.
     pub skin_ratio: f64,
-    /// Local damping coefficient of the packing DEM (0.5 in the specimen builder).
+    /// How the packing DEM relaxes (FIRE by default).
+    pub relaxation: PackingRelaxation,
+    /// Local damping coefficient of the packing DEM with [`PackingRelaxation::LocalDamping`]
+    /// (0.5 in the specimen builder; FIRE runs undamped).
     pub damping: f64,
     /// How the cloud's radii are drawn.
     pub radii: RadiusDistribution,
@@ -203,7 +212,7 @@ impl PackingParams {
     /// A `width` x `height` vessel with radii from `rmin` and the specimen builder's other
     /// settings: R_max/R_min 1.55 (the study), n_c 0.08, P_m 0.1 MPa within 1 %, packing modulus
     /// P_m / 2e-3, kappa* 1.5, density 2650 kg/m^3, floaters grown, seed 1, skin 0.25 R_min,
-    /// damping 0.5, uniform radii.
+    /// FIRE relaxation (local damping 0.5 if switched to it), uniform radii.
     pub fn new(width: f64, height: f64, rmin: f64) -> PackingParams {
         PackingParams {
             width,
@@ -219,6 +228,7 @@ impl PackingParams {
             eliminate_floaters: true,
             seed: 1,
             skin_ratio: 0.25,
+            relaxation: PackingRelaxation::Fire,
             damping: 0.5,
             radii: RadiusDistribution::Uniform,
         }
@@ -264,6 +274,11 @@ impl PackingParams {
 /// 0 = bottom, 1 = right, 2 = top, 3 = left, frictionless linear contacts) at equilibrium under
 /// P_m, and a report.
 pub fn pack_rectangle(pp: &PackingParams) -> Result<(Engine, PackingReport), GenesisError> {
+    // all stages step on rayon's pool, whose workers stay awake between passes
+    feldspar_core::reduce::on_pool(|| pack_rectangle_here(pp))
+}
+
+fn pack_rectangle_here(pp: &PackingParams) -> Result<(Engine, PackingReport), GenesisError> {
     pp.validate()?;
     let mut rng = ChaCha8Rng::seed_from_u64(pp.seed);
     let (w, h) = (pp.width, pp.height);
@@ -365,7 +380,7 @@ pub fn pack_rectangle(pp: &PackingParams) -> Result<(Engine, PackingReport), Gen
                 e.particles.set_radius(i, r);
             }
             e.invalidate();
-            equilibrate(&mut e, 8e-3, 20_000)?;
+            settle(&mut e, pp.relaxation, 8e-3, 20_000)?;
         }
         scale_to_pressure(&mut e, area, pp, &mut report)?;
     }
@@ -427,8 +442,9 @@ fn scale_to_pressure(
     let rmax = e.particles.r.iter().cloned().fold(0.0, f64::max);
     let mut grown = 0.0;
     // servo phase
+    let mut relax = Relaxer::new(pp.relaxation);
     for k in 0..20_000u64 {
-        e.cycle(10)?;
+        relax.cycle(e, 10)?;
         let p = e.mean_pressure(area);
         if k % 50 == 49 {
             let ratio = e.mean_force_ratio();
@@ -461,7 +477,7 @@ fn scale_to_pressure(
     }
     // equilibrium iterations
     for _ in 0..30 {
-        let used = equilibrate(e, 8e-3, 30_000)?;
+        let used = settle(e, pp.relaxation, 8e-3, 30_000)?;
         let p = e.mean_pressure(area);
         if trace {
             eprintln!(
@@ -481,6 +497,65 @@ fn scale_to_pressure(
         e.invalidate();
     }
     Ok(())
+}
+
+/// How the packing stages step towards their static states.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum PackingRelaxation {
+    /// FIRE ([`crate::fire`]): undamped motion with velocity mixing and a reset whenever the
+    /// power turns negative. The default: half the steps of local damping at 14,000-57,000
+    /// disks, and a step count that does not grow with the number of disks.
+    #[default]
+    Fire,
+    /// PFC's local damping with the coefficient [`PackingParams::damping`] (the procedure of
+    /// fistPkg, and of Feldspar's specimens before 2026-12-16).
+    LocalDamping,
+}
+
+/// Steps an engine with the packing's [`PackingRelaxation`].
+struct Relaxer {
+    fire: Option<Fire>,
+}
+
+impl Relaxer {
+    fn new(how: PackingRelaxation) -> Relaxer {
+        Relaxer {
+            fire: (how == PackingRelaxation::Fire).then(Fire::new),
+        }
+    }
+
+    /// `n` steps; afterwards the particles' resultant forces are up to date.
+    fn cycle(&mut self, e: &mut Engine, n: u64) -> Result<(), GenesisError> {
+        match &mut self.fire {
+            Some(f) => {
+                for _ in 0..n {
+                    f.step(e)?;
+                }
+            }
+            None => e.cycle(n)?,
+        }
+        Ok(())
+    }
+}
+
+/// Relax until the mean force ratio is below `ratio` (checked every 50 steps) or `max_steps`,
+/// with FIRE (started afresh) or local damping.
+fn settle(
+    e: &mut Engine,
+    how: PackingRelaxation,
+    ratio: f64,
+    max_steps: u64,
+) -> Result<u64, GenesisError> {
+    e.prepare()?;
+    let start = e.step;
+    let mut relax = Relaxer::new(how);
+    while e.step - start < max_steps {
+        relax.cycle(e, 50)?;
+        if e.mean_force_ratio() <= ratio {
+            break;
+        }
+    }
+    Ok(e.step - start)
 }
 
 /// Cycle until the mean force ratio is below `ratio` (checked every 50 steps) or `max_steps`.
@@ -666,6 +741,44 @@ mod tests {
         let uniform = RadiusDistribution::Uniform.draw(&mut rng, rmin, 1.55, target);
         assert!(radii.len() as f64 > 1.1 * uniform.len() as f64);
         assert!(uniform.iter().all(|&r| (rmin..1.55 * rmin).contains(&r)));
+    }
+
+    /// FIRE and local damping stop on the same criteria; FIRE must get there in fewer steps,
+    /// to a packing of the same pressure, porosity and connectivity.
+    #[test]
+    fn fire_packs_like_local_damping_in_fewer_steps() {
+        let run = |relaxation| {
+            let pp = PackingParams {
+                relaxation,
+                seed: 4,
+                ..PackingParams::new(0.02, 0.02, 2.5e-4)
+            };
+            let (e, rep) = pack_rectangle(&pp).unwrap();
+            let z =
+                e.coordination().iter().map(|&c| c as f64).sum::<f64>() / e.particles.len() as f64;
+            (rep, z)
+        };
+        let (fire, z_fire) = run(PackingRelaxation::Fire);
+        let (local, z_local) = run(PackingRelaxation::LocalDamping);
+        for r in [&fire, &local] {
+            assert!((r.pressure - 0.1e6).abs() <= 0.011e6, "{r:?}");
+            assert!(r.force_ratio <= 8e-3, "{r:?}");
+        }
+        assert_eq!(fire.particles, local.particles);
+        assert!(
+            (fire.porosity - local.porosity).abs() < 3e-3,
+            "{fire:?} {local:?}"
+        );
+        assert!(
+            (z_fire - z_local).abs() < 0.1 * z_local,
+            "{z_fire} {z_local}"
+        );
+        assert!(
+            (fire.steps as f64) < 0.8 * local.steps as f64,
+            "FIRE {} steps, local damping {}",
+            fire.steps,
+            local.steps
+        );
     }
 
     #[test]

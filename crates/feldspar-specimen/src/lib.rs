@@ -1,6 +1,7 @@
 //! Grain-based specimens: bonded-disk genesis, lattices, grain structure and minerals.
 pub mod grains;
 
+pub mod fire;
 pub mod genesis;
 pub mod specimen;
 

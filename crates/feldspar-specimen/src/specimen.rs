@@ -25,8 +25,8 @@
 //! reproduces the study's E (`feldspar-lab/tests/stiffness_reading.rs`).
 
 use crate::genesis::{
-    equilibrate, pack_rectangle, spatial_sort, GenesisError, PackingParams, PackingReport,
-    RadiusDistribution,
+    equilibrate, pack_rectangle, spatial_sort, GenesisError, PackingParams, PackingRelaxation,
+    PackingReport, RadiusDistribution,
 };
 use crate::grains::{
     Domain, GrainError, GrainParams, GrainSizeDistribution, GrainStructure, MineralTarget,
@@ -132,6 +132,8 @@ pub struct SpecimenParams {
     pub installation_gap: f64,
     /// Grow floaters.
     pub eliminate_floaters: bool,
+    /// How the packing stages relax (FIRE or PFC's local damping; see [`crate::genesis`]).
+    pub packing_relaxation: PackingRelaxation,
     /// Random seed.
     pub seed: u64,
     /// Engine settings for the specimen's later use (damping, safety, skin...).
@@ -233,7 +235,7 @@ pub enum SpecimenError {
 
 /// Magic header of saved specimen files, with the layout version: bump the number whenever a
 /// serialised struct of the engine or the specimen changes, so old files get a clear error.
-const MAGIC: &[u8; 8] = b"FSPEC004";
+const MAGIC: &[u8; 8] = b"FSPEC005";
 
 impl Specimen {
     /// Specimen area (m^2): W H, or pi D^2 / 4.
@@ -418,6 +420,7 @@ pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
             eliminate_floaters: params.eliminate_floaters,
             seed: params.seed,
             skin_ratio: 0.25,
+            relaxation: params.packing_relaxation,
             damping: 0.5,
             radii: params.radii.clone(),
         };

@@ -100,6 +100,7 @@ fn feldspar_lab_free_params(c: &feldspar_config::Config) -> SpecimenParams {
         installation_gap: 0.0,
         radii: feldspar_specimen::genesis::RadiusDistribution::Uniform,
         eliminate_floaters: true,
+        packing_relaxation: feldspar_specimen::genesis::PackingRelaxation::Fire,
         seed: 3,
         settings: Default::default(),
     }
@@ -130,7 +131,7 @@ proptest! {
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
-        let mut b = b"FSPEC004".to_vec();
+        let mut b = b"FSPEC005".to_vec();
         b.extend_from_slice(&bytes);
         let _ = try_load(&b);
         let _ = try_load(&bytes);

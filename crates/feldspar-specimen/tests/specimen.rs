@@ -54,6 +54,7 @@ fn params(shape: SpecimenShape, grains: bool) -> SpecimenParams {
         installation_gap: 0.0,
         radii: feldspar_specimen::genesis::RadiusDistribution::Uniform,
         eliminate_floaters: true,
+        packing_relaxation: feldspar_specimen::genesis::PackingRelaxation::Fire,
         seed: 7,
         settings: Settings {
             skin: 0.1 * 0.25e-3,
@@ -201,7 +202,7 @@ fn same_seed_same_specimen_and_save_load() {
     assert_eq!(l.engine.state_hash(), a.engine.state_hash());
     assert_eq!(l.engine.bonds, a.engine.bonds);
     // garbage is a clear error, not a panic
-    std::fs::write(&f, b"FSPEC004garbage").unwrap();
+    std::fs::write(&f, b"FSPEC005garbage").unwrap();
     assert!(Specimen::load(&f).is_err());
     std::fs::write(&f, b"hello").unwrap();
     let msg = Specimen::load(&f).unwrap_err().to_string();
