@@ -5,15 +5,23 @@
 //! `RATEaRAMP` sets the ramp's length in steps (`test.adaptive_ramp_steps`; default 20,000 for
 //! UCS, 5,000 for BTS): `0.01a2000`.
 //! `paper` after the test kind uses the paper-resolution specimen (rmin 0.1 mm):
-//! `... -- ucs paper 0.08a 0.04a`.
+//! `... -- ucs paper 0.08a 0.04a`; `local` packs the specimen with local damping instead of
+//! FIRE (`specimen.packing_relaxation = "local_damping"`, the genesis of the README's tables
+//! measured before 2026-12-16): `... -- ucs local 0.02a`, `... -- ucs paper local 0.02a`.
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let kind = args.first().cloned().unwrap_or("ucs".into());
-    let paper = args.get(1).is_some_and(|a| a == "paper");
+    let flags = args
+        .iter()
+        .skip(1)
+        .take_while(|a| *a == "paper" || *a == "local")
+        .count();
+    let flag = |f: &str| args.iter().skip(1).take(flags).any(|a| a == f);
+    let paper = flag("paper");
     // RATE, RATEa (adaptive) or RATEaRAMP (adaptive with a slow-down ramp of RAMP steps)
     let runs: Vec<(f64, bool, Option<u64>)> = args
         .iter()
-        .skip(if paper { 2 } else { 1 })
+        .skip(1 + flags)
         .map(|s| match s.split_once('a') {
             Some((r, "")) => (r.parse().unwrap(), true, None),
             Some((r, ramp)) => (r.parse().unwrap(), true, Some(ramp.parse().unwrap())),
@@ -23,6 +31,9 @@ fn main() {
     let mut sets = vec![format!("test.kind={kind}")];
     if paper {
         sets.push("specimen.resolution=paper".into());
+    }
+    if flag("local") {
+        sets.push("specimen.packing_relaxation=\"local_damping\"".into());
     }
     let c = feldspar_config::parse_str("", "convergence", &sets).unwrap();
     let t0 = std::time::Instant::now();
