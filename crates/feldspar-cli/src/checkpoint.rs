@@ -18,7 +18,8 @@ use crate::error::CliError;
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 
 /// Version of the checkpoint layout; a file of another version is refused with a clear message.
-pub const FORMAT: u32 = 2;
+/// 3: the specimen parameters and the configuration hold the packing relaxation.
+pub const FORMAT: u32 = 3;
 
 const MAGIC: &[u8; 8] = b"FLDCKPT1";
 

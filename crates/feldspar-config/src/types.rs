@@ -108,7 +108,7 @@ pub enum Packing {
 pub enum PackingRelaxation {
     /// FIRE (Bitzek et al. 2006): undamped motion with velocity mixing, velocities reset when
     /// the power turns negative. The default: half the steps of local damping, and a step count
-    /// that does not grow with the number of disks.
+    /// that grows little with the number of disks.
     Fire,
     /// PFC's local damping (coefficient 0.5 while packing), as fistPkg; Feldspar's specimens
     /// before 2026-12-16 were packed this way.

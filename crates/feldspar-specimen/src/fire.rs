@@ -16,10 +16,11 @@
 //! reset with the velocities.
 //!
 //! Measured with `examples/pack.rs` (a 40 mm x 80 mm vessel, seed 1): the whole packing stage
-//! took 22,850 steps with local damping 0.5 and 11,500 with FIRE at 14,204 disks, and
-//! 16,900-20,300 against 9,850 at 56,722 disks. The time of local damping grows with the number
-//! of disks (at 255,389 disks one equilibration after the pressure servo alone took 16,450
-//! steps), FIRE's does not, because resetting the velocities takes out the slow collective
+//! took 22,850 steps with local damping 0.5 and 11,550 with FIRE at 14,204 disks, and 19,850
+//! (83.4 s) against 9,750 (40.2 s) at 56,722 disks. The steps of local damping grow with the
+//! number of disks (at 255,389 disks one equilibration after the pressure servo alone took
+//! 16,450 steps, 32,200 in all), FIRE's hardly do (16,150 at 1,021,413 disks, most of them in
+//! the pressure servo), because resetting the velocities takes out the slow collective
 //! oscillations that local damping removes only gradually.
 //!
 //! The sums are reduced chunk by chunk in index order, so the result does not depend on the

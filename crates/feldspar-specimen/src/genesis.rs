@@ -25,7 +25,7 @@
 //! of inertia m R^2 / 2 from its own radius), so that no disk lags behind the time step that the
 //! smallest one sets, and stages 3 and 4 relax with FIRE ([`crate::fire`],
 //! [`PackingRelaxation::Fire`], the default) instead of PFC's local damping. FIRE halves the
-//! steps at 14,000-57,000 disks and its step count does not grow with the number of disks;
+//! steps at 14,000-57,000 disks and its step count grows little with the number of disks;
 //! PFC's way stays available as [`PackingRelaxation::LocalDamping`] with the coefficient
 //! [`PackingParams::damping`] (0.5 by default; at 14,204 disks 0.5 reached the end state in
 //! 19,250 steps against 27,500 at PFC's usual 0.7 and 23,750 at 0.3). Both stop on the same
@@ -504,7 +504,7 @@ fn scale_to_pressure(
 pub enum PackingRelaxation {
     /// FIRE ([`crate::fire`]): undamped motion with velocity mixing and a reset whenever the
     /// power turns negative. The default: half the steps of local damping at 14,000-57,000
-    /// disks, and a step count that does not grow with the number of disks.
+    /// disks, and a step count that hardly grows with the number of disks (see [`crate::fire`]).
     #[default]
     Fire,
     /// PFC's local damping with the coefficient [`PackingParams::damping`] (the procedure of
