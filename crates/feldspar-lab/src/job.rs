@@ -187,4 +187,20 @@ mod tests {
         let c = cfg::parse_str("[specimen]\nradius_bins = []\n", "empty.toml", &[]).unwrap();
         assert_eq!(specimen_params(&c).radii, RadiusDistribution::Uniform);
     }
+
+    #[test]
+    fn packing_relaxation_reaches_the_specimen_params() {
+        let p = specimen_params(&cfg::default_config());
+        assert_eq!(p.packing_relaxation, PackingRelaxation::Fire);
+        let c = cfg::parse_str(
+            "[specimen]\npacking_relaxation = \"local_damping\"\n",
+            "local.toml",
+            &[],
+        )
+        .unwrap();
+        assert_eq!(
+            specimen_params(&c).packing_relaxation,
+            PackingRelaxation::LocalDamping
+        );
+    }
 }
