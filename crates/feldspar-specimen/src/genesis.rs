@@ -190,6 +190,8 @@ pub struct PackingReport {
     pub floaters_after: usize,
     /// Final mean force ratio.
     pub force_ratio: f64,
+    /// How the packing relaxed.
+    pub relaxation: PackingRelaxation,
 }
 
 /// Errors of specimen genesis.
@@ -363,6 +365,7 @@ fn pack_rectangle_here(pp: &PackingParams) -> Result<(Engine, PackingReport), Ge
     e.prepare()?;
     let mut report = PackingReport {
         radius_scale: ok_scale,
+        relaxation: pp.relaxation,
         ..Default::default()
     };
     scale_to_pressure(&mut e, area, pp, &mut report)?;
@@ -501,6 +504,7 @@ fn scale_to_pressure(
 
 /// How the packing stages step towards their static states.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum PackingRelaxation {
     /// FIRE ([`crate::fire`]): undamped motion with velocity mixing and a reset whenever the
     /// power turns negative. The default: half the steps of local damping at 14,000-57,000

@@ -87,6 +87,10 @@ fn packing_density_and_coordination_in_range() {
         r.coordination_number
     );
     let pk = r.packing.as_ref().unwrap();
+    assert_eq!(
+        pk.relaxation,
+        feldspar_specimen::genesis::PackingRelaxation::Fire
+    );
     assert!(
         (pk.pressure - 0.1e6).abs() < 0.02e6,
         "pressure {}",
