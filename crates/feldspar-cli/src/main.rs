@@ -158,6 +158,7 @@ Files written in the output folder (default ./feldspar-out/<job file stem>-speci
   specimen.json    particles, porosity, coordination_number, grains, mean_grain_diameter_mm,
                    mineral_fractions (target and achieved per mineral), contacts
                    (parallel_bond, smooth_joint, linear), radius range, packing details
+                   (steps, pressure, floaters, relaxation: fire or local_damping)
   minerals.png     mineral map with the grain boundaries
   grain_sizes.png  cumulative distribution of the grains' equivalent diameters (mm), in all
                    and per mineral
@@ -169,7 +170,8 @@ const SPECIMEN_AFTER: &str = "\
 Examples:
   feldspar example alashan-ucs > ucs.toml && feldspar specimen ucs.toml
   feldspar specimen ucs.toml --set grains.preset=A --out grains-a
-  feldspar run grains-a/config.toml --set specimen.load=grains-a/specimen.bin";
+  feldspar run grains-a/config.toml --set specimen.load=grains-a/specimen.bin
+  feldspar specimen ucs.toml --set specimen.packing_relaxation=local_damping   # PFC's packing";
 
 const EXAMPLE_ABOUT: &str = "\
 Without NAME, lists the built-in example job files with a line on each; with NAME, prints
