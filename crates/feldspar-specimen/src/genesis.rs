@@ -562,18 +562,10 @@ fn settle(
     Ok(e.step - start)
 }
 
-/// Cycle until the mean force ratio is below `ratio` (checked every 50 steps) or `max_steps`.
+/// Cycle with the engine's own local damping until the mean force ratio is below `ratio`
+/// (checked every 50 steps) or `max_steps`; returns the steps taken.
 pub fn equilibrate(e: &mut Engine, ratio: f64, max_steps: u64) -> Result<u64, GenesisError> {
-    e.prepare()?;
-    let start = e.step;
-    while e.step - start < max_steps {
-        e.cycle(50)?;
-        let r = e.mean_force_ratio();
-        if r <= ratio {
-            break;
-        }
-    }
-    Ok(e.step - start)
+    settle(e, PackingRelaxation::LocalDamping, ratio, max_steps)
 }
 
 /// Reorder the particles along a Morton (Z-order) curve so that neighbours in space are
