@@ -348,34 +348,36 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         Shape::Rectangle
     });
     let resolution = s.resolution.unwrap_or(Resolution::Quick);
-    let specimen =
-        SpecimenConfig {
-            shape,
-            resolution,
-            rmin: s.rmin.map_or(resolution.rmin(), |q| q.0),
-            rmax_ratio: if shape == Shape::Lattice {
-                1.0
-            } else {
-                s.rmax_ratio.map_or(1.55, |q| q.0)
-            },
-            radius_bins: radius_bins(s.radius_bins)?,
-            width: s.width.map_or(0.04, |q| q.0),
-            height: s.height.map_or(0.08, |q| q.0),
-            diameter: s.diameter.map_or(0.04, |q| q.0),
-            installation_stress: s.installation_stress.map_or(0.1e6, |q| q.0),
-            packing: match s.packing {
-                None | Some(Packing::GrainScaling) => Packing::GrainScaling,
-                Some(Packing::BoundaryContraction) => return Err(Fault::new(
-                    ErrorKind::OutOfRange,
-                    "specimen.packing",
-                    "\"boundary_contraction\" (servo-controlled walls, pk_procCode = 0) is not \
-                     implemented; the allowed value is \"grain_scaling\""
-                        .to_string(),
-                )),
-            },
-            packing_relaxation: s.packing_relaxation.unwrap_or(PackingRelaxation::Fire),
-            load: s.load.map(PathBuf::from),
-        };
+    let packing = match s.packing {
+        None | Some(Packing::GrainScaling) => Packing::GrainScaling,
+        Some(Packing::BoundaryContraction) => {
+            return Err(Fault::new(
+                ErrorKind::OutOfRange,
+                "specimen.packing",
+                "\"boundary_contraction\" (servo-controlled walls, pk_procCode = 0) is not \
+                 implemented; the allowed value is \"grain_scaling\""
+                    .to_string(),
+            ))
+        }
+    };
+    let specimen = SpecimenConfig {
+        shape,
+        resolution,
+        rmin: s.rmin.map_or(resolution.rmin(), |q| q.0),
+        rmax_ratio: if shape == Shape::Lattice {
+            1.0
+        } else {
+            s.rmax_ratio.map_or(1.55, |q| q.0)
+        },
+        radius_bins: radius_bins(s.radius_bins)?,
+        width: s.width.map_or(0.04, |q| q.0),
+        height: s.height.map_or(0.08, |q| q.0),
+        diameter: s.diameter.map_or(0.04, |q| q.0),
+        installation_stress: s.installation_stress.map_or(0.1e6, |q| q.0),
+        packing,
+        packing_relaxation: s.packing_relaxation.unwrap_or(PackingRelaxation::Fire),
+        load: s.load.map(PathBuf::from),
+    };
 
     // [grains]
     let g = raw.grains;
