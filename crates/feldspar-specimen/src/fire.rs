@@ -19,7 +19,7 @@
 //! took 22,850 steps with local damping 0.5 and 11,550 with FIRE at 14,204 disks, and 19,850
 //! (83.4 s) against 9,750 (40.2 s) at 56,722 disks. The steps of local damping grow with the
 //! number of disks (at 255,389 disks one equilibration after the pressure servo alone took
-//! 16,450 steps, 32,200 in all), FIRE's hardly do (16,150 at 1,021,413 disks, most of them in
+//! 16,450 steps, 32,200 in all), FIRE's hardly do (about 16,200 at 1,021,413 disks, most of them in
 //! the pressure servo), because resetting the velocities takes out the slow collective
 //! oscillations that local damping removes only gradually.
 //!
