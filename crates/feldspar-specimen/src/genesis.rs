@@ -454,7 +454,11 @@ fn scale_to_pressure(
             if trace {
                 eprintln!("servo: step {} p {p:.4e} ratio {ratio:.3e}", e.step);
             }
-            if (p - target).abs() <= 2.0 * pp.stress_tolerance * target && ratio < 2e-2 {
+            // local damping goes on to the equilibrium iterations only once the pack is
+            // nearly still (each costs thousands of steps otherwise); FIRE settles within a
+            // few hundred steps from where the pressure arrives, so it does not wait
+            let still = ratio < 2e-2 || pp.relaxation == PackingRelaxation::Fire;
+            if (p - target).abs() <= 2.0 * pp.stress_tolerance * target && still {
                 break;
             }
         }
