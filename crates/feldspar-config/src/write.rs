@@ -148,7 +148,7 @@ impl Config {
         w.s(
             "packing",
             packing(s.packing),
-            "grain_scaling | boundary_contraction",
+            "grain_scaling (boundary_contraction is not implemented)",
         );
         w.s(
             "packing_relaxation",
