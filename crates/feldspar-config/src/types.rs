@@ -476,3 +476,12 @@ impl Config {
             .platen_velocity(self.specimen.loaded_length())
     }
 }
+
+/// The name a unit enum variant has in a job file: its serde name, so that the names written
+/// are by construction the ones the reader accepts.
+pub(crate) fn variant_name<T: serde::Serialize>(v: &T) -> String {
+    match toml::Value::try_from(v) {
+        Ok(toml::Value::String(s)) => s,
+        other => unreachable!("a unit enum variant serialises to a string, not {other:?}"),
+    }
+}

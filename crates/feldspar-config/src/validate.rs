@@ -285,7 +285,7 @@ impl Config {
                 "test.kind",
                 format!(
                     "a Brazilian test (\"bts\") needs specimen.shape = \"disk\", not {:?}",
-                    shape_name(s.shape)
+                    crate::types::variant_name(&s.shape)
                 ),
             )
             .near("specimen.shape"));
@@ -365,12 +365,4 @@ fn radius_bins(bins: &[RadiusBin], rmax_ratio: f64) -> Result<(), Fault> {
         ));
     }
     Ok(())
-}
-
-pub(crate) fn shape_name(s: Shape) -> &'static str {
-    match s {
-        Shape::Rectangle => "rectangle",
-        Shape::Disk => "disk",
-        Shape::Lattice => "lattice",
-    }
 }

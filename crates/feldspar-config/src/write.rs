@@ -3,11 +3,7 @@
 
 use std::fmt::Write as _;
 
-use crate::types::{
-    Config, GrainPreset, LoadingRate, ModulusMethod, Packing, PackingRelaxation, Resolution,
-    StiffnessReading, TestKind,
-};
-use crate::validate::shape_name;
+use crate::types::{variant_name as name, Config, LoadingRate};
 
 /// A float as TOML: the shortest text that reads back as the same `f64`.
 fn num(x: f64) -> String {
@@ -53,53 +49,6 @@ impl W {
     }
 }
 
-fn resolution(r: Resolution) -> &'static str {
-    match r {
-        Resolution::Quick => "quick",
-        Resolution::Paper => "paper",
-    }
-}
-
-fn packing(p: Packing) -> &'static str {
-    match p {
-        Packing::GrainScaling => "grain_scaling",
-        Packing::BoundaryContraction => "boundary_contraction",
-    }
-}
-
-fn preset(p: GrainPreset) -> &'static str {
-    match p {
-        GrainPreset::A => "A",
-        GrainPreset::B => "B",
-        GrainPreset::C => "C",
-        GrainPreset::D => "D",
-        GrainPreset::E => "E",
-    }
-}
-
-fn reading(r: StiffnessReading) -> &'static str {
-    match r {
-        StiffnessReading::A => "A",
-        StiffnessReading::B => "B",
-    }
-}
-
-fn test_kind(k: TestKind) -> &'static str {
-    match k {
-        TestKind::Ucs => "ucs",
-        TestKind::Bts => "bts",
-        TestKind::None => "none",
-    }
-}
-
-fn modulus(m: ModulusMethod) -> &'static str {
-    match m {
-        ModulusMethod::Secant50 => "secant50",
-        ModulusMethod::Tangent50 => "tangent50",
-        ModulusMethod::LinearFit => "linear_fit",
-    }
-}
-
 impl Config {
     /// The configuration as a job file that spells out every value (defaults and preset values
     /// included) as plain SI numbers (angles in degrees). Loading it gives back an equal
@@ -114,10 +63,10 @@ impl Config {
 
         let s = &self.specimen;
         w.header("specimen");
-        w.s("shape", shape_name(s.shape), "rectangle | disk | lattice");
+        w.s("shape", &name(&s.shape), "rectangle | disk | lattice");
         w.s(
             "resolution",
-            resolution(s.resolution),
+            &name(&s.resolution),
             "quick | paper (rmin below wins)",
         );
         w.f("rmin", s.rmin, "m, minimum particle radius");
@@ -147,15 +96,12 @@ impl Config {
         w.f("installation_stress", s.installation_stress, "Pa (pk_Pm)");
         w.s(
             "packing",
-            packing(s.packing),
+            &name(&s.packing),
             "grain_scaling (boundary_contraction is not implemented)",
         );
         w.s(
             "packing_relaxation",
-            match s.packing_relaxation {
-                PackingRelaxation::Fire => "fire",
-                PackingRelaxation::LocalDamping => "local_damping",
-            },
+            &name(&s.packing_relaxation),
             "fire | local_damping",
         );
         if let Some(p) = &s.load {
@@ -168,7 +114,7 @@ impl Config {
         if let Some(p) = g.preset {
             w.s(
                 "preset",
-                preset(p),
+                &name(&p),
                 "grain-size series (sets the diameters)",
             );
         }
@@ -218,7 +164,7 @@ impl Config {
             j.sj_ks_factor,
             "on the reference shear stiffness",
         );
-        w.s("stiffness_reading", reading(j.stiffness_reading), "A | B");
+        w.s("stiffness_reading", &name(&j.stiffness_reading), "A | B");
         w.f("sj_ten", j.sj_ten, "Pa, bond tensile strength");
         w.f("sj_coh", j.sj_coh, "Pa, bond cohesion");
         w.f("sj_fa", j.sj_fa, "deg, bond friction angle");
@@ -228,7 +174,7 @@ impl Config {
 
         let t = &self.test;
         w.header("test");
-        w.s("kind", test_kind(t.kind), "ucs | bts | none");
+        w.s("kind", &name(&t.kind), "ucs | bts | none");
         match t.loading_rate {
             LoadingRate::PlatenVelocity(v) => w.f("loading_rate", v, "m/s, each platen"),
             LoadingRate::StrainRate(r) => w.f("strain_rate", r, "1/s"),
@@ -240,7 +186,7 @@ impl Config {
         w.f("platen_fric", t.platen_fric, "friction coefficient");
         w.s(
             "modulus_method",
-            modulus(t.modulus_method),
+            &name(&t.modulus_method),
             "secant50 | tangent50 | linear_fit",
         );
         w.b("adaptive_rate", t.adaptive_rate, "");

@@ -59,6 +59,44 @@ fn overridden_configs_round_trip() {
     }
 }
 
+/// The writer takes enum names from their serde names: every variant of every enum key must
+/// come back as itself.
+#[test]
+fn every_enum_value_round_trips() {
+    let values: &[(&str, &[&str])] = &[
+        ("specimen.shape", &["rectangle", "disk", "lattice"]),
+        ("specimen.resolution", &["quick", "paper"]),
+        ("specimen.packing_relaxation", &["fire", "local_damping"]),
+        ("grains.preset", &["A", "B", "C", "D", "E"]),
+        ("smooth_joint.stiffness_reading", &["A", "B"]),
+        ("test.kind", &["ucs", "none"]),
+        (
+            "test.modulus_method",
+            &["secant50", "tangent50", "linear_fit"],
+        ),
+    ];
+    for (key, names) in values {
+        for name in *names {
+            let mut set = vec![format!("{key}={name}")];
+            if *key == "specimen.shape" && *name == "disk" {
+                set.push("test.kind=bts".into());
+            }
+            let written = parse_str("", "enum", &set).unwrap().to_toml_string();
+            let leaf = key.rsplit('.').next().unwrap();
+            assert!(
+                written.contains(&format!("{leaf} = \"{name}\"")),
+                "{key}={name} is written as:\n{written}"
+            );
+            round_trip("", "enum", &set);
+        }
+    }
+    round_trip(
+        "",
+        "enum",
+        &["test.kind=bts".into(), "specimen.shape=disk".into()],
+    );
+}
+
 #[test]
 fn written_form_spells_out_every_value() {
     let text = default_config().to_toml_string();
