@@ -115,6 +115,10 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
     let cps = contacts as f64 * o.steps as f64 / seconds.max(1e-12);
     let hash = e.state_hash();
     let mem = e.memory_use();
+    // every step reads the whole engine state at least once (and writes most of it), so
+    // state bytes x steps per second is a floor on the memory traffic: set it beside the
+    // machine's STREAM bandwidth to see how close the step is to being memory-bound
+    let state_gb_per_s = mem.total as f64 * o.steps as f64 / seconds.max(1e-12) / 1e9;
     if o.json {
         let v = json!({
             "particles": particles,
@@ -135,6 +139,7 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             "bytes_per_particle": mem.bytes_per_particle,
             "bytes_per_bond": mem.bytes_per_bond,
             "bytes_per_linear_contact": mem.bytes_per_linear,
+            "state_gb_per_second": state_gb_per_s,
             "version": env!("CARGO_PKG_VERSION"),
         });
         println!("{v}");
@@ -167,6 +172,9 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             mem.bytes_per_particle,
             mem.bytes_per_bond,
             mem.bytes_per_linear
+        );
+        println!(
+            "  state streamed            {state_gb_per_s:.2} GB/s (engine state x steps per second)"
         );
         println!("  state hash                {hash:#018x}");
     }

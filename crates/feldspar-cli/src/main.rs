@@ -188,7 +188,10 @@ grains, one mineral with the quartz parameters of the Alashan preset, every cont
 parallel-bonded: about 55,560 particles), sets up a UCS test (platens at 0.01 m/s), runs
 --warmup steps and then times --steps steps. Reports particles, contacts, bonds, steps,
 seconds, contact-steps per second, threads, the engine's state hash at the end (the same for
-any --threads) and the setup time.
+any --threads), the setup time, the engine's memory (bytes per particle, bond and linear
+contact) and the state streamed per second: the engine state's bytes times steps per second.
+Every step reads the whole state at least once, so that figure is a floor on the step's memory
+traffic; compare it with the machine's STREAM bandwidth to see how memory-bound the step is.
 
 Files: the specimen is cached as ./feldspar-out/bench/specimen-<N>.bin (N: the requested
 particle count) and reused when present, as the paper-size specimen takes minutes to build.";
@@ -323,7 +326,8 @@ struct BenchArgs {
     warmup: u64,
     /// Print one JSON object (particles, contacts, bonds, steps, seconds,
     /// contact_steps_per_second, threads, state_hash, setup_seconds, engine_bytes,
-    /// bytes_per_particle, bytes_per_bond, bytes_per_linear_contact) instead of a table.
+    /// bytes_per_particle, bytes_per_bond, bytes_per_linear_contact, state_gb_per_second)
+    /// instead of a table.
     #[arg(long)]
     json: bool,
     /// About this many particles (rmin scaled; default: rmin 0.1 mm, about 55,560).

@@ -724,9 +724,18 @@ fn bench_is_thread_independent_and_caches_its_specimen() {
         "threads",
         "state_hash",
         "setup_seconds",
+        "engine_bytes",
+        "state_gb_per_second",
     ] {
         assert!(a.get(k).is_some(), "bench JSON lacks {k}: {a}");
     }
+    // the streamed-state figure is the engine's bytes times its steps per second
+    let streamed = a["engine_bytes"].as_f64().unwrap() * a["steps_per_second"].as_f64().unwrap();
+    let reported = a["state_gb_per_second"].as_f64().unwrap() * 1e9;
+    assert!(
+        (streamed - reported).abs() <= 1e-9 * streamed,
+        "{reported} against {streamed}"
+    );
     assert_eq!(a["threads"], 1);
     assert_eq!(b["threads"], 2);
     assert_eq!(a["state_hash"], b["state_hash"]);
