@@ -18,8 +18,9 @@ use crate::error::CliError;
 pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 
 /// Version of the checkpoint layout; a file of another version is refused with a clear message.
-/// 3: the specimen parameters and the configuration hold the packing relaxation.
-pub const FORMAT: u32 = 3;
+/// 3: the specimen parameters and the configuration hold the packing relaxation. 4: the test
+/// holds its lateral-strain method and measurement circles.
+pub const FORMAT: u32 = 4;
 
 const MAGIC: &[u8; 8] = b"FLDCKPT1";
 

@@ -487,6 +487,7 @@ pub fn write_test_files(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(),
         "friction",
         "damping",
         "bond_break",
+        "local_axial_strain",
     ]);
     for c in &lab.curve {
         curve.push_row([
@@ -502,6 +503,7 @@ pub fn write_test_files(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(),
             Cell::Num(c.friction),
             Cell::Num(c.damping),
             Cell::Num(c.bond_break),
+            Cell::Num(c.local_axial_strain),
         ]);
     }
     curve.write(&dir.join("curve.csv"))?;

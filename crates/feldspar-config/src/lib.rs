@@ -35,9 +35,10 @@ use serde::Deserialize;
 pub use error::{ConfigError, ErrorKind, Location};
 pub use examples::examples;
 pub use types::{
-    Config, GrainPreset, GrainsConfig, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig,
-    OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution, Shape, SmoothJointConfig,
-    SpecimenConfig, StiffnessReading, TestConfig, TestKind, MATERIALS, MINERAL_NAMES,
+    Config, GrainPreset, GrainsConfig, LateralStrainMethod, LoadingRate, MineralConfig,
+    ModulusMethod, NumericsConfig, OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution,
+    Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind, MATERIALS,
+    MINERAL_NAMES,
 };
 
 use error::Fault;

@@ -8,8 +8,8 @@ use serde::de::{self, Deserializer, Visitor};
 use serde::Deserialize;
 
 use crate::types::{
-    GrainPreset, ModulusMethod, Packing, PackingRelaxation, Resolution, Shape, StiffnessReading,
-    TestKind,
+    GrainPreset, LateralStrainMethod, ModulusMethod, Packing, PackingRelaxation, Resolution, Shape,
+    StiffnessReading, TestKind,
 };
 use crate::units::{parse_quantity, QuantityKind};
 
@@ -303,6 +303,7 @@ pub(crate) struct RawTest {
     pub modulus_method: Option<ModulusMethod>,
     pub adaptive_rate: Option<bool>,
     pub adaptive_ramp_steps: Option<Number>,
+    pub lateral_strain: Option<LateralStrainMethod>,
 }
 
 #[derive(Debug, Default, Deserialize)]

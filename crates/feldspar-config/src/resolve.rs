@@ -7,9 +7,9 @@ use std::path::PathBuf;
 use crate::error::{ErrorKind, Fault};
 use crate::raw::{Number, RawConfig, RawMineral, RawRadiusBins, RawSmoothJoint};
 use crate::types::{
-    Config, GrainsConfig, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig, OutputConfig,
-    Packing, PackingRelaxation, RadiusBin, Resolution, Shape, SmoothJointConfig, SpecimenConfig,
-    StiffnessReading, TestConfig, TestKind, MATERIALS,
+    Config, GrainsConfig, LateralStrainMethod, LoadingRate, MineralConfig, ModulusMethod,
+    NumericsConfig, OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution, Shape,
+    SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind, MATERIALS,
 };
 
 /// One mineral of a preset, in the units of the study's Table 1.
@@ -466,6 +466,7 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         platen_emod: t.platen_emod.map_or(largest_emod, |q| q.0),
         platen_fric: t.platen_fric.map_or(0.0, |q| q.0),
         modulus_method: t.modulus_method.unwrap_or(ModulusMethod::Secant50),
+        lateral_strain: t.lateral_strain.unwrap_or(LateralStrainMethod::Circles),
         // both tests: within 1.3 % of a 4x slower constant rate in the convergence study, in
         // 23 % (UCS) and 70 % (Brazilian) of the steps of the set rate held constant
         adaptive_rate: t.adaptive_rate.unwrap_or(true),

@@ -382,6 +382,19 @@ pub enum ModulusMethod {
     LinearFit,
 }
 
+/// How the lateral strain of a UCS test is measured (`test.lateral_strain`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"circles\" or \"outermost\""
+)]
+pub enum LateralStrainMethod {
+    /// Three measurement circles on the specimen's axis (fistPkg's way; the default).
+    Circles,
+    /// The outermost particle of each horizontal band.
+    Outermost,
+}
+
 /// The test and its control.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -416,6 +429,10 @@ pub struct TestConfig {
     /// once). Default 20,000 for UCS and 5,000 for the Brazilian test, whose first cracks come
     /// close to its peak: with the longer ramp its BTS came out 9 % low.
     pub adaptive_ramp_steps: u64,
+    /// How the lateral strain (and so Poisson's ratio) is measured. Default `Circles`: three
+    /// measurement circles on the specimen's axis, as fistPkg measures it; `Outermost` reads
+    /// the outermost particle of each horizontal band (Feldspar's way before 2026-12-16).
+    pub lateral_strain: LateralStrainMethod,
 }
 
 /// Numerical settings.

@@ -189,6 +189,11 @@ impl Config {
             &name(&t.modulus_method),
             "secant50 | tangent50 | linear_fit",
         );
+        w.s(
+            "lateral_strain",
+            &name(&t.lateral_strain),
+            "circles | outermost",
+        );
         w.b("adaptive_rate", t.adaptive_rate, "");
         w.f(
             "adaptive_ramp_steps",

@@ -70,6 +70,7 @@ fn every_enum_value_round_trips() {
         ("grains.preset", &["A", "B", "C", "D", "E"]),
         ("smooth_joint.stiffness_reading", &["A", "B"]),
         ("test.kind", &["ucs", "none"]),
+        ("test.lateral_strain", &["circles", "outermost"]),
         (
             "test.modulus_method",
             &["secant50", "tangent50", "linear_fit"],

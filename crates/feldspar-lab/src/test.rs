@@ -6,9 +6,10 @@
 //! stress. *Loading*: each platen moves at the loading velocity v (strain rate 2v/H). Axial
 //! stress sigma_a = (F_top,y - F_bottom,y) / (2 W t) with the initial width W (fistPkg's
 //! initial-dimension area mode); axial strain from the platen spacing, (h_0 - h)/h_0, with h_0
-//! the spacing when the platens first touch; lateral strain from the outermost particles: the
-//! leftmost and rightmost particle of each horizontal band of height 4 R_max over the middle
-//! 80 % of the height, (w - w_0)/w_0 of their mean positions (extension positive). Young's
+//! the spacing when the platens first touch; lateral strain (extension positive) from three
+//! measurement circles on the specimen's axis by default, as fistPkg does ([`LateralStrain`]),
+//! or from the outermost particles of each horizontal band; Poisson's ratio divides it by the
+//! axial strain measured in the same place ([`CurvePoint::local_axial_strain`]). Young's
 //! modulus and Poisson's ratio: secant at 50 % of the peak (default), tangent (least squares
 //! over 40-60 % of the peak), or a least-squares fit over 10-50 % of the peak, all on the
 //! pre-peak branch. Stops when the stress falls below `stop_fraction` of the peak after the
@@ -42,6 +43,124 @@ pub enum ModulusMethod {
     LinearFit,
 }
 
+/// How the lateral strain of a UCS test is measured.
+///
+/// Decided with a test (README, loading-rate convergence; `lateral_strain_tracks_the_interior`
+/// below): on four quick realizations the outermost-particle width gave Poisson's ratios that
+/// moved by up to 8 % with the loading schedule, because a few edge particles, loosely held,
+/// move on their own; the circles average a few hundred interior particles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum LateralStrain {
+    /// fistPkg's measurement circles (pfc-models.md section 5.2: lateral and volumetric strains
+    /// come from three measurement circles along the long axis). Three circles of radius
+    /// r = min(W/4, h_0/8) centred on the specimen's vertical axis at 1/4, 1/2 and 3/4 of the
+    /// platen spacing h_0 (fistPkg's inset factors are not known; this is the largest radius
+    /// at which three circles fit without overlapping and stay W/4 clear of the sides). Each
+    /// circle's strain is the symmetric part of the best-fit (least-squares) displacement
+    /// gradient of the particles whose centres lay in it at the start,
+    /// L = (sum u' X'^T)(sum X' X'^T)^-1 with X' and u' the reference positions and the
+    /// displacements less their means; the lateral strain is the mean eps_xx of the circles.
+    /// To first order in the strain this is PFC's integral of the best-fit strain rate.
+    /// Poisson's ratio is then the circles' own -eps_xx / eps_yy (both strains where a lab's
+    /// strain gauges would be): on the verification lattice the platen strain exceeded the
+    /// interior axial strain by 4.4 % (the compliance of the platen contacts), and dividing by
+    /// it put nu 5 % below the closed form. Young's modulus keeps the platen strain (fistPkg).
+    Circles,
+    /// The leftmost and rightmost particle of each horizontal band of height 4 R_max over the
+    /// middle 80 % of the height (chosen at the start): (w - w_0)/w_0 of their mean positions.
+    /// Poisson's ratio divides it by the platen strain.
+    Outermost,
+}
+
+/// A measurement circle: the particles whose centres lay in it at the start of the test, and
+/// their positions then.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MeasurementCircle {
+    /// Centre (m).
+    pub center: [f64; 2],
+    /// Radius (m).
+    pub radius: f64,
+    /// Member particles.
+    pub members: Vec<u32>,
+    /// Their reference positions (m).
+    pub x0: Vec<[f64; 2]>,
+}
+
+impl MeasurementCircle {
+    /// The circle of `radius` around `center` over the particles at positions `x`.
+    pub fn new(center: [f64; 2], radius: f64, x: &[[f64; 2]]) -> MeasurementCircle {
+        let members: Vec<u32> = (0..x.len())
+            .filter(|&i| {
+                let (dx, dy) = (x[i][0] - center[0], x[i][1] - center[1]);
+                dx * dx + dy * dy <= radius * radius
+            })
+            .map(|i| i as u32)
+            .collect();
+        let x0 = members.iter().map(|&i| x[i as usize]).collect();
+        MeasurementCircle {
+            center,
+            radius,
+            members,
+            x0,
+        }
+    }
+
+    /// Small strain (tension positive) of the members now at positions `x`: the symmetric part
+    /// of the least-squares displacement gradient L = B A^-1, A = sum X' X'^T,
+    /// B = sum u' X'^T (X' the reference positions less their mean, u' the displacements less
+    /// theirs), summed in member order. Zero when fewer than three members or a degenerate A.
+    pub fn strain(&self, x: &[[f64; 2]]) -> [[f64; 2]; 2] {
+        let n = self.members.len();
+        if n < 3 {
+            return [[0.0; 2]; 2];
+        }
+        let u = |k: usize| {
+            let p = x[self.members[k] as usize];
+            [p[0] - self.x0[k][0], p[1] - self.x0[k][1]]
+        };
+        let (mut xm, mut um) = ([0.0; 2], [0.0; 2]);
+        for k in 0..n {
+            let uk = u(k);
+            for d in 0..2 {
+                xm[d] += self.x0[k][d];
+                um[d] += uk[d];
+            }
+        }
+        for d in 0..2 {
+            xm[d] /= n as f64;
+            um[d] /= n as f64;
+        }
+        let (mut a, mut b) = ([[0.0; 2]; 2], [[0.0; 2]; 2]);
+        for k in 0..n {
+            let uk = u(k);
+            let xr = [self.x0[k][0] - xm[0], self.x0[k][1] - xm[1]];
+            let ur = [uk[0] - um[0], uk[1] - um[1]];
+            for i in 0..2 {
+                for j in 0..2 {
+                    a[i][j] += xr[i] * xr[j];
+                    b[i][j] += ur[i] * xr[j];
+                }
+            }
+        }
+        let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
+        if !(det.abs() > 0.0) {
+            return [[0.0; 2]; 2];
+        }
+        let inv = [
+            [a[1][1] / det, -a[0][1] / det],
+            [-a[1][0] / det, a[0][0] / det],
+        ];
+        let mut l = [[0.0; 2]; 2];
+        for i in 0..2 {
+            for j in 0..2 {
+                l[i][j] = b[i][0] * inv[0][j] + b[i][1] * inv[1][j];
+            }
+        }
+        let off = 0.5 * (l[0][1] + l[1][0]);
+        [[l[0][0], off], [off, l[1][1]]]
+    }
+}
+
 /// Test parameters.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TestParams {
@@ -71,6 +190,8 @@ pub struct TestParams {
     /// Steps of the slow-down ramp.
     #[serde(default)]
     pub ramp_steps: u64,
+    /// How the lateral strain is measured (UCS).
+    pub lateral_strain: LateralStrain,
 }
 
 fn one() -> f64 {
@@ -99,6 +220,11 @@ pub struct CurvePoint {
     pub axial_strain: f64,
     /// Lateral strain (extension positive); 0 for a Brazilian test.
     pub lateral_strain: f64,
+    /// Axial strain (compression positive) measured where the lateral strain is: the
+    /// measurement circles' mean -eps_yy ([`LateralStrain::Circles`]), or the platen strain
+    /// ([`LateralStrain::Outermost`]); Poisson's ratio is lateral_strain over this.
+    #[serde(default)]
+    pub local_axial_strain: f64,
     /// Axial stress (Pa, compression positive); Brazilian: 2F/(pi D t).
     pub axial_stress: f64,
     /// Cracks so far.
@@ -205,6 +331,8 @@ pub struct LabTest {
     pub lateral: (Vec<u32>, Vec<u32>),
     /// Initial lateral width between them (m).
     pub lateral_w0: f64,
+    /// Measurement circles ([`LateralStrain::Circles`], UCS; empty otherwise).
+    pub circles: Vec<MeasurementCircle>,
     /// Why it stopped.
     pub stop_reason: String,
     /// Step at which the slow-down began (adaptive loading), if it has.
@@ -304,11 +432,31 @@ impl LabTest {
             peak_strain: 0.0,
             lateral: (left, right),
             lateral_w0: 0.0,
+            circles: Vec::new(),
             stop_reason: String::new(),
             slowdown_step: None,
         };
         t.set_platen_speed(params.platen_velocity * params.fast_factor.max(1.0));
         t.lateral_w0 = t.lateral_width();
+        if params.kind == TestKind::Ucs && params.lateral_strain == LateralStrain::Circles {
+            let h0 = ymax - ymin;
+            let r = (0.25 * width).min(h0 / 8.0);
+            let x = &t.specimen.engine.particles.x;
+            t.circles = [0.25, 0.5, 0.75]
+                .iter()
+                .map(|f| MeasurementCircle::new([cx, ymin + f * h0], r, x))
+                .collect();
+            if let Some(c) = t.circles.iter().find(|c| c.members.len() < 3) {
+                return Err(LabError::Setup(format!(
+                    "the measurement circle at y = {:.4e} m (radius {:.4e} m) holds {} particles, \
+                     too few to measure the lateral strain; use test.lateral_strain = \"outermost\" \
+                     or a finer specimen",
+                    c.center[1],
+                    c.radius,
+                    c.members.len()
+                )));
+            }
+        }
         t.record()?;
         Ok(t)
     }
@@ -378,12 +526,33 @@ impl LabTest {
         }
     }
 
+    /// Axial strain (compression positive) where the lateral strain is measured: the circles'
+    /// mean -eps_yy, or the platen strain for the outermost-particle method and Brazilian tests.
+    pub fn local_axial_strain(&self) -> f64 {
+        match (self.params.kind, self.params.lateral_strain) {
+            (TestKind::Ucs, LateralStrain::Circles) => {
+                let x = &self.specimen.engine.particles.x;
+                let sum: f64 = self.circles.iter().map(|c| -c.strain(x)[1][1]).sum();
+                sum / self.circles.len().max(1) as f64
+            }
+            _ => self.axial_strain(),
+        }
+    }
+
     /// Lateral strain (extension positive).
     pub fn lateral_strain(&self) -> f64 {
-        if self.params.kind == TestKind::Bts || self.lateral_w0 == 0.0 {
+        if self.params.kind == TestKind::Bts {
             return 0.0;
         }
-        (self.lateral_width() - self.lateral_w0) / self.lateral_w0
+        match self.params.lateral_strain {
+            LateralStrain::Circles => {
+                let x = &self.specimen.engine.particles.x;
+                let sum: f64 = self.circles.iter().map(|c| c.strain(x)[0][0]).sum();
+                sum / self.circles.len().max(1) as f64
+            }
+            LateralStrain::Outermost if self.lateral_w0 == 0.0 => 0.0,
+            LateralStrain::Outermost => (self.lateral_width() - self.lateral_w0) / self.lateral_w0,
+        }
     }
 
     fn record(&mut self) -> Result<(), LabError> {
@@ -418,6 +587,7 @@ impl LabTest {
             step: e.step,
             axial_strain: self.axial_strain(),
             lateral_strain: self.lateral_strain(),
+            local_axial_strain: self.local_axial_strain(),
             axial_stress: self.axial_stress(),
             cracks: self.cracks.len(),
             boundary_work: en.boundary_work,
@@ -579,7 +749,7 @@ pub fn modulus(
             (sxx > 0.0).then(|| sxy / sxx)
         };
         let e = slope(&|c| c.axial_stress, &|c| c.axial_strain);
-        let nu = slope(&|c| c.lateral_strain, &|c| c.axial_strain);
+        let nu = slope(&|c| c.lateral_strain, &|c| c.local_axial_strain);
         (e, nu)
     };
     match method {
@@ -588,12 +758,100 @@ pub fn modulus(
             match p {
                 Some(c) if c.axial_strain > 0.0 => (
                     Some(c.axial_stress / c.axial_strain),
-                    Some(c.lateral_strain / c.axial_strain),
+                    (c.local_axial_strain > 0.0).then(|| c.lateral_strain / c.local_axial_strain),
                 ),
                 _ => (None, None),
             }
         }
         ModulusMethod::Tangent50 => fit(0.4, 0.6),
         ModulusMethod::LinearFit => fit(0.1, 0.5),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A disordered cloud of points, deterministic.
+    fn cloud(n: usize) -> Vec<[f64; 2]> {
+        let mut s: u64 = 12345;
+        let mut r = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        (0..n)
+            .map(|_| [0.01 + 0.02 * r(), 0.03 + 0.02 * r()])
+            .collect()
+    }
+
+    #[test]
+    fn circle_strain_of_an_affine_deformation_is_exact() {
+        let x0 = cloud(400);
+        let c = MeasurementCircle::new([0.02, 0.04], 0.008, &x0);
+        assert!(c.members.len() > 100, "{} members", c.members.len());
+        // x = x0 + L (x0 - o) + translation, with a non-symmetric L
+        let l = [[2e-4, 3e-5], [-1e-5, -1e-3]];
+        let o = [0.013, 0.041];
+        let x: Vec<[f64; 2]> = x0
+            .iter()
+            .map(|p| {
+                let d = [p[0] - o[0], p[1] - o[1]];
+                [
+                    p[0] + l[0][0] * d[0] + l[0][1] * d[1] + 1e-6,
+                    p[1] + l[1][0] * d[0] + l[1][1] * d[1] - 2e-6,
+                ]
+            })
+            .collect();
+        let e = c.strain(&x);
+        let want = [[2e-4, 1e-5], [1e-5, -1e-3]];
+        for i in 0..2 {
+            for j in 0..2 {
+                assert!(
+                    (e[i][j] - want[i][j]).abs() < 1e-12,
+                    "eps[{i}][{j}] = {:e}, want {:e}",
+                    e[i][j],
+                    want[i][j]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn circle_strain_ignores_rigid_motion_and_averages_noise() {
+        let x0 = cloud(400);
+        let c = MeasurementCircle::new([0.02, 0.04], 0.008, &x0);
+        // a small rigid rotation about an outside point, a translation, and per-particle
+        // noise of 1e-7 m on top of a lateral strain of 1e-4
+        let th: f64 = 1e-4;
+        let (cs, sn) = (th.cos(), th.sin());
+        let mut s: u64 = 7;
+        let mut noise = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1);
+            ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2e-7
+        };
+        let x: Vec<[f64; 2]> = x0
+            .iter()
+            .map(|p| {
+                let q = [p[0] * (1.0 + 1e-4), p[1]];
+                [
+                    cs * q[0] - sn * q[1] + 3e-6 + noise(),
+                    sn * q[0] + cs * q[1] + noise(),
+                ]
+            })
+            .collect();
+        let e = c.strain(&x);
+        assert!((e[0][0] - 1e-4).abs() < 3e-6, "eps_xx {:e}", e[0][0]);
+        assert!(e[1][1].abs() < 3e-6, "eps_yy {:e}", e[1][1]);
+        assert!(e[0][1].abs() < 3e-6, "eps_xy {:e}", e[0][1]);
+    }
+
+    #[test]
+    fn an_empty_circle_measures_nothing() {
+        let x0 = cloud(50);
+        let c = MeasurementCircle::new([1.0, 1.0], 0.001, &x0);
+        assert!(c.members.is_empty());
+        assert_eq!(c.strain(&x0), [[0.0; 2]; 2]);
     }
 }

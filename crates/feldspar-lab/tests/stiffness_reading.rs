@@ -5,7 +5,7 @@
 //! per bond area) has this continuity; reading A (factor times the bond stiffness alone) makes
 //! every boundary softer by the missing linear spring.
 
-use feldspar_lab::{LabTest, ModulusMethod, TestKind, TestParams};
+use feldspar_lab::{LabTest, LateralStrain, ModulusMethod, TestKind, TestParams};
 use feldspar_specimen::specimen::{build, StiffnessReading};
 
 fn modulus(grains: bool, reading: StiffnessReading) -> f64 {
@@ -47,6 +47,7 @@ fn modulus(grains: bool, reading: StiffnessReading) -> f64 {
         record_every: 50,
         fast_factor: 1.0,
         ramp_steps: 0,
+        lateral_strain: LateralStrain::Circles,
     };
     let mut t = LabTest::new(s, tp).unwrap();
     t.run(5000, |_| {}).unwrap();

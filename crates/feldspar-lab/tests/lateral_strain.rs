@@ -1,0 +1,52 @@
+//! Poisson's ratio of the verification lattice (the `lattice-ucs` example at a fifth of its size,
+//! 20 disks across, loaded 20x faster; verification.md: Kn/Ks = 2.5 gives nu = 3/17) measured in
+//! a UCS test by both lateral-strain methods. With the circles, nu is -eps_xx/eps_yy inside the
+//! specimen; dividing their eps_xx by the platen strain instead gave 0.168, 5 % low, because the
+//! platen contacts add 4.4 % to the platen strain.
+
+use feldspar_lab::{specimen_params, test_params, LabTest, LateralStrain};
+
+fn lattice_nu(method: &str, width_mm: f64) -> f64 {
+    let (_, _, text) = feldspar_config::examples()
+        .into_iter()
+        .find(|(n, _, _)| *n == "lattice-ucs")
+        .unwrap();
+    let sets = [
+        format!("specimen.width={width_mm} mm"),
+        format!("specimen.height={} mm", 2.0 * width_mm),
+        "specimen.rmin=0.2 mm".to_string(),
+        "test.max_strain=4e-4".to_string(),
+        "test.strain_rate=1.0".to_string(),
+        format!("test.lateral_strain={method}"),
+    ];
+    let c = feldspar_config::parse_str(text, "lattice-ucs", &sets).unwrap();
+    let spec = feldspar_specimen::build(&specimen_params(&c)).unwrap();
+    let tp = test_params(&c).unwrap();
+    let mut t = LabTest::new(spec, tp).unwrap();
+    assert_eq!(
+        t.params.lateral_strain,
+        if method == "circles" {
+            LateralStrain::Circles
+        } else {
+            LateralStrain::Outermost
+        }
+    );
+    let r = t.run(10_000, |_| {}).unwrap();
+    r.poisson_ratio.unwrap()
+}
+
+#[test]
+fn circles_measure_the_lattice_poisson_ratio() {
+    let nu = lattice_nu("circles", 8.0);
+    let want = 3.0 / 17.0;
+    eprintln!("circles: nu {nu:.4} (closed form {want:.4})");
+    assert!((nu - want).abs() < 0.02 * want, "nu {nu} against {want}");
+}
+
+#[test]
+fn outermost_particles_measure_it_too() {
+    let nu = lattice_nu("outermost", 8.0);
+    let want = 3.0 / 17.0;
+    eprintln!("outermost: nu {nu:.4} (closed form {want:.4})");
+    assert!((nu - want).abs() < 0.05 * want, "nu {nu} against {want}");
+}
