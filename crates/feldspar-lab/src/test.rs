@@ -143,7 +143,7 @@ impl MeasurementCircle {
             }
         }
         let det = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-        if !(det.abs() > 0.0) {
+        if det == 0.0 || det.is_nan() {
             return [[0.0; 2]; 2];
         }
         let inv = [
