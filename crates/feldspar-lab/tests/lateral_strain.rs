@@ -7,8 +7,8 @@
 use feldspar_lab::{specimen_params, test_params, LabTest, LateralStrain};
 
 fn lattice_nu(method: &str, width_mm: f64) -> f64 {
-    let (_, _, text) = feldspar_config::examples()
-        .into_iter()
+    let (_, _, text) = *feldspar_config::examples()
+        .iter()
         .find(|(n, _, _)| *n == "lattice-ucs")
         .unwrap();
     let sets = [
