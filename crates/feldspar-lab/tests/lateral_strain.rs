@@ -35,18 +35,17 @@ fn lattice_nu(method: &str, width_mm: f64) -> f64 {
     r.poisson_ratio.unwrap()
 }
 
+/// The circles within 2 % of the closed form; the outermost particles within 5 % (their width
+/// includes the softer edge layers, and dividing by the platen strain offsets that).
 #[test]
-fn circles_measure_the_lattice_poisson_ratio() {
-    let nu = lattice_nu("circles", 8.0);
+fn both_methods_measure_the_lattice_poisson_ratio() {
     let want = 3.0 / 17.0;
-    eprintln!("circles: nu {nu:.4} (closed form {want:.4})");
-    assert!((nu - want).abs() < 0.02 * want, "nu {nu} against {want}");
-}
-
-#[test]
-fn outermost_particles_measure_it_too() {
-    let nu = lattice_nu("outermost", 8.0);
-    let want = 3.0 / 17.0;
-    eprintln!("outermost: nu {nu:.4} (closed form {want:.4})");
-    assert!((nu - want).abs() < 0.05 * want, "nu {nu} against {want}");
+    for (method, tolerance) in [("circles", 0.02), ("outermost", 0.05)] {
+        let nu = lattice_nu(method, 8.0);
+        eprintln!("{method}: nu {nu:.4} (closed form {want:.4})");
+        assert!(
+            (nu - want).abs() < tolerance * want,
+            "{method}: nu {nu} against {want}"
+        );
+    }
 }
