@@ -526,33 +526,52 @@ impl LabTest {
         }
     }
 
+    /// The measurement circles' mean strain (zero without circles).
+    fn circles_strain(&self) -> [[f64; 2]; 2] {
+        let x = &self.specimen.engine.particles.x;
+        let mut sum = [[0.0; 2]; 2];
+        for c in &self.circles {
+            let e = c.strain(x);
+            for i in 0..2 {
+                for j in 0..2 {
+                    sum[i][j] += e[i][j];
+                }
+            }
+        }
+        let n = self.circles.len().max(1) as f64;
+        sum.map(|row| row.map(|v| v / n))
+    }
+
+    /// (lateral strain, extension positive; axial strain where it is measured, compression
+    /// positive): the circles' mean (eps_xx, -eps_yy), or the outermost particles' width
+    /// strain with the platen strain; (0, platen strain) for a Brazilian test.
+    fn lateral_and_local_axial(&self) -> (f64, f64) {
+        match (self.params.kind, self.params.lateral_strain) {
+            (TestKind::Bts, _) => (0.0, self.axial_strain()),
+            (TestKind::Ucs, LateralStrain::Circles) => {
+                let e = self.circles_strain();
+                (e[0][0], -e[1][1])
+            }
+            (TestKind::Ucs, LateralStrain::Outermost) => {
+                let lateral = if self.lateral_w0 == 0.0 {
+                    0.0
+                } else {
+                    (self.lateral_width() - self.lateral_w0) / self.lateral_w0
+                };
+                (lateral, self.axial_strain())
+            }
+        }
+    }
+
     /// Axial strain (compression positive) where the lateral strain is measured: the circles'
     /// mean -eps_yy, or the platen strain for the outermost-particle method and Brazilian tests.
     pub fn local_axial_strain(&self) -> f64 {
-        match (self.params.kind, self.params.lateral_strain) {
-            (TestKind::Ucs, LateralStrain::Circles) => {
-                let x = &self.specimen.engine.particles.x;
-                let sum: f64 = self.circles.iter().map(|c| -c.strain(x)[1][1]).sum();
-                sum / self.circles.len().max(1) as f64
-            }
-            _ => self.axial_strain(),
-        }
+        self.lateral_and_local_axial().1
     }
 
     /// Lateral strain (extension positive).
     pub fn lateral_strain(&self) -> f64 {
-        if self.params.kind == TestKind::Bts {
-            return 0.0;
-        }
-        match self.params.lateral_strain {
-            LateralStrain::Circles => {
-                let x = &self.specimen.engine.particles.x;
-                let sum: f64 = self.circles.iter().map(|c| c.strain(x)[0][0]).sum();
-                sum / self.circles.len().max(1) as f64
-            }
-            LateralStrain::Outermost if self.lateral_w0 == 0.0 => 0.0,
-            LateralStrain::Outermost => (self.lateral_width() - self.lateral_w0) / self.lateral_w0,
-        }
+        self.lateral_and_local_axial().0
     }
 
     fn record(&mut self) -> Result<(), LabError> {
@@ -582,12 +601,13 @@ impl LabTest {
                 work,
             });
         }
+        let (lateral_strain, local_axial_strain) = self.lateral_and_local_axial();
         self.curve.push(CurvePoint {
             time: e.time,
             step: e.step,
             axial_strain: self.axial_strain(),
-            lateral_strain: self.lateral_strain(),
-            local_axial_strain: self.local_axial_strain(),
+            lateral_strain,
+            local_axial_strain,
             axial_stress: self.axial_stress(),
             cracks: self.cracks.len(),
             boundary_work: en.boundary_work,
