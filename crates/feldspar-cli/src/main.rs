@@ -123,7 +123,9 @@ Files written in the output folder (default ./feldspar-out/<job file stem>):
   specimen.json         the specimen report (particles, porosity, grains, minerals, contacts)
   curve.csv             time, step, axial_strain, lateral_strain, axial_stress_mpa, cracks and
                         the energy terms (boundary_work, strain_energy, kinetic_energy,
-                        friction, damping, bond_break; J per m of thickness)
+                        friction, damping, bond_break; J per m of thickness), then
+                        local_axial_strain (the axial strain in the measurement circles that
+                        give the lateral strain, see test.lateral_strain; nu is their ratio)
   cracks.csv            one row per microcrack: step, time, axial_strain, axial_stress_mpa, x,
                         y, size (m), inclination_deg, mode, location, mineral_1, mineral_2
   stress_strain.png     axial stress against axial (and, for UCS, lateral) strain
