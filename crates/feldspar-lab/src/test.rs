@@ -45,10 +45,11 @@ pub enum ModulusMethod {
 
 /// How the lateral strain of a UCS test is measured.
 ///
-/// Decided with a test (README, loading-rate convergence; `lateral_strain_tracks_the_interior`
-/// below): on four quick realizations the outermost-particle width gave Poisson's ratios that
-/// moved by up to 8 % with the loading schedule, because a few edge particles, loosely held,
-/// move on their own; the circles average a few hundred interior particles.
+/// Decided with tests: on the verification lattice (`tests/lateral_strain.rs`) both methods
+/// come within 1 % of the closed form; on four quick realizations (README, loading-rate
+/// convergence) the outermost-particle Poisson's ratio of the default schedule missed that of
+/// a 4x slower rate by up to 7.7 % (its width lagged by 10 % already at 10 MPa, before any
+/// crack), the circles', which average a few hundred interior particles, by up to 1.4 %.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LateralStrain {
     /// fistPkg's measurement circles (pfc-models.md section 5.2: lateral and volumetric strains
