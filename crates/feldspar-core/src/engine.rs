@@ -1,6 +1,6 @@
 //! The engine: state, building API and the step (order in the crate docs).
 
-use crate::contact::pbond::{bond_step_at, contact_energy, BondClass, BondCoeffs, BondMaterial};
+use crate::contact::pbond::{contact_energy, BondClass, BondCoeffs, BondMaterial};
 use crate::contact::sjoint::{joint_energy, joint_step_at, JointMaterial};
 use crate::contact::{
     BondProps, BondState, BondStatus, Geometry, JointProps, JointState, LinearContact,
@@ -9,6 +9,7 @@ use crate::contact::{
 use crate::energy::EnergyLedger;
 use crate::events::{BondBreak, BondModel, FailureMode};
 use crate::grid::candidate_pairs;
+use crate::lanes::bond_chunk;
 use crate::math::*;
 use crate::particles::{Particles, FIX_ROTATION, FIX_TRANSLATION};
 use crate::reduce::{det_sum, CHUNK};
@@ -86,15 +87,15 @@ pub enum EngineError {
 /// Packed kinematics of one particle, mirrored from [`Particles`] right before every force
 /// pass so that a contact reads each end from one place (one bounds check, two cache lines).
 #[derive(Clone, Copy, Debug, Default)]
-struct Kin {
-    x: [f64; 2],
-    v: [f64; 2],
-    w: f64,
-    r: f64,
+pub(crate) struct Kin {
+    pub(crate) x: [f64; 2],
+    pub(crate) v: [f64; 2],
+    pub(crate) w: f64,
+    pub(crate) r: f64,
 }
 
 #[inline(always)]
-fn kin_pair(k: &[Kin], i: u32, j: u32) -> Pair {
+pub(crate) fn kin_pair(k: &[Kin], i: u32, j: u32) -> Pair {
     let a = k[i as usize];
     let b = k[j as usize];
     Pair {
@@ -173,7 +174,7 @@ fn blocked<T>(
 
 /// Hint the cache to fetch both lines of `k` (a hint only: it changes no value).
 #[inline(always)]
-fn prefetch(k: &Kin) {
+pub(crate) fn prefetch(k: &Kin) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
@@ -191,11 +192,11 @@ fn prefetch(k: &Kin) {
 
 /// Per-chunk partial results of a parallel pass, reduced in chunk order.
 #[derive(Clone, Copy, Debug, Default)]
-struct ChunkAcc {
-    dissipated: f64,
-    broken: f64,
-    max_val: f64,
-    flag: bool,
+pub(crate) struct ChunkAcc {
+    pub(crate) dissipated: f64,
+    pub(crate) broken: f64,
+    pub(crate) max_val: f64,
+    pub(crate) flag: bool,
 }
 
 /// One team member's share of the motion pass: particles `first..first + x.len()`.
@@ -902,27 +903,7 @@ impl Engine {
         };
         team(work, members(), &|m: ForceShare| {
             m.bonds.each_chunk(|props, states, outs, brk| {
-                let mut r = fresh();
-                blocked(
-                    states,
-                    kin,
-                    |q, _| (props[q].i, props[q].j),
-                    |q, st, k, g| {
-                        let pr = &props[q];
-                        let c = classes[pr.class as usize].coeffs(pr.rgap, k.r1, k.r2);
-                        let (slot, loss) = bond_step_at(&c, st, k, g, dt);
-                        outs[q] = slot;
-                        r.dissipated += loss.friction;
-                        r.broken += loss.broken;
-                        if st.just_broke {
-                            brk[q] = loss.broken;
-                            r.flag = true;
-                        }
-                        // health: overlap beyond the limit (no extra square root)
-                        r.max_val = r.max_val.max(loss.overlap - limit * k.r1.min(k.r2));
-                    },
-                );
-                r
+                bond_chunk(props, states, outs, brk, kin, classes, dt, limit)
             });
             m.joints.each_chunk(|props, states, outs, brk| {
                 let mut r = fresh();

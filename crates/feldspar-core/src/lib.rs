@@ -39,6 +39,7 @@ pub mod energy;
 pub mod engine;
 pub mod events;
 pub mod grid;
+mod lanes;
 pub mod math;
 pub mod measure;
 pub mod particles;
