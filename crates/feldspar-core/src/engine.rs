@@ -9,9 +9,9 @@ use crate::contact::{
 use crate::energy::EnergyLedger;
 use crate::events::{BondBreak, BondModel, FailureMode};
 use crate::grid::candidate_pairs;
-use crate::lanes::bond_chunk;
+use crate::lanes::{bond_chunk, motion_chunk, resultant, MotionInput};
 use crate::math::*;
-use crate::particles::{Particles, FIX_ROTATION, FIX_TRANSLATION};
+use crate::particles::{Particles, FIX_TRANSLATION};
 use crate::reduce::{det_sum, CHUNK};
 use crate::team::{cut, members, step_chunks, team, Share, STEP_CHUNK};
 use crate::walls::Wall;
@@ -108,23 +108,6 @@ pub(crate) fn kin_pair(k: &[Kin], i: u32, j: u32) -> Pair {
         r1: a.r,
         r2: b.r,
     }
-}
-
-/// Resultant force and moment on one particle from the slots of its incidence list `inc`
-/// (slot index << 1 | end), summed in list order: end 2 (bit set) receives +f and t2, end 1
-/// receives -f and t1.
-#[inline(always)]
-fn resultant(slots: &[SlotForce], inc: &[u32]) -> ([f64; 2], f64) {
-    let mut f = [0.0; 2];
-    let mut t = 0.0;
-    for &e in inc {
-        let s = &slots[(e >> 1) as usize];
-        let sgn = 2.0 * (e & 1) as f64 - 1.0;
-        f[0] += sgn * s.f[0];
-        f[1] += sgn * s.f[1];
-        t += if e & 1 == 1 { s.t2 } else { s.t1 };
-    }
-    (f, t)
 }
 
 /// Contacts per block of the force pass. The kinematics and geometry of a block's contacts are
@@ -738,65 +721,32 @@ impl Engine {
             kin: &mut self.kin,
             acc,
         };
+        let input = MotionInput {
+            slots,
+            inc_start,
+            inc,
+            mass,
+            inertia,
+            fixity,
+            radius,
+            x_ref,
+            dt,
+            alpha,
+        };
         team(work, members(), &|m: MotionShare| {
             for (c, a) in m.acc.iter_mut().enumerate() {
                 let lo = c * STEP_CHUNK;
                 let hi = (lo + STEP_CHUNK).min(m.x.len());
-                let mut damp_work = 0.0;
-                let mut max_d2: f64 = 0.0;
-                let mut bad = false;
-                for k in lo..hi {
-                    let i = m.first + k;
-                    let (f, t) = resultant(
-                        slots,
-                        &inc[inc_start[i] as usize..inc_start[i + 1] as usize],
-                    );
-                    m.force[k] = f;
-                    m.torque[k] = t;
-                    let fix = fixity[i];
-                    let v = &mut m.v[k];
-                    if fix & FIX_TRANSLATION == 0 {
-                        let inv_m = 1.0 / mass[i];
-                        for d in 0..2 {
-                            let v0 = v[d];
-                            let fd = -alpha * f[d].abs() * sign(v0);
-                            let v1 = v0 + (f[d] + fd) * inv_m * dt;
-                            damp_work -= fd * 0.5 * (v0 + v1) * dt;
-                            v[d] = v1;
-                        }
-                    }
-                    let w = &mut m.w[k];
-                    if fix & FIX_ROTATION == 0 {
-                        let w0 = *w;
-                        let td = -alpha * t.abs() * sign(w0);
-                        let w1 = w0 + (t + td) / inertia[i] * dt;
-                        damp_work -= td * 0.5 * (w0 + w1) * dt;
-                        *w = w1;
-                    }
-                    let x = &mut m.x[k];
-                    x[0] += v[0] * dt;
-                    x[1] += v[1] * dt;
-                    let dx = x[0] - x_ref[i][0];
-                    let dy = x[1] - x_ref[i][1];
-                    let d2 = dx * dx + dy * dy;
-                    if !(d2.is_finite() && w.is_finite()) {
-                        bad = true;
-                    }
-                    max_d2 = max_d2.max(d2);
-                    // the force pass reads the new kinematics from here
-                    m.kin[k] = Kin {
-                        x: *x,
-                        v: *v,
-                        w: *w,
-                        r: radius[i],
-                    };
-                }
-                *a = ChunkAcc {
-                    dissipated: damp_work,
-                    broken: 0.0,
-                    max_val: max_d2,
-                    flag: bad,
-                };
+                *a = motion_chunk(
+                    m.first + lo,
+                    &mut m.x[lo..hi],
+                    &mut m.v[lo..hi],
+                    &mut m.w[lo..hi],
+                    &mut m.force[lo..hi],
+                    &mut m.torque[lo..hi],
+                    &mut m.kin[lo..hi],
+                    &input,
+                );
             }
         });
         let mut max_d2: f64 = 0.0;
@@ -1457,10 +1407,4 @@ impl Engine {
         }
         c
     }
-}
-
-/// sign(v) in {-1, 0, 1}, branch-free.
-#[inline(always)]
-fn sign(v: f64) -> f64 {
-    ((v > 0.0) as i32 - (v < 0.0) as i32) as f64
 }

@@ -19,6 +19,8 @@
 use crate::contact::pbond::{bond_step_at, BondClass, BondProps, BondState, BondStatus};
 use crate::contact::SlotForce;
 use crate::engine::{ChunkAcc, Kin};
+use crate::particles::{FIX_ROTATION, FIX_TRANSLATION};
+use crate::team::STEP_CHUNK;
 
 /// Bonds per block.
 pub(crate) const LANES: usize = 8;
@@ -361,6 +363,179 @@ fn bond_lanes(inp: &BlockIn, dt: f64, limit: f64, out: &mut BlockOut) {
         out.t1[l] = -((xcx - x1x) * fy - (xcy - x1y) * fx) - pb_m;
         out.t2[l] = ((xcx - x2x) * fy - (xcy - x2y) * fx) + pb_m;
         out.health[l] = overlap - limit * rmin;
+    }
+}
+
+/// What the motion pass reads besides a chunk's own particles: the slots and incidence lists of
+/// the last force pass, the constant particle properties and the step's constants.
+pub(crate) struct MotionInput<'a> {
+    pub(crate) slots: &'a [SlotForce],
+    pub(crate) inc_start: &'a [u32],
+    pub(crate) inc: &'a [u32],
+    pub(crate) mass: &'a [f64],
+    pub(crate) inertia: &'a [f64],
+    pub(crate) fixity: &'a [u8],
+    pub(crate) radius: &'a [f64],
+    pub(crate) x_ref: &'a [[f64; 2]],
+    pub(crate) dt: f64,
+    pub(crate) alpha: f64,
+}
+
+/// One chunk of the motion pass: particles `first..first + x.len()` (at most [`STEP_CHUNK`]),
+/// whose positions, velocities, spins, resultants and packed kinematics are the slices given.
+/// Returns the chunk's damping work (`dissipated`), largest squared displacement since the last
+/// neighbour search (`max_val`) and whether a value became non-finite (`flag`).
+///
+/// The resultants are summed first (in incidence order, [`resultant`]), then all the chunk's
+/// particles are integrated in one loop with selects in place of branches, so that it compiles
+/// to vector instructions, and the damping work and the displacement are reduced last, in
+/// particle order. Bit-identical to integrating particle by particle.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn motion_chunk(
+    first: usize,
+    x: &mut [[f64; 2]],
+    v: &mut [[f64; 2]],
+    w: &mut [f64],
+    force: &mut [[f64; 2]],
+    torque: &mut [f64],
+    kin: &mut [Kin],
+    c: &MotionInput,
+) -> ChunkAcc {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::is_x86_feature_detected!("avx2") {
+            // SAFETY: the processor has AVX2 (checked just above).
+            return unsafe { motion_chunk_avx2(first, x, v, w, force, torque, kin, c) };
+        }
+    }
+    motion_chunk_body(first, x, v, w, force, torque, kin, c)
+}
+
+/// [`motion_chunk_body`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
+unsafe fn motion_chunk_avx2(
+    first: usize,
+    x: &mut [[f64; 2]],
+    v: &mut [[f64; 2]],
+    w: &mut [f64],
+    force: &mut [[f64; 2]],
+    torque: &mut [f64],
+    kin: &mut [Kin],
+    c: &MotionInput,
+) -> ChunkAcc {
+    motion_chunk_body(first, x, v, w, force, torque, kin, c)
+}
+
+/// Resultant force and moment on one particle from the slots of its incidence list `inc`
+/// (slot index << 1 | end), summed in list order: end 2 (bit set) receives +f and t2, end 1
+/// receives -f and t1.
+#[inline(always)]
+pub(crate) fn resultant(slots: &[SlotForce], inc: &[u32]) -> ([f64; 2], f64) {
+    let mut f = [0.0; 2];
+    let mut t = 0.0;
+    for &e in inc {
+        let s = &slots[(e >> 1) as usize];
+        let end2 = e & 1 == 1;
+        // exactly f +/- s.f: adding the negation is subtracting
+        f[0] += pick(end2, s.f[0], -s.f[0]);
+        f[1] += pick(end2, s.f[1], -s.f[1]);
+        t += pick(end2, s.t2, s.t1);
+    }
+    (f, t)
+}
+
+/// sign(v): 1, -1 or 0.
+#[inline(always)]
+fn sign(v: f64) -> f64 {
+    ((v > 0.0) as i32 - (v < 0.0) as i32) as f64
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn motion_chunk_body(
+    first: usize,
+    x: &mut [[f64; 2]],
+    v: &mut [[f64; 2]],
+    w: &mut [f64],
+    force: &mut [[f64; 2]],
+    torque: &mut [f64],
+    kin: &mut [Kin],
+    c: &MotionInput,
+) -> ChunkAcc {
+    let n = x.len().min(STEP_CHUNK);
+    let (x, v, w) = (&mut x[..n], &mut v[..n], &mut w[..n]);
+    let (force, torque, kin) = (&mut force[..n], &mut torque[..n], &mut kin[..n]);
+    for k in 0..n {
+        let i = first + k;
+        (force[k], torque[k]) = resultant(
+            c.slots,
+            &c.inc[c.inc_start[i] as usize..c.inc_start[i + 1] as usize],
+        );
+    }
+    let mass = &c.mass[first..first + n];
+    let inertia = &c.inertia[first..first + n];
+    let fixity = &c.fixity[first..first + n];
+    let radius = &c.radius[first..first + n];
+    let x_ref = &c.x_ref[first..first + n];
+    let (dt, alpha) = (c.dt, c.alpha);
+    // damping work of x, y and rotation, and squared displacement, per particle
+    let mut work = [[0.0f64; STEP_CHUNK]; 3];
+    let mut d2s = [0.0f64; STEP_CHUNK];
+    for k in 0..n {
+        let free = fixity[k] & FIX_TRANSLATION == 0;
+        let inv_m = 1.0 / mass[k];
+        for d in 0..2 {
+            let (f, v0) = (force[k][d], v[k][d]);
+            let fd = -alpha * f.abs() * sign(v0);
+            let v1 = v0 + (f + fd) * inv_m * dt;
+            work[d][k] = pick(free, fd * 0.5 * (v0 + v1) * dt, 0.0);
+            v[k][d] = pick(free, v1, v0);
+        }
+    }
+    for k in 0..n {
+        let spins = fixity[k] & FIX_ROTATION == 0;
+        let (t, w0) = (torque[k], w[k]);
+        let td = -alpha * t.abs() * sign(w0);
+        let w1 = w0 + (t + td) / inertia[k] * dt;
+        work[2][k] = pick(spins, td * 0.5 * (w0 + w1) * dt, 0.0);
+        w[k] = pick(spins, w1, w0);
+    }
+    for k in 0..n {
+        let xn = [x[k][0] + v[k][0] * dt, x[k][1] + v[k][1] * dt];
+        let dx = xn[0] - x_ref[k][0];
+        let dy = xn[1] - x_ref[k][1];
+        d2s[k] = dx * dx + dy * dy;
+        x[k] = xn;
+    }
+    let mut bad = false;
+    for k in 0..n {
+        bad |= !d2s[k].is_finite() | !w[k].is_finite();
+    }
+    // the force pass reads the new kinematics from here
+    for k in 0..n {
+        kin[k] = Kin {
+            x: x[k],
+            v: v[k],
+            w: w[k],
+            r: radius[k],
+        };
+    }
+    // ordered reductions; a fixed degree of freedom adds 0 (x - 0 = x exactly)
+    let mut damp_work = 0.0;
+    let mut max_d2: f64 = 0.0;
+    for k in 0..n {
+        damp_work -= work[0][k];
+        damp_work -= work[1][k];
+        damp_work -= work[2][k];
+        max_d2 = max_d2.max(d2s[k]);
+    }
+    ChunkAcc {
+        dissipated: damp_work,
+        broken: 0.0,
+        max_val: max_d2,
+        flag: bad,
     }
 }
 
