@@ -1,15 +1,15 @@
 //! The engine: state, building API and the step (order in the crate docs).
 
 use crate::contact::pbond::{contact_energy, BondClass, BondCoeffs, BondMaterial};
-use crate::contact::sjoint::{joint_energy, joint_step_at, JointMaterial};
+use crate::contact::sjoint::{joint_energy, JointMaterial};
 use crate::contact::{
-    BondProps, BondState, BondStatus, Geometry, JointProps, JointState, LinearContact,
-    LinearMaterial, Pair, SlotForce, WallContact,
+    BondProps, BondState, BondStatus, JointProps, JointState, LinearContact, LinearMaterial, Pair,
+    SlotForce, WallContact,
 };
 use crate::energy::EnergyLedger;
 use crate::events::{BondBreak, BondModel, FailureMode};
 use crate::grid::candidate_pairs;
-use crate::lanes::{bond_chunk, motion_chunk, resultant, MotionInput};
+use crate::lanes::{bond_chunk, joint_chunk, linear_chunk, motion_chunk, resultant, MotionInput};
 use crate::math::*;
 use crate::particles::{Particles, FIX_TRANSLATION};
 use crate::reduce::{det_sum, CHUNK};
@@ -107,51 +107,6 @@ pub(crate) fn kin_pair(k: &[Kin], i: u32, j: u32) -> Pair {
         w2: b.w,
         r1: a.r,
         r2: b.r,
-    }
-}
-
-/// Contacts per block of the force pass. The kinematics and geometry of a block's contacts are
-/// computed first, then their force laws: the square roots and divisions of eight independent
-/// contacts overlap in the pipeline instead of each stalling its own force law. The arithmetic
-/// is the same, so the results are bit-identical to a contact-by-contact loop.
-const BLOCK: usize = 8;
-
-/// Run `body(k, item, pair, geometry)` over `items` (contact `k` of a chunk) in blocks of
-/// [`BLOCK`]; `ends(k, item)` gives the two particles of contact `k`.
-#[inline(always)]
-fn blocked<T>(
-    items: &mut [T],
-    kin: &[Kin],
-    ends: impl Fn(usize, &T) -> (u32, u32),
-    mut body: impl FnMut(usize, &mut T, &Pair, &Geometry),
-) {
-    let mut pairs = [Pair::default(); BLOCK];
-    let mut geos = [Geometry::default(); BLOCK];
-    let n = items.len();
-    let mut start = 0;
-    while start < n {
-        let m = (n - start).min(BLOCK);
-        // ask for the next block's particles while this one computes
-        let next = start + m;
-        for (q, item) in items
-            .iter()
-            .enumerate()
-            .take((next + BLOCK).min(n))
-            .skip(next)
-        {
-            let (i, j) = ends(q, item);
-            prefetch(&kin[i as usize]);
-            prefetch(&kin[j as usize]);
-        }
-        for q in 0..m {
-            let (i, j) = ends(start + q, &items[start + q]);
-            pairs[q] = kin_pair(kin, i, j);
-            geos[q] = pairs[q].geometry();
-        }
-        for q in 0..m {
-            body(start + q, &mut items[start + q], &pairs[q], &geos[q]);
-        }
-        start += m;
     }
 }
 
@@ -856,42 +811,10 @@ impl Engine {
                 bond_chunk(props, states, outs, brk, kin, classes, dt, limit)
             });
             m.joints.each_chunk(|props, states, outs, brk| {
-                let mut r = fresh();
-                blocked(
-                    states,
-                    kin,
-                    |q, _| (props[q].i, props[q].j),
-                    |q, st, k, g| {
-                        let (slot, diss, broken) = joint_step_at(&props[q], st, k, g, dt);
-                        outs[q] = slot;
-                        r.dissipated += diss;
-                        r.broken += broken;
-                        if st.just_broke {
-                            brk[q] = broken;
-                            r.flag = true;
-                        }
-                    },
-                );
-                r
+                joint_chunk(props, states, outs, brk, kin, dt)
             });
-            m.linear.each_chunk(|_, cs, outs, _| {
-                let mut r = fresh();
-                blocked(
-                    cs,
-                    kin,
-                    |_, c| (c.i, c.j),
-                    |q, c, k, g| {
-                        let (slot, diss) = c.step_at(k, g, dt);
-                        outs[q] = slot;
-                        r.dissipated += diss;
-                        if c.fn_ > 0.0 {
-                            let ov = c.fn_ / c.kn;
-                            r.max_val = r.max_val.max(ov - limit * k.r1.min(k.r2));
-                        }
-                    },
-                );
-                r
-            });
+            m.linear
+                .each_chunk(|_, cs, outs, _| linear_chunk(cs, outs, kin, dt, limit));
             m.walls.each_chunk(|_, cs, outs, _| {
                 let mut r = fresh();
                 for (c, out) in cs.iter_mut().zip(outs) {

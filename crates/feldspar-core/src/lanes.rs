@@ -1,71 +1,206 @@
-//! The parallel-bond force pass, [`LANES`] bonds at a time in lane arrays.
+//! The force and motion passes in lane arrays, so that they compile to vector instructions.
 //!
-//! The scalar force law ([`bond_step_at`]) runs one bond at a time and spends most of its
-//! instructions on scalar arithmetic that is the same for every bond. Here a block of [`LANES`]
-//! intact bonds is gathered into arrays (one array per quantity, one entry per bond), the whole
-//! law, [`BondClass::coeffs`] included, runs as straight-line loops over those arrays with
-//! selects instead of branches, so that the compiler turns it into vector instructions (SSE2
-//! everywhere; AVX2 when the processor has it, chosen at run time), and the results are
-//! scattered back.
+//! The scalar force laws ([`bond_step_at`], [`joint_step_at`], [`LinearContact::step_at`]) run
+//! one contact at a time and spend most of their instructions on scalar arithmetic that is the
+//! same for every contact. Here a block of [`LANES`] contacts is gathered into arrays (one
+//! array per quantity, one entry per contact), the whole law, [`BondClass::coeffs`] included,
+//! runs as straight-line loops over those arrays with selects instead of branches, so that the
+//! compiler turns it into vector instructions (SSE2 everywhere; AVX2 when the processor has it,
+//! chosen at run time), and the results are scattered back. The motion pass integrates a chunk
+//! of particles the same way ([`motion_chunk`]).
 //!
-//! Results are bit-identical to the scalar law, on any processor: every lane performs the same
-//! IEEE-754 operations in the same order as [`bond_step_at`] (additions, products, divisions
-//! and square roots are correctly rounded in vector registers as in scalar ones, and Rust never
-//! fuses a product and a sum on its own). A block that holds a broken bond, the short block at
-//! the end of a chunk and every bond that fails in this step go through the scalar law (the
-//! failing bond from its state before the step), so failures and their energies are the scalar
-//! law's own. `lanes_match_the_scalar_law` checks the equality bit by bit.
+//! Results are bit-identical to the scalar laws, on any processor: every lane performs the same
+//! IEEE-754 operations in the same order as the scalar law (additions, products, divisions and
+//! square roots are correctly rounded in vector registers as in scalar ones, and Rust never
+//! fuses a product and a sum on its own), and the chunk's sums are made in contact order. The
+//! rare cases go through the scalar law for that contact, from its state before the step: a
+//! bond or joint that fails in this step, a broken bond, an unbonded joint, and the short block
+//! at the end of a chunk. The tests check the equality bit by bit, and the engine's state hash
+//! is unchanged by this module.
+
+// A lane loop indexes several arrays by the lane number: that is the point of the layout.
+#![allow(clippy::needless_range_loop)]
 
 use crate::contact::pbond::{bond_step_at, BondClass, BondProps, BondState, BondStatus};
-use crate::contact::SlotForce;
-use crate::engine::{ChunkAcc, Kin};
+use crate::contact::sjoint::{joint_step_at, JointProps, JointState};
+use crate::contact::{LinearContact, SlotForce};
+use crate::engine::{kin_pair, prefetch, ChunkAcc, Kin};
 use crate::particles::{FIX_ROTATION, FIX_TRANSLATION};
 use crate::team::STEP_CHUNK;
 
-/// Bonds per block.
+/// Contacts per block.
 pub(crate) const LANES: usize = 8;
 
-/// One chunk of the bond store: `props`, `states` and `outs` are the same bonds, `brk` their
-/// break-energy entries. Returns the chunk's accumulator: friction dissipation and broken-bond
-/// energy summed in bond order, the largest overlap beyond `limit` times the smaller radius
-/// (`max_val`) and whether a bond broke (`flag`).
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn bond_chunk(
-    props: &[BondProps],
-    states: &mut [BondState],
-    outs: &mut [SlotForce],
-    brk: &mut [f64],
-    kin: &[Kin],
-    classes: &[BondClass],
-    dt: f64,
-    limit: f64,
-) -> ChunkAcc {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor has AVX2 (checked just above).
-            return unsafe { bond_chunk_avx2(props, states, outs, brk, kin, classes, dt, limit) };
+/// Define `$name`, which runs `$body` compiled for AVX2 when the processor has it (4 lanes of
+/// f64 per instruction, no fused multiply-add, so the same roundings as SSE2) and as it is
+/// otherwise.
+macro_rules! avx2_dispatch {
+    ($(#[$m:meta])* fn $name:ident / $avx:ident => $body:ident ($($a:ident : $t:ty),* $(,)?) -> $r:ty) => {
+        $(#[$m])*
+        #[allow(clippy::too_many_arguments)]
+        pub(crate) fn $name($($a: $t),*) -> $r {
+            #[cfg(target_arch = "x86_64")]
+            {
+                if std::is_x86_feature_detected!("avx2") {
+                    // SAFETY: the processor has AVX2 (checked just above).
+                    return unsafe { $avx($($a),*) };
+                }
+            }
+            $body($($a),*)
         }
-    }
-    bond_chunk_body(props, states, outs, brk, kin, classes, dt, limit)
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2")]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn $avx($($a: $t),*) -> $r {
+            $body($($a),*)
+        }
+    };
 }
 
-/// [`bond_chunk_body`] compiled for AVX2 (4 lanes of f64 per instruction, no fused
-/// multiply-add, so the same roundings as SSE2).
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn bond_chunk_avx2(
-    props: &[BondProps],
-    states: &mut [BondState],
-    outs: &mut [SlotForce],
-    brk: &mut [f64],
-    kin: &[Kin],
-    classes: &[BondClass],
-    dt: f64,
-    limit: f64,
-) -> ChunkAcc {
-    bond_chunk_body(props, states, outs, brk, kin, classes, dt, limit)
+/// A chunk accumulator before any contact: nothing summed, no overlap seen.
+fn fresh() -> ChunkAcc {
+    ChunkAcc {
+        max_val: f64::NEG_INFINITY,
+        ..Default::default()
+    }
+}
+
+/// Select without a branch.
+#[inline(always)]
+fn pick(c: bool, a: f64, b: f64) -> f64 {
+    if c {
+        a
+    } else {
+        b
+    }
+}
+
+/// Kinematics of a block's two ends, one entry per lane.
+#[derive(Default)]
+struct PairLanes {
+    x1: [[f64; LANES]; 2],
+    x2: [[f64; LANES]; 2],
+    v1: [[f64; LANES]; 2],
+    v2: [[f64; LANES]; 2],
+    w1: [f64; LANES],
+    w2: [f64; LANES],
+    r1: [f64; LANES],
+    r2: [f64; LANES],
+}
+
+/// Geometry of one lane, as [`crate::contact::Pair::geometry`] computes it.
+struct LaneGeometry {
+    n: [f64; 2],
+    gap: f64,
+    xc: [f64; 2],
+    vrel: [f64; 2],
+}
+
+impl PairLanes {
+    /// Copy the kinematics of the ends `(i, j)` of lane `l`.
+    #[inline(always)]
+    fn set(&mut self, l: usize, kin: &[Kin], i: u32, j: u32) {
+        let a = &kin[i as usize];
+        let b = &kin[j as usize];
+        for d in 0..2 {
+            self.x1[d][l] = a.x[d];
+            self.x2[d][l] = b.x[d];
+            self.v1[d][l] = a.v[d];
+            self.v2[d][l] = b.v[d];
+        }
+        self.w1[l] = a.w;
+        self.w2[l] = b.w;
+        self.r1[l] = a.r;
+        self.r2[l] = b.r;
+    }
+
+    /// Geometry of lane `l`: the same operations as [`crate::contact::Pair::geometry`].
+    #[inline(always)]
+    fn geometry(&self, l: usize) -> LaneGeometry {
+        let (x1x, x1y, x2x, x2y) = (self.x1[0][l], self.x1[1][l], self.x2[0][l], self.x2[1][l]);
+        let (r1, r2) = (self.r1[l], self.r2[l]);
+        let dx = x2x - x1x;
+        let dy = x2y - x1y;
+        let dist = (dx * dx + dy * dy).sqrt();
+        let inv = 1.0 / dist;
+        let apart = dist > 0.0;
+        let nx = pick(apart, dx * inv, 1.0);
+        let ny = pick(apart, dy * inv, 0.0);
+        let gap = dist - (r1 + r2);
+        let s = r1 + 0.5 * gap;
+        let xcx = x1x + s * nx;
+        let xcy = x1y + s * ny;
+        let (w1, w2) = (self.w1[l], self.w2[l]);
+        let p2x = self.v2[0][l] - w2 * (xcy - x2y);
+        let p2y = self.v2[1][l] + w2 * (xcx - x2x);
+        let p1x = self.v1[0][l] - w1 * (xcy - x1y);
+        let p1y = self.v1[1][l] + w1 * (xcx - x1x);
+        LaneGeometry {
+            n: [nx, ny],
+            gap,
+            xc: [xcx, xcy],
+            vrel: [p2x - p1x, p2y - p1y],
+        }
+    }
+
+    /// Moments of a force `f` on end 2 at `xc` plus a moment `m`, as
+    /// [`crate::contact::slot_at`]: (t1, t2).
+    #[inline(always)]
+    fn moments(&self, l: usize, xc: [f64; 2], f: [f64; 2], m: f64) -> (f64, f64) {
+        let (ax, ay) = (xc[0] - self.x1[0][l], xc[1] - self.x1[1][l]);
+        let (bx, by) = (xc[0] - self.x2[0][l], xc[1] - self.x2[1][l]);
+        (-(ax * f[1] - ay * f[0]) - m, (bx * f[1] - by * f[0]) + m)
+    }
+}
+
+/// Ask for the particles of the contacts `ends` while the current block computes.
+#[inline(always)]
+fn prefetch_ends(kin: &[Kin], ends: impl Iterator<Item = (u32, u32)>) {
+    for (i, j) in ends {
+        prefetch(&kin[i as usize]);
+        prefetch(&kin[j as usize]);
+    }
+}
+
+/// Slot and new state of one lane, kept until it is known whether the scalar law must redo it.
+#[derive(Default)]
+struct LaneSlots {
+    f: [[f64; LANES]; 2],
+    t1: [f64; LANES],
+    t2: [f64; LANES],
+    /// The lane must go through the scalar law.
+    scalar: [bool; LANES],
+}
+
+impl LaneSlots {
+    #[inline(always)]
+    fn slot(&self, l: usize) -> SlotForce {
+        SlotForce {
+            f: [self.f[0][l], self.f[1][l]],
+            t1: self.t1[l],
+            t2: self.t2[l],
+        }
+    }
+}
+
+// ---------------------------------------------------------------- parallel bonds
+
+avx2_dispatch! {
+    /// One chunk of the bond store: `props`, `states` and `outs` are the same bonds, `brk` their
+    /// break-energy entries. Returns the chunk's accumulator: friction dissipation and
+    /// broken-bond energy summed in bond order, the largest overlap beyond `limit` times the
+    /// smaller radius (`max_val`) and whether a bond broke (`flag`).
+    fn bond_chunk / bond_chunk_avx2 => bond_chunk_body(
+        props: &[BondProps],
+        states: &mut [BondState],
+        outs: &mut [SlotForce],
+        brk: &mut [f64],
+        kin: &[Kin],
+        classes: &[BondClass],
+        dt: f64,
+        limit: f64,
+    ) -> ChunkAcc
 }
 
 /// The scalar law on bond `q` of the chunk, with the force pass's bookkeeping.
@@ -84,7 +219,7 @@ fn scalar_bond(
     r: &mut ChunkAcc,
 ) {
     let pr = &props[q];
-    let k = crate::engine::kin_pair(kin, pr.i, pr.j);
+    let k = kin_pair(kin, pr.i, pr.j);
     let g = k.geometry();
     let c = classes[pr.class as usize].coeffs(pr.rgap, k.r1, k.r2);
     let st = &mut states[q];
@@ -100,19 +235,10 @@ fn scalar_bond(
     r.max_val = r.max_val.max(loss.overlap - limit * k.r1.min(k.r2));
 }
 
-/// Inputs of a block, one entry per lane.
+/// Class constants and states of a bond block, one entry per lane.
 #[derive(Default)]
-struct BlockIn {
-    x1: [[f64; LANES]; 2],
-    x2: [[f64; LANES]; 2],
-    v1: [[f64; LANES]; 2],
-    v2: [[f64; LANES]; 2],
-    w1: [f64; LANES],
-    w2: [f64; LANES],
-    r1: [f64; LANES],
-    r2: [f64; LANES],
+struct BondLanes {
     rgap: [f64; LANES],
-    // class constants
     emod: [f64; LANES],
     ks_per_kn: [f64; LANES],
     fric: [f64; LANES],
@@ -124,28 +250,15 @@ struct BlockIn {
     pb_coh: [f64; LANES],
     tan_fa: [f64; LANES],
     pb_mcf: [f64; LANES],
-    // state before the step
+    bonded: [bool; LANES],
+    // state: before the step, then after it
     lin_fn: [f64; LANES],
     lin_fs: [f64; LANES],
     pb_fn: [f64; LANES],
     pb_fs: [f64; LANES],
     pb_m: [f64; LANES],
-}
-
-/// Results of a block, one entry per lane.
-#[derive(Default)]
-struct BlockOut {
-    lin_fn: [f64; LANES],
-    lin_fs: [f64; LANES],
-    pb_fn: [f64; LANES],
-    pb_fs: [f64; LANES],
-    pb_m: [f64; LANES],
-    f: [[f64; LANES]; 2],
-    t1: [f64; LANES],
-    t2: [f64; LANES],
     friction: [f64; LANES],
     health: [f64; LANES],
-    fails: [bool; LANES],
 }
 
 #[inline(always)]
@@ -160,211 +273,371 @@ fn bond_chunk_body(
     dt: f64,
     limit: f64,
 ) -> ChunkAcc {
-    let mut r = ChunkAcc {
-        max_val: f64::NEG_INFINITY,
-        ..Default::default()
-    };
+    let mut r = fresh();
     let n = states.len();
-    let mut inp = BlockIn::default();
-    let mut out = BlockOut::default();
+    let mut pair = PairLanes::default();
+    let mut bl = BondLanes::default();
+    let mut out = LaneSlots::default();
     let mut start = 0;
     while start < n {
         let m = (n - start).min(LANES);
-        // ask for the next block's particles while this one computes
-        for pr in &props[(start + m).min(n)..(start + m + LANES).min(n)] {
-            crate::engine::prefetch(&kin[pr.i as usize]);
-            crate::engine::prefetch(&kin[pr.j as usize]);
-        }
-        let intact = states[start..start + m]
-            .iter()
-            .all(|s| s.status == BondStatus::Bonded);
-        if m < LANES || !intact {
-            for q in start..start + m {
+        let next = &props[(start + m).min(n)..(start + m + LANES).min(n)];
+        prefetch_ends(kin, next.iter().map(|p| (p.i, p.j)));
+        if m < LANES {
+            for q in start..n {
                 scalar_bond(q, props, states, outs, brk, kin, classes, dt, limit, &mut r);
             }
-            start += m;
-            continue;
+            break;
         }
-        gather(
-            &props[start..start + LANES],
-            &states[start..start + LANES],
-            kin,
-            classes,
-            &mut inp,
-        );
-        bond_lanes(&inp, dt, limit, &mut out);
+        for l in 0..LANES {
+            let (pr, st) = (&props[start + l], &states[start + l]);
+            pair.set(l, kin, pr.i, pr.j);
+            bl.rgap[l] = pr.rgap;
+            let c = &classes[pr.class as usize];
+            bl.emod[l] = c.emod;
+            bl.ks_per_kn[l] = c.ks_per_kn;
+            bl.fric[l] = c.fric;
+            bl.pb_emod[l] = c.bond.pb_emod;
+            bl.pb_rmul[l] = c.bond.pb_rmul;
+            bl.inv_rmul[l] = c.inv_rmul;
+            bl.kbs_per_kbn[l] = c.kbs_per_kbn;
+            bl.pb_ten[l] = c.bond.pb_ten;
+            bl.pb_coh[l] = c.bond.pb_coh;
+            bl.tan_fa[l] = c.tan_fa;
+            bl.pb_mcf[l] = c.bond.pb_mcf;
+            bl.bonded[l] = st.status == BondStatus::Bonded;
+            bl.lin_fn[l] = st.lin_fn;
+            bl.lin_fs[l] = st.lin_fs;
+            bl.pb_fn[l] = st.pb_fn;
+            bl.pb_fs[l] = st.pb_fs;
+            bl.pb_m[l] = st.pb_m;
+        }
+        bond_lanes(&pair, &mut bl, dt, limit, &mut out);
         for l in 0..LANES {
             let q = start + l;
-            if out.fails[l] {
+            if out.scalar[l] {
                 scalar_bond(q, props, states, outs, brk, kin, classes, dt, limit, &mut r);
                 continue;
             }
             let st = &mut states[q];
-            st.lin_fn = out.lin_fn[l];
-            st.lin_fs = out.lin_fs[l];
-            st.pb_fn = out.pb_fn[l];
-            st.pb_fs = out.pb_fs[l];
-            st.pb_m = out.pb_m[l];
-            outs[q] = SlotForce {
-                f: [out.f[0][l], out.f[1][l]],
-                t1: out.t1[l],
-                t2: out.t2[l],
-            };
-            r.dissipated += out.friction[l];
+            st.lin_fn = bl.lin_fn[l];
+            st.lin_fs = bl.lin_fs[l];
+            st.pb_fn = bl.pb_fn[l];
+            st.pb_fs = bl.pb_fs[l];
+            st.pb_m = bl.pb_m[l];
+            outs[q] = out.slot(l);
+            r.dissipated += bl.friction[l];
             r.broken += 0.0;
-            r.max_val = r.max_val.max(out.health[l]);
+            r.max_val = r.max_val.max(bl.health[l]);
         }
         start += LANES;
     }
     r
 }
 
-/// Copy a block's kinematics, class constants and states into lane arrays.
+/// The parallel-bond law of [`bond_step_at`] on a block of bonds, lane by lane, with the same
+/// operations in the same order: geometry, coefficients ([`BondClass::coeffs`]), linear part
+/// ([`crate::contact::linear::linear_part`]), bond increments and the failure test. The state
+/// arrays of `b` are updated in place. A lane whose bond is not intact or fails is only flagged
+/// (`out.scalar`); its other outputs are then meaningless.
 #[inline(always)]
-fn gather(
-    props: &[BondProps],
-    states: &[BondState],
-    kin: &[Kin],
-    classes: &[BondClass],
-    inp: &mut BlockIn,
-) {
+fn bond_lanes(pair: &PairLanes, b: &mut BondLanes, dt: f64, limit: f64, out: &mut LaneSlots) {
     for l in 0..LANES {
-        let pr = &props[l];
-        let a = &kin[pr.i as usize];
-        let b = &kin[pr.j as usize];
-        for d in 0..2 {
-            inp.x1[d][l] = a.x[d];
-            inp.x2[d][l] = b.x[d];
-            inp.v1[d][l] = a.v[d];
-            inp.v2[d][l] = b.v[d];
-        }
-        inp.w1[l] = a.w;
-        inp.w2[l] = b.w;
-        inp.r1[l] = a.r;
-        inp.r2[l] = b.r;
-        inp.rgap[l] = pr.rgap;
-        let c = &classes[pr.class as usize];
-        inp.emod[l] = c.emod;
-        inp.ks_per_kn[l] = c.ks_per_kn;
-        inp.fric[l] = c.fric;
-        inp.pb_emod[l] = c.bond.pb_emod;
-        inp.pb_rmul[l] = c.bond.pb_rmul;
-        inp.inv_rmul[l] = c.inv_rmul;
-        inp.kbs_per_kbn[l] = c.kbs_per_kbn;
-        inp.pb_ten[l] = c.bond.pb_ten;
-        inp.pb_coh[l] = c.bond.pb_coh;
-        inp.tan_fa[l] = c.tan_fa;
-        inp.pb_mcf[l] = c.bond.pb_mcf;
-        let s = &states[l];
-        inp.lin_fn[l] = s.lin_fn;
-        inp.lin_fs[l] = s.lin_fs;
-        inp.pb_fn[l] = s.pb_fn;
-        inp.pb_fs[l] = s.pb_fs;
-        inp.pb_m[l] = s.pb_m;
-    }
-}
-
-/// Select without a branch.
-#[inline(always)]
-fn pick(c: bool, a: f64, b: f64) -> f64 {
-    if c {
-        a
-    } else {
-        b
-    }
-}
-
-/// The parallel-bond law of [`bond_step_at`] on a block of intact bonds, lane by lane, with the
-/// same operations in the same order: geometry ([`crate::contact::Pair::geometry`]),
-/// coefficients ([`BondClass::coeffs`]), linear part
-/// ([`crate::contact::linear::linear_part`]), bond increments and the failure test. A lane
-/// whose bond fails is only flagged (`fails`); its other outputs are then meaningless.
-#[inline(always)]
-fn bond_lanes(inp: &BlockIn, dt: f64, limit: f64, out: &mut BlockOut) {
-    for l in 0..LANES {
-        let (x1x, x1y, x2x, x2y) = (inp.x1[0][l], inp.x1[1][l], inp.x2[0][l], inp.x2[1][l]);
-        let (r1, r2) = (inp.r1[l], inp.r2[l]);
-        // geometry
-        let dx = x2x - x1x;
-        let dy = x2y - x1y;
-        let dist = (dx * dx + dy * dy).sqrt();
-        let inv = 1.0 / dist;
-        let apart = dist > 0.0;
-        let nx = pick(apart, dx * inv, 1.0);
-        let ny = pick(apart, dy * inv, 0.0);
-        let gap = dist - (r1 + r2);
-        let s = r1 + 0.5 * gap;
-        let xcx = x1x + s * nx;
-        let xcy = x1y + s * ny;
-        let (w1, w2) = (inp.w1[l], inp.w2[l]);
-        let p2x = inp.v2[0][l] - w2 * (xcy - x2y);
-        let p2y = inp.v2[1][l] + w2 * (xcx - x2x);
-        let p1x = inp.v1[0][l] - w1 * (xcy - x1y);
-        let p1y = inp.v1[1][l] + w1 * (xcx - x1x);
-        let vrx = p2x - p1x;
-        let vry = p2y - p1y;
+        let g = pair.geometry(l);
+        let (r1, r2) = (pair.r1[l], pair.r2[l]);
+        let [nx, ny] = g.n;
+        let [vrx, vry] = g.vrel;
         // coefficients
         let rmin = r1.min(r2);
         let sum = r1 + r2;
         let q = 1.0 / (sum * rmin);
         let inv_sum = q * rmin;
-        let kn = 2.0 * rmin * inp.emod[l] * inv_sum;
-        let ks = kn * inp.ks_per_kn[l];
-        let rbar = inp.pb_rmul[l] * rmin;
+        let kn = 2.0 * rmin * b.emod[l] * inv_sum;
+        let ks = kn * b.ks_per_kn[l];
+        let rbar = b.pb_rmul[l] * rmin;
         let area = 2.0 * rbar;
-        let kbar_n = inp.pb_emod[l] * inv_sum;
+        let kbar_n = b.pb_emod[l] * inv_sum;
         let kbn_a = kbar_n * area;
-        let inv_rbar = q * sum * inp.inv_rmul[l];
-        let kbs_a = kbn_a * inp.kbs_per_kbn[l];
+        let inv_rbar = q * sum * b.inv_rmul[l];
+        let kbs_a = kbn_a * b.kbs_per_kbn[l];
         let kbn_i = kbar_n * (2.0 / 3.0) * rbar * rbar * rbar;
         let inv_area = 0.5 * inv_rbar;
-        let bend = 1.5 * inp.pb_mcf[l] * inv_rbar * inv_rbar;
+        let bend = 1.5 * b.pb_mcf[l] * inv_rbar * inv_rbar;
         // linear part
-        let rgap = inp.rgap[l];
-        let overlap = rgap - gap;
-        // the scalar law zeroes the linear part iff overlap < 0 (a NaN overlap stays active)
-        let inactive = overlap < 0.0;
+        let (lin_f, fn1, fs1, diss, overlap) = linear_lane(
+            kn,
+            ks,
+            b.fric[l],
+            b.rgap[l],
+            b.lin_fn[l],
+            b.lin_fs[l],
+            &g,
+            dt,
+        );
+        b.lin_fn[l] = fn1;
+        b.lin_fs[l] = fs1;
+        b.friction[l] = diss;
+        // bond
         let (tx, ty) = (-ny, nx);
         let ddn = (vrx * nx + vry * ny) * dt;
         let dds = (vrx * tx + vry * ty) * dt;
-        let fn0 = inp.lin_fn[l];
-        let fs0 = inp.lin_fs[l];
-        let c = pick(fn0 == 0.0 && ddn < 0.0, (overlap / -ddn).min(1.0), 1.0);
-        let fn1 = kn * overlap;
-        let trial = fs0 - c * ks * dds;
-        let fs_max = inp.fric[l] * fn1;
-        let sticks = trial.abs() <= fs_max;
-        let slip = pick(ks > 0.0, (trial.abs() - fs_max) / ks, 0.0);
-        let fs1 = pick(sticks, trial, fs_max.copysign(trial));
-        let diss = pick(sticks, 0.0, 0.5 * (fs0.abs() + fs_max) * slip);
-        let lin_fx = pick(inactive, 0.0, fn1 * nx + fs1 * tx);
-        let lin_fy = pick(inactive, 0.0, fn1 * ny + fs1 * ty);
-        out.lin_fn[l] = pick(inactive, 0.0, fn1);
-        out.lin_fs[l] = pick(inactive, 0.0, fs1);
-        out.friction[l] = pick(inactive, 0.0, diss);
-        // bond
-        let dtheta = (w2 - w1) * dt;
-        let pb_fn = inp.pb_fn[l] - kbn_a * ddn;
-        let pb_fs = inp.pb_fs[l] - kbs_a * dds;
-        let pb_m = inp.pb_m[l] - kbn_i * dtheta;
+        let dtheta = (pair.w2[l] - pair.w1[l]) * dt;
+        let pb_fn = b.pb_fn[l] - kbn_a * ddn;
+        let pb_fs = b.pb_fs[l] - kbs_a * dds;
+        let pb_m = b.pb_m[l] - kbn_i * dtheta;
         let sigma = -pb_fn * inv_area;
         let sigma_max = sigma + bend * pb_m.abs();
         let tau = pb_fs.abs() * inv_area;
-        let ten = inp.pb_ten[l];
-        let tau_c = inp.pb_coh[l] - sigma.min(ten) * inp.tan_fa[l];
-        out.fails[l] = sigma_max >= ten || tau >= tau_c;
-        out.pb_fn[l] = pb_fn;
-        out.pb_fs[l] = pb_fs;
-        out.pb_m[l] = pb_m;
-        let fx = lin_fx + (pb_fn * nx + pb_fs * tx);
-        let fy = lin_fy + (pb_fn * ny + pb_fs * ty);
-        out.f[0][l] = fx;
-        out.f[1][l] = fy;
-        out.t1[l] = -((xcx - x1x) * fy - (xcy - x1y) * fx) - pb_m;
-        out.t2[l] = ((xcx - x2x) * fy - (xcy - x2y) * fx) + pb_m;
-        out.health[l] = overlap - limit * rmin;
+        let ten = b.pb_ten[l];
+        let tau_c = b.pb_coh[l] - sigma.min(ten) * b.tan_fa[l];
+        out.scalar[l] = !b.bonded[l] | (sigma_max >= ten) | (tau >= tau_c);
+        b.pb_fn[l] = pb_fn;
+        b.pb_fs[l] = pb_fs;
+        b.pb_m[l] = pb_m;
+        let f = [
+            lin_f[0] + (pb_fn * nx + pb_fs * tx),
+            lin_f[1] + (pb_fn * ny + pb_fs * ty),
+        ];
+        out.f[0][l] = f[0];
+        out.f[1][l] = f[1];
+        (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, pb_m);
+        b.health[l] = overlap - limit * rmin;
     }
 }
+
+/// The linear law of [`crate::contact::linear::linear_part`] on one lane, with selects:
+/// returns (force on end 2, new F_n, new F_s, slip dissipation, overlap g_r - g_c).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn linear_lane(
+    kn: f64,
+    ks: f64,
+    fric: f64,
+    rgap: f64,
+    fn0: f64,
+    fs0: f64,
+    g: &LaneGeometry,
+    dt: f64,
+) -> ([f64; 2], f64, f64, f64, f64) {
+    let [nx, ny] = g.n;
+    let [vrx, vry] = g.vrel;
+    let overlap = rgap - g.gap;
+    // the scalar law zeroes everything iff overlap < 0 (a NaN overlap stays active)
+    let inactive = overlap < 0.0;
+    let (tx, ty) = (-ny, nx);
+    let ddn = (vrx * nx + vry * ny) * dt;
+    let dds = (vrx * tx + vry * ty) * dt;
+    let c = pick(fn0 == 0.0 && ddn < 0.0, (overlap / -ddn).min(1.0), 1.0);
+    let fn1 = kn * overlap;
+    let trial = fs0 - c * ks * dds;
+    let fs_max = fric * fn1;
+    let sticks = trial.abs() <= fs_max;
+    let slip = pick(ks > 0.0, (trial.abs() - fs_max) / ks, 0.0);
+    let fs1 = pick(sticks, trial, fs_max.copysign(trial));
+    let diss = pick(sticks, 0.0, 0.5 * (fs0.abs() + fs_max) * slip);
+    (
+        [
+            pick(inactive, 0.0, fn1 * nx + fs1 * tx),
+            pick(inactive, 0.0, fn1 * ny + fs1 * ty),
+        ],
+        pick(inactive, 0.0, fn1),
+        pick(inactive, 0.0, fs1),
+        pick(inactive, 0.0, diss),
+        overlap,
+    )
+}
+
+// ---------------------------------------------------------------- smooth joints
+
+avx2_dispatch! {
+    /// One chunk of the smooth-joint store (as [`bond_chunk`]; joints report no overlap).
+    fn joint_chunk / joint_chunk_avx2 => joint_chunk_body(
+        props: &[JointProps],
+        states: &mut [JointState],
+        outs: &mut [SlotForce],
+        brk: &mut [f64],
+        kin: &[Kin],
+        dt: f64,
+    ) -> ChunkAcc
+}
+
+/// The scalar law on joint `q` of the chunk, with the force pass's bookkeeping.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn scalar_joint(
+    q: usize,
+    props: &[JointProps],
+    states: &mut [JointState],
+    outs: &mut [SlotForce],
+    brk: &mut [f64],
+    kin: &[Kin],
+    dt: f64,
+    r: &mut ChunkAcc,
+) {
+    let pr = &props[q];
+    let k = kin_pair(kin, pr.i, pr.j);
+    let st = &mut states[q];
+    let (slot, diss, broken) = joint_step_at(pr, st, &k, &k.geometry(), dt);
+    outs[q] = slot;
+    r.dissipated += diss;
+    r.broken += broken;
+    if st.just_broke {
+        brk[q] = broken;
+        r.flag = true;
+    }
+}
+
+#[inline(always)]
+fn joint_chunk_body(
+    props: &[JointProps],
+    states: &mut [JointState],
+    outs: &mut [SlotForce],
+    brk: &mut [f64],
+    kin: &[Kin],
+    dt: f64,
+) -> ChunkAcc {
+    let mut r = fresh();
+    let n = states.len();
+    let mut pair = PairLanes::default();
+    let mut out = LaneSlots::default();
+    let mut gap = [0.0; LANES];
+    let mut fs = [0.0; LANES];
+    let mut fnorm = [0.0; LANES];
+    let mut start = 0;
+    while start < n {
+        let m = (n - start).min(LANES);
+        let next = &props[(start + m).min(n)..(start + m + LANES).min(n)];
+        prefetch_ends(kin, next.iter().map(|p| (p.i, p.j)));
+        if m < LANES {
+            for q in start..n {
+                scalar_joint(q, props, states, outs, brk, kin, dt, &mut r);
+            }
+            break;
+        }
+        let block = &props[start..start + LANES];
+        for l in 0..LANES {
+            pair.set(l, kin, block[l].i, block[l].j);
+        }
+        // the bonded law without failure; everything else is left to the scalar law
+        for l in 0..LANES {
+            let (p, st) = (&block[l], &states[start + l]);
+            let g = pair.geometry(l);
+            let [vrx, vry] = g.vrel;
+            let [njx, njy] = p.nj;
+            let (tx, ty) = (-njy, njx);
+            let ddn = (vrx * njx + vry * njy) * dt;
+            let dds = (vrx * tx + vry * ty) * dt;
+            let g1 = st.gap + ddn;
+            let trial = st.fs - p.ks_a * dds;
+            let f_n = -p.kn_a * g1;
+            let area = 2.0 * p.radius;
+            let fails =
+                (f_n <= -p.ten * area) | (trial.abs() >= (p.coh + f_n / area * p.tan_fa) * area);
+            out.scalar[l] = (st.status != BondStatus::Bonded) | fails;
+            gap[l] = g1;
+            fs[l] = trial;
+            fnorm[l] = f_n;
+            let f = [f_n * njx + trial * tx, f_n * njy + trial * ty];
+            out.f[0][l] = f[0];
+            out.f[1][l] = f[1];
+            (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, 0.0);
+        }
+        for l in 0..LANES {
+            let q = start + l;
+            if out.scalar[l] {
+                scalar_joint(q, props, states, outs, brk, kin, dt, &mut r);
+                continue;
+            }
+            let st = &mut states[q];
+            st.gap = gap[l];
+            st.fn_ = fnorm[l];
+            st.fs = fs[l];
+            st.slip = false;
+            outs[q] = out.slot(l);
+            r.dissipated += 0.0;
+            r.broken += 0.0;
+        }
+        start += LANES;
+    }
+    r
+}
+
+// ---------------------------------------------------------------- linear contacts
+
+avx2_dispatch! {
+    /// One chunk of the linear-contact store (as [`bond_chunk`]; nothing breaks). `max_val`
+    /// is the largest F_n/k_n - `limit` min(R_1, R_2) over the contacts in compression.
+    fn linear_chunk / linear_chunk_avx2 => linear_chunk_body(
+        cs: &mut [LinearContact],
+        outs: &mut [SlotForce],
+        kin: &[Kin],
+        dt: f64,
+        limit: f64,
+    ) -> ChunkAcc
+}
+
+#[inline(always)]
+fn linear_chunk_body(
+    cs: &mut [LinearContact],
+    outs: &mut [SlotForce],
+    kin: &[Kin],
+    dt: f64,
+    limit: f64,
+) -> ChunkAcc {
+    let mut r = fresh();
+    let n = cs.len();
+    let mut pair = PairLanes::default();
+    let mut out = LaneSlots::default();
+    let mut diss = [0.0; LANES];
+    let mut start = 0;
+    while start < n {
+        let m = (n - start).min(LANES);
+        let next = &cs[(start + m).min(n)..(start + m + LANES).min(n)];
+        prefetch_ends(kin, next.iter().map(|c| (c.i, c.j)));
+        if m < LANES {
+            for q in start..n {
+                let c = &mut cs[q];
+                let k = kin_pair(kin, c.i, c.j);
+                let (slot, d) = c.step_at(&k, &k.geometry(), dt);
+                outs[q] = slot;
+                r.dissipated += d;
+                if c.fn_ > 0.0 {
+                    let ov = c.fn_ / c.kn;
+                    r.max_val = r.max_val.max(ov - limit * k.r1.min(k.r2));
+                }
+            }
+            break;
+        }
+        let block = &mut cs[start..start + LANES];
+        for l in 0..LANES {
+            pair.set(l, kin, block[l].i, block[l].j);
+        }
+        for l in 0..LANES {
+            let c = &mut block[l];
+            let g = pair.geometry(l);
+            let (f, fn1, fs1, d, _) = linear_lane(c.kn, c.ks, c.fric, c.rgap, c.fn_, c.fs, &g, dt);
+            c.fn_ = fn1;
+            c.fs = fs1;
+            diss[l] = d;
+            out.f[0][l] = f[0];
+            out.f[1][l] = f[1];
+            (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, 0.0);
+        }
+        for l in 0..LANES {
+            outs[start + l] = out.slot(l);
+            r.dissipated += diss[l];
+            let c = &block[l];
+            if c.fn_ > 0.0 {
+                let ov = c.fn_ / c.kn;
+                r.max_val = r.max_val.max(ov - limit * pair.r1[l].min(pair.r2[l]));
+            }
+        }
+        start += LANES;
+    }
+    r
+}
+
+// ---------------------------------------------------------------- motion
 
 /// What the motion pass reads besides a chunk's own particles: the slots and incidence lists of
 /// the last force pass, the constant particle properties and the step's constants.
@@ -381,51 +654,26 @@ pub(crate) struct MotionInput<'a> {
     pub(crate) alpha: f64,
 }
 
-/// One chunk of the motion pass: particles `first..first + x.len()` (at most [`STEP_CHUNK`]),
-/// whose positions, velocities, spins, resultants and packed kinematics are the slices given.
-/// Returns the chunk's damping work (`dissipated`), largest squared displacement since the last
-/// neighbour search (`max_val`) and whether a value became non-finite (`flag`).
-///
-/// The resultants are summed first (in incidence order, [`resultant`]), then all the chunk's
-/// particles are integrated in one loop with selects in place of branches, so that it compiles
-/// to vector instructions, and the damping work and the displacement are reduced last, in
-/// particle order. Bit-identical to integrating particle by particle.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn motion_chunk(
-    first: usize,
-    x: &mut [[f64; 2]],
-    v: &mut [[f64; 2]],
-    w: &mut [f64],
-    force: &mut [[f64; 2]],
-    torque: &mut [f64],
-    kin: &mut [Kin],
-    c: &MotionInput,
-) -> ChunkAcc {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::is_x86_feature_detected!("avx2") {
-            // SAFETY: the processor has AVX2 (checked just above).
-            return unsafe { motion_chunk_avx2(first, x, v, w, force, torque, kin, c) };
-        }
-    }
-    motion_chunk_body(first, x, v, w, force, torque, kin, c)
-}
-
-/// [`motion_chunk_body`] compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-#[allow(clippy::too_many_arguments)]
-unsafe fn motion_chunk_avx2(
-    first: usize,
-    x: &mut [[f64; 2]],
-    v: &mut [[f64; 2]],
-    w: &mut [f64],
-    force: &mut [[f64; 2]],
-    torque: &mut [f64],
-    kin: &mut [Kin],
-    c: &MotionInput,
-) -> ChunkAcc {
-    motion_chunk_body(first, x, v, w, force, torque, kin, c)
+avx2_dispatch! {
+    /// One chunk of the motion pass: particles `first..first + x.len()` (at most [`STEP_CHUNK`]),
+    /// whose positions, velocities, spins, resultants and packed kinematics are the slices given.
+    /// Returns the chunk's damping work (`dissipated`), largest squared displacement since the last
+    /// neighbour search (`max_val`) and whether a value became non-finite (`flag`).
+    ///
+    /// The resultants are summed first (in incidence order, [`resultant`]), then all the chunk's
+    /// particles are integrated in one loop with selects in place of branches, so that it compiles
+    /// to vector instructions, and the damping work and the displacement are reduced last, in
+    /// particle order. Bit-identical to integrating particle by particle.
+    fn motion_chunk / motion_chunk_avx2 => motion_chunk_body(
+        first: usize,
+        x: &mut [[f64; 2]],
+        v: &mut [[f64; 2]],
+        w: &mut [f64],
+        force: &mut [[f64; 2]],
+        torque: &mut [f64],
+        kin: &mut [Kin],
+        c: &MotionInput,
+    ) -> ChunkAcc
 }
 
 /// Resultant force and moment on one particle from the slots of its incidence list `inc`
@@ -558,6 +806,48 @@ mod tests {
         }
     }
 
+    /// `np` particles on a 2 mm grid with random velocities, spins and radii, two of them at
+    /// the same place.
+    fn random_kin(rng: &mut Rng, np: usize) -> Vec<Kin> {
+        let mut kin: Vec<Kin> = (0..np)
+            .map(|p| Kin {
+                x: [(p % 20) as f64 * 2e-3, (p / 20) as f64 * 2e-3],
+                v: [0.05 * rng.sym(), 0.05 * rng.sym()],
+                w: 20.0 * rng.sym(),
+                r: 1e-3 * (0.8 + 0.4 * rng.next()),
+            })
+            .collect();
+        kin[1].x = kin[0].x;
+        kin
+    }
+
+    /// Ends of contact `c`: the coincident pair first, then random distinct particles.
+    fn random_ends(rng: &mut Rng, np: usize, c: usize) -> (u32, u32) {
+        if c == 0 {
+            return (0, 1);
+        }
+        let i = (rng.next() * np as f64) as u32 % np as u32;
+        let j = (rng.next() * np as f64) as u32 % np as u32;
+        (i, if j == i { (j + 1) % np as u32 } else { j })
+    }
+
+    /// Current gap of contact (i, j).
+    fn gap_of(kin: &[Kin], i: u32, j: u32) -> f64 {
+        let (a, c) = (kin[i as usize], kin[j as usize]);
+        ((a.x[0] - c.x[0]).powi(2) + (a.x[1] - c.x[1]).powi(2)).sqrt() - a.r - c.r
+    }
+
+    fn acc_bits(a: &ChunkAcc) -> ([u64; 3], bool) {
+        (
+            [a.dissipated, a.broken, a.max_val].map(f64::to_bits),
+            a.flag,
+        )
+    }
+
+    fn slot_bits(o: &SlotForce) -> [u64; 4] {
+        [o.f[0], o.f[1], o.t1, o.t2].map(f64::to_bits)
+    }
+
     fn classes() -> Vec<BondClass> {
         let weak = BondMaterial {
             pb_emod: 40e9,
@@ -588,7 +878,7 @@ mod tests {
     /// failing, some broken, some activating, one with coincident centres: the lane path must
     /// give exactly the scalar law's states, slots and sums.
     #[test]
-    fn lanes_match_the_scalar_law() {
+    fn bond_lanes_match_the_scalar_law() {
         let classes = classes();
         let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
         let np = 400;
@@ -724,5 +1014,362 @@ mod tests {
             assert!(slipping > 10, "{slipping} slipping");
             assert!(inactive > 10 && inactive < nb - 10, "{inactive} inactive");
         }
+    }
+
+    /// Bonded joints in tension, compression and shear, some failing either way, some
+    /// unbonded (open or sliding): the lane path must give exactly the scalar law's results.
+    #[test]
+    fn joint_lanes_match_the_scalar_law() {
+        use crate::contact::sjoint::JointMaterial;
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        let np = 300;
+        let kin = random_kin(&mut rng, np);
+        let n = 1003;
+        let mut props = Vec::new();
+        let mut states = Vec::new();
+        for c in 0..n {
+            let (i, j) = random_ends(&mut rng, np, c);
+            let m = JointMaterial {
+                sj_kn: 2e13,
+                sj_ks: [2e13, 0.0][c % 2],
+                sj_fric: 0.5,
+                sj_da: 5.0,
+                sj_ten: 10e6,
+                sj_coh: 20e6,
+                sj_fa: 30.0,
+                sj_rmul: 1.0,
+                bonded: true,
+            };
+            let angle = 6.3 * rng.next();
+            let (r1, r2) = (kin[i as usize].r, kin[j as usize].r);
+            props.push(JointProps::new(
+                i,
+                j,
+                r1,
+                r2,
+                [1.0, 0.0],
+                [angle.cos(), angle.sin()],
+                &m,
+            ));
+            let area = 2.0 * props[c].radius;
+            let gap = 8e-7 * rng.sym();
+            states.push(JointState {
+                gap,
+                fn_: -props[c].kn_a * gap,
+                fs: 30e6 * area * rng.sym(),
+                status: if c % 7 == 3 {
+                    BondStatus::BrokenTension
+                } else {
+                    BondStatus::Bonded
+                },
+                just_broke: false,
+                slip: c % 5 == 0,
+            });
+        }
+        let dt = 1e-7;
+        let mut lane = states.clone();
+        let mut reference = states.clone();
+        let (mut o_lane, mut o_ref) =
+            (vec![SlotForce::default(); n], vec![SlotForce::default(); n]);
+        let (mut b_lane, mut b_ref) = (vec![0.0; n], vec![0.0; n]);
+        for lo in (0..n).step_by(256) {
+            let hi = (lo + 256).min(n);
+            let r = lo..hi;
+            let a = joint_chunk(
+                &props[r.clone()],
+                &mut lane[r.clone()],
+                &mut o_lane[r.clone()],
+                &mut b_lane[r.clone()],
+                &kin,
+                dt,
+            );
+            let b = joint_chunk_body(
+                &props[r.clone()],
+                &mut states.clone()[r.clone()],
+                &mut vec![SlotForce::default(); n][r.clone()],
+                &mut vec![0.0; n][r.clone()],
+                &kin,
+                dt,
+            );
+            let mut acc = fresh();
+            for q in 0..hi - lo {
+                scalar_joint(
+                    q,
+                    &props[r.clone()],
+                    &mut reference[r.clone()],
+                    &mut o_ref[r.clone()],
+                    &mut b_ref[r.clone()],
+                    &kin,
+                    dt,
+                    &mut acc,
+                );
+            }
+            assert_eq!(acc_bits(&a), acc_bits(&acc));
+            assert_eq!(acc_bits(&b), acc_bits(&acc));
+        }
+        let bits = |s: &JointState| {
+            (
+                [s.gap, s.fn_, s.fs].map(f64::to_bits),
+                s.status,
+                s.just_broke,
+                s.slip,
+            )
+        };
+        for q in 0..n {
+            assert_eq!(bits(&lane[q]), bits(&reference[q]), "joint {q}");
+            assert_eq!(slot_bits(&o_lane[q]), slot_bits(&o_ref[q]), "joint {q}");
+            assert_eq!(b_lane[q].to_bits(), b_ref[q].to_bits());
+        }
+        let count = |status| {
+            reference
+                .iter()
+                .zip(&states)
+                .filter(|(s, s0)| {
+                    s.just_broke && s.status == status && s0.status == BondStatus::Bonded
+                })
+                .count()
+        };
+        let (tension, shear) = (
+            count(BondStatus::BrokenTension),
+            count(BondStatus::BrokenShear),
+        );
+        let intact = reference
+            .iter()
+            .filter(|s| s.status == BondStatus::Bonded)
+            .count();
+        let sliding = reference.iter().filter(|s| s.slip).count();
+        assert!(
+            tension > 10 && shear > 10 && intact > 100 && sliding > 10,
+            "{tension} {shear} {intact} {sliding}"
+        );
+    }
+
+    /// Linear contacts apart, touching, just touching (activation correction) and sliding.
+    #[test]
+    fn linear_lanes_match_the_scalar_law() {
+        let mut rng = Rng(0x1234_5678_9abc_def1);
+        let np = 300;
+        let kin = random_kin(&mut rng, np);
+        let n = 1005;
+        let contacts: Vec<LinearContact> = (0..n)
+            .map(|c| {
+                let (i, j) = random_ends(&mut rng, np, c);
+                let kn = 1e8 * (1.0 + rng.next());
+                let rgap = gap_of(&kin, i, j) + 2e-6 * rng.sym();
+                LinearContact {
+                    i,
+                    j,
+                    kn,
+                    ks: [kn / 2.0, 0.0][c % 2],
+                    fric: [0.5, 0.0, 0.3][c % 3],
+                    rgap,
+                    fn_: if c % 4 == 0 { 0.0 } else { 200.0 * rng.next() },
+                    fs: 100.0 * rng.sym(),
+                }
+            })
+            .collect();
+        let dt = 1e-7;
+        let limit = 0.5;
+        let mut lane = contacts.clone();
+        let mut reference = contacts.clone();
+        let (mut o_lane, mut o_ref) =
+            (vec![SlotForce::default(); n], vec![SlotForce::default(); n]);
+        for lo in (0..n).step_by(256) {
+            let hi = (lo + 256).min(n);
+            let a = linear_chunk(&mut lane[lo..hi], &mut o_lane[lo..hi], &kin, dt, limit);
+            let b = linear_chunk_body(
+                &mut contacts.clone()[lo..hi],
+                &mut vec![SlotForce::default(); n][lo..hi],
+                &kin,
+                dt,
+                limit,
+            );
+            let mut acc = fresh();
+            for q in lo..hi {
+                let c = &mut reference[q];
+                let k = kin_pair(&kin, c.i, c.j);
+                let (slot, d) = c.step(&k, dt);
+                o_ref[q] = slot;
+                acc.dissipated += d;
+                if c.fn_ > 0.0 {
+                    acc.max_val = acc.max_val.max(c.fn_ / c.kn - limit * k.r1.min(k.r2));
+                }
+            }
+            assert_eq!(acc_bits(&a), acc_bits(&acc));
+            assert_eq!(acc_bits(&b), acc_bits(&acc));
+        }
+        for q in 0..n {
+            assert_eq!(
+                [lane[q].fn_, lane[q].fs].map(f64::to_bits),
+                [reference[q].fn_, reference[q].fs].map(f64::to_bits),
+                "contact {q}"
+            );
+            assert_eq!(slot_bits(&o_lane[q]), slot_bits(&o_ref[q]), "contact {q}");
+        }
+        let apart = reference.iter().filter(|c| c.fn_ == 0.0).count();
+        let sliding = reference
+            .iter()
+            .filter(|c| c.fn_ > 0.0 && c.fric > 0.0 && c.fs.abs() == c.fric * c.fn_)
+            .count();
+        assert!(
+            apart > 100 && apart < n - 100 && sliding > 10,
+            "{apart} {sliding}"
+        );
+    }
+
+    /// The motion pass of a chunk against particle-by-particle integration (the formulas of
+    /// the engine docs), with free, translation-fixed, rotation-fixed and fixed particles.
+    #[test]
+    fn motion_lanes_match_particle_by_particle() {
+        let mut rng = Rng(0x0bad_cafe_f00d_beef);
+        let np = 603;
+        let ns = 2000;
+        let slots: Vec<SlotForce> = (0..ns)
+            .map(|_| SlotForce {
+                f: [rng.sym(), rng.sym()],
+                t1: 1e-3 * rng.sym(),
+                t2: 1e-3 * rng.sym(),
+            })
+            .collect();
+        let mut inc_start = vec![0u32];
+        let mut inc = Vec::new();
+        for p in 0..np {
+            for _ in 0..p % 9 {
+                inc.push(
+                    ((rng.next() * ns as f64) as u32 % ns as u32) << 1 | (rng.next() < 0.5) as u32,
+                );
+            }
+            inc_start.push(inc.len() as u32);
+        }
+        let mass: Vec<f64> = (0..np).map(|_| 1e-3 * (1.0 + rng.next())).collect();
+        let inertia: Vec<f64> = mass.iter().map(|m| 0.5 * m * 1e-6).collect();
+        let fixity: Vec<u8> = (0..np).map(|p| (p % 4) as u8).collect();
+        let radius: Vec<f64> = (0..np).map(|_| 1e-3 * (1.0 + rng.next())).collect();
+        let x_ref: Vec<[f64; 2]> = (0..np).map(|_| [rng.sym(), rng.sym()]).collect();
+        let x0: Vec<[f64; 2]> = x_ref
+            .iter()
+            .map(|x| [x[0] + 1e-4 * rng.sym(), x[1]])
+            .collect();
+        // some velocities exactly zero, to cover sign(0)
+        let v0: Vec<[f64; 2]> = (0..np)
+            .map(|p| {
+                if p % 5 == 0 {
+                    [0.0, rng.sym()]
+                } else {
+                    [rng.sym(), rng.sym()]
+                }
+            })
+            .collect();
+        let w0: Vec<f64> = (0..np)
+            .map(|p| if p % 7 == 0 { 0.0 } else { 10.0 * rng.sym() })
+            .collect();
+        let (dt, alpha) = (1e-6, 0.7);
+        let input = MotionInput {
+            slots: &slots,
+            inc_start: &inc_start,
+            inc: &inc,
+            mass: &mass,
+            inertia: &inertia,
+            fixity: &fixity,
+            radius: &radius,
+            x_ref: &x_ref,
+            dt,
+            alpha,
+        };
+        let (mut x, mut v, mut w) = (x0.clone(), v0.clone(), w0.clone());
+        let mut force = vec![[0.0; 2]; np];
+        let mut torque = vec![0.0; np];
+        let mut kin = vec![Kin::default(); np];
+        let mut accs = Vec::new();
+        for lo in (0..np).step_by(STEP_CHUNK) {
+            let hi = (lo + STEP_CHUNK).min(np);
+            accs.push(motion_chunk(
+                lo,
+                &mut x[lo..hi],
+                &mut v[lo..hi],
+                &mut w[lo..hi],
+                &mut force[lo..hi],
+                &mut torque[lo..hi],
+                &mut kin[lo..hi],
+                &input,
+            ));
+        }
+        // particle by particle
+        let sgn = |a: f64| {
+            if a > 0.0 {
+                1.0
+            } else if a < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        };
+        for (c, lo) in (0..np).step_by(STEP_CHUNK).enumerate() {
+            let mut work = 0.0;
+            let mut max_d2: f64 = 0.0;
+            for i in lo..(lo + STEP_CHUNK).min(np) {
+                let mut f = [0.0; 2];
+                let mut t = 0.0;
+                for &e in &inc[inc_start[i] as usize..inc_start[i + 1] as usize] {
+                    let s = &slots[(e >> 1) as usize];
+                    let sign = if e & 1 == 1 { 1.0 } else { -1.0 };
+                    f[0] += sign * s.f[0];
+                    f[1] += sign * s.f[1];
+                    t += if e & 1 == 1 { s.t2 } else { s.t1 };
+                }
+                assert_eq!(
+                    [force[i][0], force[i][1], torque[i]].map(f64::to_bits),
+                    [f[0], f[1], t].map(f64::to_bits)
+                );
+                let mut vi = v0[i];
+                if fixity[i] & FIX_TRANSLATION == 0 {
+                    for d in 0..2 {
+                        let fd = -alpha * f[d].abs() * sgn(vi[d]);
+                        let v1 = vi[d] + (f[d] + fd) * (1.0 / mass[i]) * dt;
+                        work -= fd * 0.5 * (vi[d] + v1) * dt;
+                        vi[d] = v1;
+                    }
+                }
+                let mut wi = w0[i];
+                if fixity[i] & FIX_ROTATION == 0 {
+                    let td = -alpha * t.abs() * sgn(wi);
+                    let w1 = wi + (t + td) / inertia[i] * dt;
+                    work -= td * 0.5 * (wi + w1) * dt;
+                    wi = w1;
+                }
+                let xi = [x0[i][0] + vi[0] * dt, x0[i][1] + vi[1] * dt];
+                let (dx, dy) = (xi[0] - x_ref[i][0], xi[1] - x_ref[i][1]);
+                max_d2 = max_d2.max(dx * dx + dy * dy);
+                let got = [x[i][0], x[i][1], v[i][0], v[i][1], w[i]];
+                let want = [xi[0], xi[1], vi[0], vi[1], wi];
+                assert_eq!(
+                    got.map(f64::to_bits),
+                    want.map(f64::to_bits),
+                    "particle {i}"
+                );
+                let k = kin[i];
+                assert_eq!(
+                    [k.x[0], k.x[1], k.v[0], k.v[1], k.w, k.r].map(f64::to_bits),
+                    [xi[0], xi[1], vi[0], vi[1], wi, radius[i]].map(f64::to_bits)
+                );
+            }
+            assert_eq!(accs[c].dissipated.to_bits(), work.to_bits());
+            assert_eq!(accs[c].max_val.to_bits(), max_d2.to_bits());
+            assert!(!accs[c].flag);
+        }
+        // a non-finite velocity is reported
+        let mut bad_v = v0.clone();
+        bad_v[3] = [f64::NAN, 0.0];
+        let a = motion_chunk(
+            0,
+            &mut x0.clone()[..256],
+            &mut bad_v[..256],
+            &mut w0.clone()[..256],
+            &mut force[..256],
+            &mut torque[..256],
+            &mut kin[..256],
+            &input,
+        );
+        assert!(a.flag);
     }
 }
