@@ -261,6 +261,40 @@ struct BondLanes {
     health: [f64; LANES],
 }
 
+impl BondLanes {
+    /// The constants of class `c` in lane `l`.
+    #[inline(always)]
+    fn set_class(&mut self, l: usize, c: &BondClass) {
+        self.emod[l] = c.emod;
+        self.ks_per_kn[l] = c.ks_per_kn;
+        self.fric[l] = c.fric;
+        self.pb_emod[l] = c.bond.pb_emod;
+        self.pb_rmul[l] = c.bond.pb_rmul;
+        self.inv_rmul[l] = c.inv_rmul;
+        self.kbs_per_kbn[l] = c.kbs_per_kbn;
+        self.pb_ten[l] = c.bond.pb_ten;
+        self.pb_coh[l] = c.bond.pb_coh;
+        self.tan_fa[l] = c.tan_fa;
+        self.pb_mcf[l] = c.bond.pb_mcf;
+    }
+
+    /// The constants of class `c` in every lane.
+    #[inline(always)]
+    fn set_class_all(&mut self, c: &BondClass) {
+        self.emod = [c.emod; LANES];
+        self.ks_per_kn = [c.ks_per_kn; LANES];
+        self.fric = [c.fric; LANES];
+        self.pb_emod = [c.bond.pb_emod; LANES];
+        self.pb_rmul = [c.bond.pb_rmul; LANES];
+        self.inv_rmul = [c.inv_rmul; LANES];
+        self.kbs_per_kbn = [c.kbs_per_kbn; LANES];
+        self.pb_ten = [c.bond.pb_ten; LANES];
+        self.pb_coh = [c.bond.pb_coh; LANES];
+        self.tan_fa = [c.tan_fa; LANES];
+        self.pb_mcf = [c.bond.pb_mcf; LANES];
+    }
+}
+
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn bond_chunk_body(
@@ -289,22 +323,20 @@ fn bond_chunk_body(
             }
             break;
         }
+        let block = &props[start..start + LANES];
+        let class = block[0].class;
+        if block.iter().all(|p| p.class == class) {
+            // one class (the common case inside a grain): broadcast its constants
+            bl.set_class_all(&classes[class as usize]);
+        } else {
+            for (l, pr) in block.iter().enumerate() {
+                bl.set_class(l, &classes[pr.class as usize]);
+            }
+        }
         for l in 0..LANES {
-            let (pr, st) = (&props[start + l], &states[start + l]);
+            let (pr, st) = (&block[l], &states[start + l]);
             pair.set(l, kin, pr.i, pr.j);
             bl.rgap[l] = pr.rgap;
-            let c = &classes[pr.class as usize];
-            bl.emod[l] = c.emod;
-            bl.ks_per_kn[l] = c.ks_per_kn;
-            bl.fric[l] = c.fric;
-            bl.pb_emod[l] = c.bond.pb_emod;
-            bl.pb_rmul[l] = c.bond.pb_rmul;
-            bl.inv_rmul[l] = c.inv_rmul;
-            bl.kbs_per_kbn[l] = c.kbs_per_kbn;
-            bl.pb_ten[l] = c.bond.pb_ten;
-            bl.pb_coh[l] = c.bond.pb_coh;
-            bl.tan_fa[l] = c.tan_fa;
-            bl.pb_mcf[l] = c.bond.pb_mcf;
             bl.bonded[l] = st.status == BondStatus::Bonded;
             bl.lin_fn[l] = st.lin_fn;
             bl.lin_fs[l] = st.lin_fs;
@@ -915,7 +947,8 @@ mod tests {
             props.push(BondProps {
                 i,
                 j,
-                class: (b % 3) as u32,
+                // every other block of eight bonds of one class, the others mixed
+                class: if (b / 8) % 2 == 0 { (b / 16) % 3 } else { b % 3 } as u32,
                 rgap,
             });
             let scale = [1e3, 1e5, 1e7][(b / 3) % 3];
