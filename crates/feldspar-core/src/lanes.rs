@@ -31,11 +31,11 @@ use crate::team::STEP_CHUNK;
 /// Contacts per block.
 pub(crate) const LANES: usize = 8;
 
-/// Define `$name`, which runs `$body` compiled for AVX2 when the processor has it (4 lanes of
-/// f64 per instruction, no fused multiply-add, so the same roundings as SSE2) and as it is
-/// otherwise.
+/// Define `$name`, which runs the code block compiled for AVX2 when the processor has it (4
+/// lanes of f64 per instruction, no fused multiply-add, so the same roundings as SSE2) and as
+/// it is otherwise; `$body` is the plain version (the tests call it directly).
 macro_rules! avx2_dispatch {
-    ($(#[$m:meta])* fn $name:ident / $avx:ident => $body:ident ($($a:ident : $t:ty),* $(,)?) -> $r:ty) => {
+    ($(#[$m:meta])* fn $name:ident / $avx:ident / $body:ident ($($a:ident : $t:ty),* $(,)?) -> $r:ty $code:block) => {
         $(#[$m])*
         #[allow(clippy::too_many_arguments)]
         pub(crate) fn $name($($a: $t),*) -> $r {
@@ -55,6 +55,10 @@ macro_rules! avx2_dispatch {
         unsafe fn $avx($($a: $t),*) -> $r {
             $body($($a),*)
         }
+
+        #[inline(always)]
+        #[allow(clippy::too_many_arguments)]
+        fn $body($($a: $t),*) -> $r $code
     };
 }
 
@@ -191,7 +195,7 @@ avx2_dispatch! {
     /// break-energy entries. Returns the chunk's accumulator: friction dissipation and
     /// broken-bond energy summed in bond order, the largest overlap beyond `limit` times the
     /// smaller radius (`max_val`) and whether a bond broke (`flag`).
-    fn bond_chunk / bond_chunk_avx2 => bond_chunk_body(
+    fn bond_chunk / bond_chunk_avx2 / bond_chunk_body(
         props: &[BondProps],
         states: &mut [BondState],
         outs: &mut [SlotForce],
@@ -200,7 +204,62 @@ avx2_dispatch! {
         classes: &[BondClass],
         dt: f64,
         limit: f64,
-    ) -> ChunkAcc
+    ) -> ChunkAcc {
+        let mut r = fresh();
+        let n = states.len();
+        let mut pair = PairLanes::default();
+        let mut bl = BondLanes::default();
+        let mut out = LaneSlots::default();
+        // full blocks in lanes, then the short last block contact by contact
+        let full = n - n % LANES;
+        for start in (0..full).step_by(LANES) {
+            let next = &props[start + LANES..(start + 2 * LANES).min(n)];
+            prefetch_ends(kin, next.iter().map(|p| (p.i, p.j)));
+            let block = &props[start..start + LANES];
+            let class = block[0].class;
+            if block.iter().all(|p| p.class == class) {
+                // one class (the common case inside a grain): broadcast its constants
+                bl.set_class_all(&classes[class as usize]);
+            } else {
+                for (l, pr) in block.iter().enumerate() {
+                    bl.set_class(l, &classes[pr.class as usize]);
+                }
+            }
+            for l in 0..LANES {
+                let (pr, st) = (&block[l], &states[start + l]);
+                pair.set(l, kin, pr.i, pr.j);
+                bl.rgap[l] = pr.rgap;
+                bl.bonded[l] = st.status == BondStatus::Bonded;
+                bl.lin_fn[l] = st.lin_fn;
+                bl.lin_fs[l] = st.lin_fs;
+                bl.pb_fn[l] = st.pb_fn;
+                bl.pb_fs[l] = st.pb_fs;
+                bl.pb_m[l] = st.pb_m;
+            }
+            bond_lanes(&pair, &mut bl, dt, limit, &mut out);
+            for l in 0..LANES {
+                let q = start + l;
+                if out.scalar[l] {
+                    scalar_bond(q, props, states, outs, brk, kin, classes, dt, limit, &mut r);
+                    continue;
+                }
+                let st = &mut states[q];
+                st.lin_fn = bl.lin_fn[l];
+                st.lin_fs = bl.lin_fs[l];
+                st.pb_fn = bl.pb_fn[l];
+                st.pb_fs = bl.pb_fs[l];
+                st.pb_m = bl.pb_m[l];
+                outs[q] = out.slot(l);
+                r.dissipated += bl.friction[l];
+                r.broken += 0.0;
+                r.max_val = r.max_val.max(bl.health[l]);
+            }
+        }
+        for q in full..n {
+            scalar_bond(q, props, states, outs, brk, kin, classes, dt, limit, &mut r);
+        }
+        r
+    }
 }
 
 /// The scalar law on bond `q` of the chunk, with the force pass's bookkeeping.
@@ -293,78 +352,6 @@ impl BondLanes {
         self.tan_fa = [c.tan_fa; LANES];
         self.pb_mcf = [c.bond.pb_mcf; LANES];
     }
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn bond_chunk_body(
-    props: &[BondProps],
-    states: &mut [BondState],
-    outs: &mut [SlotForce],
-    brk: &mut [f64],
-    kin: &[Kin],
-    classes: &[BondClass],
-    dt: f64,
-    limit: f64,
-) -> ChunkAcc {
-    let mut r = fresh();
-    let n = states.len();
-    let mut pair = PairLanes::default();
-    let mut bl = BondLanes::default();
-    let mut out = LaneSlots::default();
-    let mut start = 0;
-    while start < n {
-        let m = (n - start).min(LANES);
-        let next = &props[(start + m).min(n)..(start + m + LANES).min(n)];
-        prefetch_ends(kin, next.iter().map(|p| (p.i, p.j)));
-        if m < LANES {
-            for q in start..n {
-                scalar_bond(q, props, states, outs, brk, kin, classes, dt, limit, &mut r);
-            }
-            break;
-        }
-        let block = &props[start..start + LANES];
-        let class = block[0].class;
-        if block.iter().all(|p| p.class == class) {
-            // one class (the common case inside a grain): broadcast its constants
-            bl.set_class_all(&classes[class as usize]);
-        } else {
-            for (l, pr) in block.iter().enumerate() {
-                bl.set_class(l, &classes[pr.class as usize]);
-            }
-        }
-        for l in 0..LANES {
-            let (pr, st) = (&block[l], &states[start + l]);
-            pair.set(l, kin, pr.i, pr.j);
-            bl.rgap[l] = pr.rgap;
-            bl.bonded[l] = st.status == BondStatus::Bonded;
-            bl.lin_fn[l] = st.lin_fn;
-            bl.lin_fs[l] = st.lin_fs;
-            bl.pb_fn[l] = st.pb_fn;
-            bl.pb_fs[l] = st.pb_fs;
-            bl.pb_m[l] = st.pb_m;
-        }
-        bond_lanes(&pair, &mut bl, dt, limit, &mut out);
-        for l in 0..LANES {
-            let q = start + l;
-            if out.scalar[l] {
-                scalar_bond(q, props, states, outs, brk, kin, classes, dt, limit, &mut r);
-                continue;
-            }
-            let st = &mut states[q];
-            st.lin_fn = bl.lin_fn[l];
-            st.lin_fs = bl.lin_fs[l];
-            st.pb_fn = bl.pb_fn[l];
-            st.pb_fs = bl.pb_fs[l];
-            st.pb_m = bl.pb_m[l];
-            outs[q] = out.slot(l);
-            r.dissipated += bl.friction[l];
-            r.broken += 0.0;
-            r.max_val = r.max_val.max(bl.health[l]);
-        }
-        start += LANES;
-    }
-    r
 }
 
 /// The parallel-bond law of [`bond_step_at`] on a block of bonds, lane by lane, with the same
@@ -483,14 +470,75 @@ fn linear_lane(
 
 avx2_dispatch! {
     /// One chunk of the smooth-joint store (as [`bond_chunk`]; joints report no overlap).
-    fn joint_chunk / joint_chunk_avx2 => joint_chunk_body(
+    fn joint_chunk / joint_chunk_avx2 / joint_chunk_body(
         props: &[JointProps],
         states: &mut [JointState],
         outs: &mut [SlotForce],
         brk: &mut [f64],
         kin: &[Kin],
         dt: f64,
-    ) -> ChunkAcc
+    ) -> ChunkAcc {
+        let mut r = fresh();
+        let n = states.len();
+        let mut pair = PairLanes::default();
+        let mut out = LaneSlots::default();
+        let mut gap = [0.0; LANES];
+        let mut fs = [0.0; LANES];
+        let mut fnorm = [0.0; LANES];
+        // full blocks in lanes, then the short last block contact by contact
+        let full = n - n % LANES;
+        for start in (0..full).step_by(LANES) {
+            let next = &props[start + LANES..(start + 2 * LANES).min(n)];
+            prefetch_ends(kin, next.iter().map(|p| (p.i, p.j)));
+            let block = &props[start..start + LANES];
+            for l in 0..LANES {
+                pair.set(l, kin, block[l].i, block[l].j);
+            }
+            // the bonded law without failure; everything else is left to the scalar law
+            for l in 0..LANES {
+                let (p, st) = (&block[l], &states[start + l]);
+                let g = pair.geometry(l);
+                let [vrx, vry] = g.vrel;
+                let [njx, njy] = p.nj;
+                let (tx, ty) = (-njy, njx);
+                let ddn = (vrx * njx + vry * njy) * dt;
+                let dds = (vrx * tx + vry * ty) * dt;
+                let g1 = st.gap + ddn;
+                let trial = st.fs - p.ks_a * dds;
+                let f_n = -p.kn_a * g1;
+                let area = 2.0 * p.radius;
+                let fails =
+                    (f_n <= -p.ten * area) | (trial.abs() >= (p.coh + f_n / area * p.tan_fa) * area);
+                out.scalar[l] = (st.status != BondStatus::Bonded) | fails;
+                gap[l] = g1;
+                fs[l] = trial;
+                fnorm[l] = f_n;
+                let f = [f_n * njx + trial * tx, f_n * njy + trial * ty];
+                out.f[0][l] = f[0];
+                out.f[1][l] = f[1];
+                (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, 0.0);
+            }
+            for l in 0..LANES {
+                let q = start + l;
+                if out.scalar[l] {
+                    scalar_joint(q, props, states, outs, brk, kin, dt, &mut r);
+                    continue;
+                }
+                let st = &mut states[q];
+                st.gap = gap[l];
+                st.fn_ = fnorm[l];
+                st.fs = fs[l];
+                st.slip = false;
+                outs[q] = out.slot(l);
+                r.dissipated += 0.0;
+                r.broken += 0.0;
+            }
+        }
+        for q in full..n {
+            scalar_joint(q, props, states, outs, brk, kin, dt, &mut r);
+        }
+        r
+    }
 }
 
 /// The scalar law on joint `q` of the chunk, with the force pass's bookkeeping.
@@ -519,154 +567,66 @@ fn scalar_joint(
     }
 }
 
-#[inline(always)]
-fn joint_chunk_body(
-    props: &[JointProps],
-    states: &mut [JointState],
-    outs: &mut [SlotForce],
-    brk: &mut [f64],
-    kin: &[Kin],
-    dt: f64,
-) -> ChunkAcc {
-    let mut r = fresh();
-    let n = states.len();
-    let mut pair = PairLanes::default();
-    let mut out = LaneSlots::default();
-    let mut gap = [0.0; LANES];
-    let mut fs = [0.0; LANES];
-    let mut fnorm = [0.0; LANES];
-    let mut start = 0;
-    while start < n {
-        let m = (n - start).min(LANES);
-        let next = &props[(start + m).min(n)..(start + m + LANES).min(n)];
-        prefetch_ends(kin, next.iter().map(|p| (p.i, p.j)));
-        if m < LANES {
-            for q in start..n {
-                scalar_joint(q, props, states, outs, brk, kin, dt, &mut r);
-            }
-            break;
-        }
-        let block = &props[start..start + LANES];
-        for l in 0..LANES {
-            pair.set(l, kin, block[l].i, block[l].j);
-        }
-        // the bonded law without failure; everything else is left to the scalar law
-        for l in 0..LANES {
-            let (p, st) = (&block[l], &states[start + l]);
-            let g = pair.geometry(l);
-            let [vrx, vry] = g.vrel;
-            let [njx, njy] = p.nj;
-            let (tx, ty) = (-njy, njx);
-            let ddn = (vrx * njx + vry * njy) * dt;
-            let dds = (vrx * tx + vry * ty) * dt;
-            let g1 = st.gap + ddn;
-            let trial = st.fs - p.ks_a * dds;
-            let f_n = -p.kn_a * g1;
-            let area = 2.0 * p.radius;
-            let fails =
-                (f_n <= -p.ten * area) | (trial.abs() >= (p.coh + f_n / area * p.tan_fa) * area);
-            out.scalar[l] = (st.status != BondStatus::Bonded) | fails;
-            gap[l] = g1;
-            fs[l] = trial;
-            fnorm[l] = f_n;
-            let f = [f_n * njx + trial * tx, f_n * njy + trial * ty];
-            out.f[0][l] = f[0];
-            out.f[1][l] = f[1];
-            (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, 0.0);
-        }
-        for l in 0..LANES {
-            let q = start + l;
-            if out.scalar[l] {
-                scalar_joint(q, props, states, outs, brk, kin, dt, &mut r);
-                continue;
-            }
-            let st = &mut states[q];
-            st.gap = gap[l];
-            st.fn_ = fnorm[l];
-            st.fs = fs[l];
-            st.slip = false;
-            outs[q] = out.slot(l);
-            r.dissipated += 0.0;
-            r.broken += 0.0;
-        }
-        start += LANES;
-    }
-    r
-}
-
 // ---------------------------------------------------------------- linear contacts
 
 avx2_dispatch! {
     /// One chunk of the linear-contact store (as [`bond_chunk`]; nothing breaks). `max_val`
     /// is the largest F_n/k_n - `limit` min(R_1, R_2) over the contacts in compression.
-    fn linear_chunk / linear_chunk_avx2 => linear_chunk_body(
+    fn linear_chunk / linear_chunk_avx2 / linear_chunk_body(
         cs: &mut [LinearContact],
         outs: &mut [SlotForce],
         kin: &[Kin],
         dt: f64,
         limit: f64,
-    ) -> ChunkAcc
-}
-
-#[inline(always)]
-fn linear_chunk_body(
-    cs: &mut [LinearContact],
-    outs: &mut [SlotForce],
-    kin: &[Kin],
-    dt: f64,
-    limit: f64,
-) -> ChunkAcc {
-    let mut r = fresh();
-    let n = cs.len();
-    let mut pair = PairLanes::default();
-    let mut out = LaneSlots::default();
-    let mut diss = [0.0; LANES];
-    let mut start = 0;
-    while start < n {
-        let m = (n - start).min(LANES);
-        let next = &cs[(start + m).min(n)..(start + m + LANES).min(n)];
-        prefetch_ends(kin, next.iter().map(|c| (c.i, c.j)));
-        if m < LANES {
-            for q in start..n {
-                let c = &mut cs[q];
-                let k = kin_pair(kin, c.i, c.j);
-                let (slot, d) = c.step_at(&k, &k.geometry(), dt);
-                outs[q] = slot;
-                r.dissipated += d;
+    ) -> ChunkAcc {
+        let mut r = fresh();
+        let n = cs.len();
+        let mut pair = PairLanes::default();
+        let mut out = LaneSlots::default();
+        let mut diss = [0.0; LANES];
+        // full blocks in lanes, then the short last block contact by contact
+        let full = n - n % LANES;
+        for start in (0..full).step_by(LANES) {
+            let next = &cs[start + LANES..(start + 2 * LANES).min(n)];
+            prefetch_ends(kin, next.iter().map(|c| (c.i, c.j)));
+            let block = &mut cs[start..start + LANES];
+            for l in 0..LANES {
+                pair.set(l, kin, block[l].i, block[l].j);
+            }
+            for l in 0..LANES {
+                let c = &mut block[l];
+                let g = pair.geometry(l);
+                let (f, fn1, fs1, d, _) = linear_lane(c.kn, c.ks, c.fric, c.rgap, c.fn_, c.fs, &g, dt);
+                c.fn_ = fn1;
+                c.fs = fs1;
+                diss[l] = d;
+                out.f[0][l] = f[0];
+                out.f[1][l] = f[1];
+                (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, 0.0);
+            }
+            for l in 0..LANES {
+                outs[start + l] = out.slot(l);
+                r.dissipated += diss[l];
+                let c = &block[l];
                 if c.fn_ > 0.0 {
                     let ov = c.fn_ / c.kn;
-                    r.max_val = r.max_val.max(ov - limit * k.r1.min(k.r2));
+                    r.max_val = r.max_val.max(ov - limit * pair.r1[l].min(pair.r2[l]));
                 }
             }
-            break;
         }
-        let block = &mut cs[start..start + LANES];
-        for l in 0..LANES {
-            pair.set(l, kin, block[l].i, block[l].j);
-        }
-        for l in 0..LANES {
-            let c = &mut block[l];
-            let g = pair.geometry(l);
-            let (f, fn1, fs1, d, _) = linear_lane(c.kn, c.ks, c.fric, c.rgap, c.fn_, c.fs, &g, dt);
-            c.fn_ = fn1;
-            c.fs = fs1;
-            diss[l] = d;
-            out.f[0][l] = f[0];
-            out.f[1][l] = f[1];
-            (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, 0.0);
-        }
-        for l in 0..LANES {
-            outs[start + l] = out.slot(l);
-            r.dissipated += diss[l];
-            let c = &block[l];
+        for q in full..n {
+            let c = &mut cs[q];
+            let k = kin_pair(kin, c.i, c.j);
+            let (slot, d) = c.step_at(&k, &k.geometry(), dt);
+            outs[q] = slot;
+            r.dissipated += d;
             if c.fn_ > 0.0 {
                 let ov = c.fn_ / c.kn;
-                r.max_val = r.max_val.max(ov - limit * pair.r1[l].min(pair.r2[l]));
+                r.max_val = r.max_val.max(ov - limit * k.r1.min(k.r2));
             }
         }
-        start += LANES;
+        r
     }
-    r
 }
 
 // ---------------------------------------------------------------- motion
@@ -696,7 +656,7 @@ avx2_dispatch! {
     /// particles are integrated in one loop with selects in place of branches, so that it compiles
     /// to vector instructions, and the damping work and the displacement are reduced last, in
     /// particle order. Bit-identical to integrating particle by particle.
-    fn motion_chunk / motion_chunk_avx2 => motion_chunk_body(
+    fn motion_chunk / motion_chunk_avx2 / motion_chunk_body(
         first: usize,
         x: &mut [[f64; 2]],
         v: &mut [[f64; 2]],
@@ -705,7 +665,82 @@ avx2_dispatch! {
         torque: &mut [f64],
         kin: &mut [Kin],
         c: &MotionInput,
-    ) -> ChunkAcc
+    ) -> ChunkAcc {
+        let n = x.len().min(STEP_CHUNK);
+        let (x, v, w) = (&mut x[..n], &mut v[..n], &mut w[..n]);
+        let (force, torque, kin) = (&mut force[..n], &mut torque[..n], &mut kin[..n]);
+        for k in 0..n {
+            let i = first + k;
+            (force[k], torque[k]) = resultant(
+                c.slots,
+                &c.inc[c.inc_start[i] as usize..c.inc_start[i + 1] as usize],
+            );
+        }
+        let mass = &c.mass[first..first + n];
+        let inertia = &c.inertia[first..first + n];
+        let fixity = &c.fixity[first..first + n];
+        let radius = &c.radius[first..first + n];
+        let x_ref = &c.x_ref[first..first + n];
+        let (dt, alpha) = (c.dt, c.alpha);
+        // damping work of x, y and rotation, and squared displacement, per particle
+        let mut work = [[0.0f64; STEP_CHUNK]; 3];
+        let mut d2s = [0.0f64; STEP_CHUNK];
+        for k in 0..n {
+            let free = fixity[k] & FIX_TRANSLATION == 0;
+            let inv_m = 1.0 / mass[k];
+            for d in 0..2 {
+                let (f, v0) = (force[k][d], v[k][d]);
+                let fd = -alpha * f.abs() * sign(v0);
+                let v1 = v0 + (f + fd) * inv_m * dt;
+                work[d][k] = pick(free, fd * 0.5 * (v0 + v1) * dt, 0.0);
+                v[k][d] = pick(free, v1, v0);
+            }
+        }
+        for k in 0..n {
+            let spins = fixity[k] & FIX_ROTATION == 0;
+            let (t, w0) = (torque[k], w[k]);
+            let td = -alpha * t.abs() * sign(w0);
+            let w1 = w0 + (t + td) / inertia[k] * dt;
+            work[2][k] = pick(spins, td * 0.5 * (w0 + w1) * dt, 0.0);
+            w[k] = pick(spins, w1, w0);
+        }
+        for k in 0..n {
+            let xn = [x[k][0] + v[k][0] * dt, x[k][1] + v[k][1] * dt];
+            let dx = xn[0] - x_ref[k][0];
+            let dy = xn[1] - x_ref[k][1];
+            d2s[k] = dx * dx + dy * dy;
+            x[k] = xn;
+        }
+        let mut bad = false;
+        for k in 0..n {
+            bad |= !d2s[k].is_finite() | !w[k].is_finite();
+        }
+        // the force pass reads the new kinematics from here
+        for k in 0..n {
+            kin[k] = Kin {
+                x: x[k],
+                v: v[k],
+                w: w[k],
+                r: radius[k],
+            };
+        }
+        // ordered reductions; a fixed degree of freedom adds 0 (x - 0 = x exactly)
+        let mut damp_work = 0.0;
+        let mut max_d2: f64 = 0.0;
+        for k in 0..n {
+            damp_work -= work[0][k];
+            damp_work -= work[1][k];
+            damp_work -= work[2][k];
+            max_d2 = max_d2.max(d2s[k]);
+        }
+        ChunkAcc {
+            dissipated: damp_work,
+            broken: 0.0,
+            max_val: max_d2,
+            flag: bad,
+        }
+    }
+
 }
 
 /// Resultant force and moment on one particle from the slots of its incidence list `inc`
@@ -730,93 +765,6 @@ pub(crate) fn resultant(slots: &[SlotForce], inc: &[u32]) -> ([f64; 2], f64) {
 #[inline(always)]
 fn sign(v: f64) -> f64 {
     ((v > 0.0) as i32 - (v < 0.0) as i32) as f64
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn motion_chunk_body(
-    first: usize,
-    x: &mut [[f64; 2]],
-    v: &mut [[f64; 2]],
-    w: &mut [f64],
-    force: &mut [[f64; 2]],
-    torque: &mut [f64],
-    kin: &mut [Kin],
-    c: &MotionInput,
-) -> ChunkAcc {
-    let n = x.len().min(STEP_CHUNK);
-    let (x, v, w) = (&mut x[..n], &mut v[..n], &mut w[..n]);
-    let (force, torque, kin) = (&mut force[..n], &mut torque[..n], &mut kin[..n]);
-    for k in 0..n {
-        let i = first + k;
-        (force[k], torque[k]) = resultant(
-            c.slots,
-            &c.inc[c.inc_start[i] as usize..c.inc_start[i + 1] as usize],
-        );
-    }
-    let mass = &c.mass[first..first + n];
-    let inertia = &c.inertia[first..first + n];
-    let fixity = &c.fixity[first..first + n];
-    let radius = &c.radius[first..first + n];
-    let x_ref = &c.x_ref[first..first + n];
-    let (dt, alpha) = (c.dt, c.alpha);
-    // damping work of x, y and rotation, and squared displacement, per particle
-    let mut work = [[0.0f64; STEP_CHUNK]; 3];
-    let mut d2s = [0.0f64; STEP_CHUNK];
-    for k in 0..n {
-        let free = fixity[k] & FIX_TRANSLATION == 0;
-        let inv_m = 1.0 / mass[k];
-        for d in 0..2 {
-            let (f, v0) = (force[k][d], v[k][d]);
-            let fd = -alpha * f.abs() * sign(v0);
-            let v1 = v0 + (f + fd) * inv_m * dt;
-            work[d][k] = pick(free, fd * 0.5 * (v0 + v1) * dt, 0.0);
-            v[k][d] = pick(free, v1, v0);
-        }
-    }
-    for k in 0..n {
-        let spins = fixity[k] & FIX_ROTATION == 0;
-        let (t, w0) = (torque[k], w[k]);
-        let td = -alpha * t.abs() * sign(w0);
-        let w1 = w0 + (t + td) / inertia[k] * dt;
-        work[2][k] = pick(spins, td * 0.5 * (w0 + w1) * dt, 0.0);
-        w[k] = pick(spins, w1, w0);
-    }
-    for k in 0..n {
-        let xn = [x[k][0] + v[k][0] * dt, x[k][1] + v[k][1] * dt];
-        let dx = xn[0] - x_ref[k][0];
-        let dy = xn[1] - x_ref[k][1];
-        d2s[k] = dx * dx + dy * dy;
-        x[k] = xn;
-    }
-    let mut bad = false;
-    for k in 0..n {
-        bad |= !d2s[k].is_finite() | !w[k].is_finite();
-    }
-    // the force pass reads the new kinematics from here
-    for k in 0..n {
-        kin[k] = Kin {
-            x: x[k],
-            v: v[k],
-            w: w[k],
-            r: radius[k],
-        };
-    }
-    // ordered reductions; a fixed degree of freedom adds 0 (x - 0 = x exactly)
-    let mut damp_work = 0.0;
-    let mut max_d2: f64 = 0.0;
-    for k in 0..n {
-        damp_work -= work[0][k];
-        damp_work -= work[1][k];
-        damp_work -= work[2][k];
-        max_d2 = max_d2.max(d2s[k]);
-    }
-    ChunkAcc {
-        dissipated: damp_work,
-        broken: 0.0,
-        max_val: max_d2,
-        flag: bad,
-    }
 }
 
 #[cfg(test)]
@@ -948,7 +896,11 @@ mod tests {
                 i,
                 j,
                 // every other block of eight bonds of one class, the others mixed
-                class: if (b / 8) % 2 == 0 { (b / 16) % 3 } else { b % 3 } as u32,
+                class: if (b / 8) % 2 == 0 {
+                    (b / 16) % 3
+                } else {
+                    b % 3
+                } as u32,
                 rgap,
             });
             let scale = [1e3, 1e5, 1e7][(b / 3) % 3];
