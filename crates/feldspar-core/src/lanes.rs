@@ -716,13 +716,14 @@ avx2_dispatch! {
             bad |= !d2s[k].is_finite() | !w[k].is_finite();
         }
         // the force pass reads the new kinematics from here
+        // (field by field: building a whole `Kin` first went through the stack, and reading
+        // it back as one 32-byte load stalled on the two 16-byte stores before it)
         for k in 0..n {
-            kin[k] = Kin {
-                x: x[k],
-                v: v[k],
-                w: w[k],
-                r: radius[k],
-            };
+            let out = &mut kin[k];
+            out.x = x[k];
+            out.v = v[k];
+            out.w = w[k];
+            out.r = radius[k];
         }
         // ordered reductions; a fixed degree of freedom adds 0 (x - 0 = x exactly)
         let mut damp_work = 0.0;
