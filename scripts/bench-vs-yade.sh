@@ -13,14 +13,21 @@ if ! command -v yade >/dev/null 2>&1; then
     apt-get update -qq && apt-get install -y -qq yade >/dev/null
 fi
 cargo build --release -q -p feldspar-lab --example lattice_bench
-F=$(RAYON_NUM_THREADS=$THREADS ./target/release/examples/lattice_bench "$N" "$STEPS")
+# Feldspar runs just before and just after YADE and is compared with YADE through the mean of
+# the two, so that a drift of the machine's speed during the (much longer) YADE run cancels
+# to first order.
+F1=$(RAYON_NUM_THREADS=$THREADS ./target/release/examples/lattice_bench "$N" "$STEPS")
 Y=$(LATTICE_PARTICLES=$N LATTICE_STEPS=$STEPS yade -n -x -j "$THREADS" scripts/yade_lattice.py 2>/dev/null | grep '"code": "yade"')
-echo "$F"
+F2=$(RAYON_NUM_THREADS=$THREADS ./target/release/examples/lattice_bench "$N" "$STEPS")
+echo "$F1"
 echo "$Y"
-python3 - "$F" "$Y" <<'PY'
+echo "$F2"
+python3 - "$F1" "$Y" "$F2" <<'PY'
 import json, sys
-f, y = json.loads(sys.argv[1]), json.loads(sys.argv[2])
-print(f"feldspar {f['contact_steps_per_second']:.3e} contact-steps/s ({f['particles']} particles, {f['contacts']} contacts)")
+f1, y, f2 = (json.loads(a) for a in sys.argv[1:4])
+f = 0.5 * (f1["contact_steps_per_second"] + f2["contact_steps_per_second"])
+print(f"feldspar {f:.3e} contact-steps/s, mean of {f1['contact_steps_per_second']:.3e} before and "
+      f"{f2['contact_steps_per_second']:.3e} after YADE ({f1['particles']} particles, {f1['contacts']} contacts)")
 print(f"yade     {y['contact_steps_per_second']:.3e} contact-steps/s ({y['particles']} particles, {y['contacts']} contacts)")
-print(f"ratio feldspar/yade per contact-step: {f['contact_steps_per_second'] / y['contact_steps_per_second']:.1f}x")
+print(f"ratio feldspar/yade per contact-step: {f / y['contact_steps_per_second']:.1f}x")
 PY
