@@ -1280,6 +1280,34 @@ mod tests {
                 &input,
             ));
         }
+        // the plain build (SSE2) gives the same bits as the one the processor picked
+        let (mut x2, mut v2, mut w2) = (x0.clone(), v0.clone(), w0.clone());
+        let (mut force2, mut torque2) = (vec![[0.0; 2]; np], vec![0.0; np]);
+        let mut kin2 = vec![Kin::default(); np];
+        for (c, lo) in (0..np).step_by(STEP_CHUNK).enumerate() {
+            let hi = (lo + STEP_CHUNK).min(np);
+            let a = motion_chunk_body(
+                lo,
+                &mut x2[lo..hi],
+                &mut v2[lo..hi],
+                &mut w2[lo..hi],
+                &mut force2[lo..hi],
+                &mut torque2[lo..hi],
+                &mut kin2[lo..hi],
+                &input,
+            );
+            assert_eq!(acc_bits(&a), acc_bits(&accs[c]));
+        }
+        let flat = |x: &[[f64; 2]], v: &[[f64; 2]], w: &[f64]| -> Vec<u64> {
+            x.iter()
+                .chain(v)
+                .flatten()
+                .chain(w)
+                .map(|a| a.to_bits())
+                .collect()
+        };
+        assert_eq!(flat(&x2, &v2, &w2), flat(&x, &v, &w));
+        assert_eq!(flat(&force2, &[], &torque2), flat(&force, &[], &torque));
         // particle by particle
         let sgn = |a: f64| {
             if a > 0.0 {
