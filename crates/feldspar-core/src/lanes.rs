@@ -482,6 +482,7 @@ avx2_dispatch! {
         let n = states.len();
         let mut pair = PairLanes::default();
         let mut out = LaneSlots::default();
+        let mut jl = JointLanes::default();
         let mut gap = [0.0; LANES];
         let mut fs = [0.0; LANES];
         let mut fnorm = [0.0; LANES];
@@ -492,24 +493,35 @@ avx2_dispatch! {
             prefetch_ends(kin, next.iter().map(|p| (p.i, p.j)));
             let block = &props[start..start + LANES];
             for l in 0..LANES {
-                pair.set(l, kin, block[l].i, block[l].j);
+                let (p, st) = (&block[l], &states[start + l]);
+                pair.set(l, kin, p.i, p.j);
+                jl.nj[0][l] = p.nj[0];
+                jl.nj[1][l] = p.nj[1];
+                jl.kn_a[l] = p.kn_a;
+                jl.ks_a[l] = p.ks_a;
+                jl.radius[l] = p.radius;
+                jl.ten[l] = p.ten;
+                jl.coh[l] = p.coh;
+                jl.tan_fa[l] = p.tan_fa;
+                jl.bonded[l] = st.status == BondStatus::Bonded;
+                jl.gap[l] = st.gap;
+                jl.fs[l] = st.fs;
             }
             // the bonded law without failure; everything else is left to the scalar law
             for l in 0..LANES {
-                let (p, st) = (&block[l], &states[start + l]);
                 let g = pair.geometry(l);
                 let [vrx, vry] = g.vrel;
-                let [njx, njy] = p.nj;
+                let (njx, njy) = (jl.nj[0][l], jl.nj[1][l]);
                 let (tx, ty) = (-njy, njx);
                 let ddn = (vrx * njx + vry * njy) * dt;
                 let dds = (vrx * tx + vry * ty) * dt;
-                let g1 = st.gap + ddn;
-                let trial = st.fs - p.ks_a * dds;
-                let f_n = -p.kn_a * g1;
-                let area = 2.0 * p.radius;
-                let fails =
-                    (f_n <= -p.ten * area) | (trial.abs() >= (p.coh + f_n / area * p.tan_fa) * area);
-                out.scalar[l] = (st.status != BondStatus::Bonded) | fails;
+                let g1 = jl.gap[l] + ddn;
+                let trial = jl.fs[l] - jl.ks_a[l] * dds;
+                let f_n = -jl.kn_a[l] * g1;
+                let area = 2.0 * jl.radius[l];
+                let fails = (f_n <= -jl.ten[l] * area)
+                    | (trial.abs() >= (jl.coh[l] + f_n / area * jl.tan_fa[l]) * area);
+                out.scalar[l] = !jl.bonded[l] | fails;
                 gap[l] = g1;
                 fs[l] = trial;
                 fnorm[l] = f_n;
@@ -539,6 +551,21 @@ avx2_dispatch! {
         }
         r
     }
+}
+
+/// Properties and state of a smooth-joint block, one entry per lane.
+#[derive(Default)]
+struct JointLanes {
+    nj: [[f64; LANES]; 2],
+    kn_a: [f64; LANES],
+    ks_a: [f64; LANES],
+    radius: [f64; LANES],
+    ten: [f64; LANES],
+    coh: [f64; LANES],
+    tan_fa: [f64; LANES],
+    bonded: [bool; LANES],
+    gap: [f64; LANES],
+    fs: [f64; LANES],
 }
 
 /// The scalar law on joint `q` of the chunk, with the force pass's bookkeeping.
