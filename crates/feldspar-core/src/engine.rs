@@ -137,6 +137,17 @@ pub(crate) struct ChunkAcc {
     pub(crate) flag: bool,
 }
 
+impl ChunkAcc {
+    /// The accumulator of a force-pass chunk before any contact: nothing summed, no overlap
+    /// seen (`max_val` = -inf).
+    pub(crate) fn fresh() -> ChunkAcc {
+        ChunkAcc {
+            max_val: f64::NEG_INFINITY,
+            ..Default::default()
+        }
+    }
+}
+
 /// One team member's share of the motion pass: particles `first..first + x.len()`.
 struct MotionShare<'a> {
     first: usize,
@@ -802,10 +813,6 @@ impl Engine {
                 acc: acc_w,
             },
         };
-        let fresh = || ChunkAcc {
-            max_val: f64::NEG_INFINITY,
-            ..Default::default()
-        };
         team(work, members(), &|m: ForceShare| {
             m.bonds.each_chunk(|props, states, outs, brk| {
                 bond_chunk(props, states, outs, brk, kin, classes, dt, limit)
@@ -816,7 +823,7 @@ impl Engine {
             m.linear
                 .each_chunk(|_, cs, outs, _| linear_chunk(cs, outs, kin, dt, limit));
             m.walls.each_chunk(|_, cs, outs, _| {
-                let mut r = fresh();
+                let mut r = ChunkAcc::fresh();
                 for (c, out) in cs.iter_mut().zip(outs) {
                     let i = c.p as usize;
                     let (slot, diss) =

@@ -62,14 +62,6 @@ macro_rules! avx2_dispatch {
     };
 }
 
-/// A chunk accumulator before any contact: nothing summed, no overlap seen.
-fn fresh() -> ChunkAcc {
-    ChunkAcc {
-        max_val: f64::NEG_INFINITY,
-        ..Default::default()
-    }
-}
-
 /// Select without a branch.
 #[inline(always)]
 fn pick(c: bool, a: f64, b: f64) -> f64 {
@@ -99,6 +91,17 @@ struct LaneGeometry {
     gap: f64,
     xc: [f64; 2],
     vrel: [f64; 2],
+}
+
+impl LaneGeometry {
+    /// Relative displacement increments of the step along the contact normal and tangent:
+    /// (dd_n, dd_s) = (v_rel . n, v_rel . t) dt, t = (-n_y, n_x).
+    #[inline(always)]
+    fn increments(&self, dt: f64) -> (f64, f64) {
+        let ([nx, ny], [vrx, vry]) = (self.n, self.vrel);
+        let (tx, ty) = (-ny, nx);
+        ((vrx * nx + vry * ny) * dt, (vrx * tx + vry * ty) * dt)
+    }
 }
 
 impl PairLanes {
@@ -205,7 +208,7 @@ avx2_dispatch! {
         dt: f64,
         limit: f64,
     ) -> ChunkAcc {
-        let mut r = fresh();
+        let mut r = ChunkAcc::fresh();
         let n = states.len();
         let mut pair = PairLanes::default();
         let mut bl = BondLanes::default();
@@ -365,7 +368,6 @@ fn bond_lanes(pair: &PairLanes, b: &mut BondLanes, dt: f64, limit: f64, out: &mu
         let g = pair.geometry(l);
         let (r1, r2) = (pair.r1[l], pair.r2[l]);
         let [nx, ny] = g.n;
-        let [vrx, vry] = g.vrel;
         // coefficients
         let rmin = r1.min(r2);
         let sum = r1 + r2;
@@ -383,6 +385,7 @@ fn bond_lanes(pair: &PairLanes, b: &mut BondLanes, dt: f64, limit: f64, out: &mu
         let inv_area = 0.5 * inv_rbar;
         let bend = 1.5 * b.pb_mcf[l] * inv_rbar * inv_rbar;
         // linear part
+        let (ddn, dds) = g.increments(dt);
         let (lin_f, fn1, fs1, diss, overlap) = linear_lane(
             kn,
             ks,
@@ -391,15 +394,13 @@ fn bond_lanes(pair: &PairLanes, b: &mut BondLanes, dt: f64, limit: f64, out: &mu
             b.lin_fn[l],
             b.lin_fs[l],
             &g,
-            dt,
+            (ddn, dds),
         );
         b.lin_fn[l] = fn1;
         b.lin_fs[l] = fs1;
         b.friction[l] = diss;
         // bond
         let (tx, ty) = (-ny, nx);
-        let ddn = (vrx * nx + vry * ny) * dt;
-        let dds = (vrx * tx + vry * ty) * dt;
         let dtheta = (pair.w2[l] - pair.w1[l]) * dt;
         let pb_fn = b.pb_fn[l] - kbn_a * ddn;
         let pb_fs = b.pb_fs[l] - kbs_a * dds;
@@ -424,8 +425,9 @@ fn bond_lanes(pair: &PairLanes, b: &mut BondLanes, dt: f64, limit: f64, out: &mu
     }
 }
 
-/// The linear law of [`crate::contact::linear::linear_part`] on one lane, with selects:
-/// returns (force on end 2, new F_n, new F_s, slip dissipation, overlap g_r - g_c).
+/// The linear law of [`crate::contact::linear::linear_part`] on one lane, with selects, for the
+/// displacement increments `(dd_n, dd_s)` of [`LaneGeometry::increments`]: returns (force on
+/// end 2, new F_n, new F_s, slip dissipation, overlap g_r - g_c).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn linear_lane(
@@ -436,16 +438,13 @@ fn linear_lane(
     fn0: f64,
     fs0: f64,
     g: &LaneGeometry,
-    dt: f64,
+    (ddn, dds): (f64, f64),
 ) -> ([f64; 2], f64, f64, f64, f64) {
     let [nx, ny] = g.n;
-    let [vrx, vry] = g.vrel;
     let overlap = rgap - g.gap;
     // the scalar law zeroes everything iff overlap < 0 (a NaN overlap stays active)
     let inactive = overlap < 0.0;
     let (tx, ty) = (-ny, nx);
-    let ddn = (vrx * nx + vry * ny) * dt;
-    let dds = (vrx * tx + vry * ty) * dt;
     let c = pick(fn0 == 0.0 && ddn < 0.0, (overlap / -ddn).min(1.0), 1.0);
     let fn1 = kn * overlap;
     let trial = fs0 - c * ks * dds;
@@ -478,7 +477,7 @@ avx2_dispatch! {
         kin: &[Kin],
         dt: f64,
     ) -> ChunkAcc {
-        let mut r = fresh();
+        let mut r = ChunkAcc::fresh();
         let n = states.len();
         let mut pair = PairLanes::default();
         let mut out = LaneSlots::default();
@@ -606,7 +605,7 @@ avx2_dispatch! {
         dt: f64,
         limit: f64,
     ) -> ChunkAcc {
-        let mut r = fresh();
+        let mut r = ChunkAcc::fresh();
         let n = cs.len();
         let mut pair = PairLanes::default();
         let mut out = LaneSlots::default();
@@ -623,7 +622,7 @@ avx2_dispatch! {
             for l in 0..LANES {
                 let c = &mut block[l];
                 let g = pair.geometry(l);
-                let (f, fn1, fs1, d, _) = linear_lane(c.kn, c.ks, c.fric, c.rgap, c.fn_, c.fs, &g, dt);
+                let (f, fn1, fs1, d, _) = linear_lane(c.kn, c.ks, c.fric, c.rgap, c.fn_, c.fs, &g, g.increments(dt));
                 c.fn_ = fn1;
                 c.fs = fs1;
                 diss[l] = d;
@@ -634,11 +633,7 @@ avx2_dispatch! {
             for l in 0..LANES {
                 outs[start + l] = out.slot(l);
                 r.dissipated += diss[l];
-                let c = &block[l];
-                if c.fn_ > 0.0 {
-                    let ov = c.fn_ / c.kn;
-                    r.max_val = r.max_val.max(ov - limit * pair.r1[l].min(pair.r2[l]));
-                }
+                note_overlap(&mut r, &block[l], pair.r1[l], pair.r2[l], limit);
             }
         }
         for q in full..n {
@@ -647,12 +642,19 @@ avx2_dispatch! {
             let (slot, d) = c.step_at(&k, &k.geometry(), dt);
             outs[q] = slot;
             r.dissipated += d;
-            if c.fn_ > 0.0 {
-                let ov = c.fn_ / c.kn;
-                r.max_val = r.max_val.max(ov - limit * k.r1.min(k.r2));
-            }
+            note_overlap(&mut r, c, k.r1, k.r2, limit);
         }
         r
+    }
+}
+
+/// Health of a linear contact after its step: a contact in compression raises `max_val` to its
+/// overlap F_n/k_n beyond `limit` times the smaller radius (no extra square root).
+#[inline(always)]
+fn note_overlap(r: &mut ChunkAcc, c: &LinearContact, r1: f64, r2: f64, limit: f64) {
+    if c.fn_ > 0.0 {
+        let ov = c.fn_ / c.kn;
+        r.max_val = r.max_val.max(ov - limit * r1.min(r2));
     }
 }
 
@@ -1104,7 +1106,7 @@ mod tests {
                 &kin,
                 dt,
             );
-            let mut acc = fresh();
+            let mut acc = ChunkAcc::fresh();
             for q in 0..hi - lo {
                 scalar_joint(
                     q,
@@ -1197,7 +1199,7 @@ mod tests {
                 dt,
                 limit,
             );
-            let mut acc = fresh();
+            let mut acc = ChunkAcc::fresh();
             for q in lo..hi {
                 let c = &mut reference[q];
                 let k = kin_pair(&kin, c.i, c.j);
