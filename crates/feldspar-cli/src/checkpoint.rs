@@ -19,8 +19,9 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 
 /// Version of the checkpoint layout; a file of another version is refused with a clear message.
 /// 3: the specimen parameters and the configuration hold the packing relaxation. 4: the test
-/// holds its lateral-strain method and measurement circles.
-pub const FORMAT: u32 = 4;
+/// holds its lateral-strain method and measurement circles. 5: the engine settings and the
+/// configuration hold the time-step method.
+pub const FORMAT: u32 = 5;
 
 const MAGIC: &[u8; 8] = b"FLDCKPT1";
 

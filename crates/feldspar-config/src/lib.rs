@@ -37,8 +37,8 @@ pub use examples::examples;
 pub use types::{
     Config, GrainPreset, GrainsConfig, LateralStrainMethod, LoadingRate, MineralConfig,
     ModulusMethod, NumericsConfig, OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution,
-    Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind, MATERIALS,
-    MINERAL_NAMES,
+    Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind,
+    TimestepMethod, MATERIALS, MINERAL_NAMES,
 };
 
 use error::Fault;

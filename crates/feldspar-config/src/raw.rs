@@ -9,7 +9,7 @@ use serde::Deserialize;
 
 use crate::types::{
     GrainPreset, LateralStrainMethod, ModulusMethod, Packing, PackingRelaxation, Resolution, Shape,
-    StiffnessReading, TestKind,
+    StiffnessReading, TestKind, TimestepMethod,
 };
 use crate::units::{parse_quantity, QuantityKind};
 
@@ -311,6 +311,7 @@ pub(crate) struct RawTest {
 pub(crate) struct RawNumerics {
     pub damping: Option<Number>,
     pub timestep_safety: Option<Number>,
+    pub timestep_method: Option<TimestepMethod>,
     pub skin: Option<Number>,
     pub energy: Option<bool>,
 }

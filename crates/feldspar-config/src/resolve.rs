@@ -9,7 +9,8 @@ use crate::raw::{Number, RawConfig, RawMineral, RawRadiusBins, RawSmoothJoint};
 use crate::types::{
     Config, GrainsConfig, LateralStrainMethod, LoadingRate, MineralConfig, ModulusMethod,
     NumericsConfig, OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution, Shape,
-    SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind, MATERIALS,
+    SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind, TimestepMethod,
+    MATERIALS,
 };
 
 /// One mineral of a preset, in the units of the study's Table 1.
@@ -491,6 +492,7 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
     let numerics = NumericsConfig {
         damping: n.damping.map_or(0.7, |q| q.0),
         timestep_safety: n.timestep_safety.map_or(0.8, |q| q.0),
+        timestep_method: n.timestep_method.unwrap_or(TimestepMethod::Eigenvalue),
         skin: n.skin.map_or(0.5, |q| q.0),
         energy: n.energy.unwrap_or(true),
     };

@@ -395,6 +395,21 @@ pub enum LateralStrainMethod {
     Outermost,
 }
 
+/// How the critical time step that `numerics.timestep_safety` multiplies is found
+/// (`numerics.timestep_method`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"eigenvalue\" or \"pfc\""
+)]
+pub enum TimestepMethod {
+    /// The integrator's own stability limit 2 / sqrt((1 + damping) lambda_max), from the largest
+    /// eigenvalue of the assembly's stiffness (the default).
+    Eigenvalue,
+    /// PFC's estimate, min over particles of sqrt(m / sum k).
+    Pfc,
+}
+
 /// The test and its control.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -443,6 +458,8 @@ pub struct NumericsConfig {
     pub damping: f64,
     /// Safety factor on the critical time step, in (0, 1]. Default 0.8.
     pub timestep_safety: f64,
+    /// How the critical time step is found. Default `Eigenvalue`.
+    pub timestep_method: TimestepMethod,
     /// Verlet-list skin as a fraction of `rmin`, > 0. Default 0.5.
     pub skin: f64,
     /// Whether energy terms (strain, kinetic, damping, friction, bond) are tracked. Default true.

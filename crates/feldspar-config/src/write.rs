@@ -209,6 +209,11 @@ impl Config {
             n.timestep_safety,
             "on the critical time step",
         );
+        w.s(
+            "timestep_method",
+            &name(&n.timestep_method),
+            "eigenvalue | pfc",
+        );
         w.f("skin", n.skin, "Verlet skin, fraction of rmin");
         w.b("energy", n.energy, "track energy terms");
 

@@ -26,6 +26,8 @@ pub struct Settings {
     pub damping: f64,
     /// Safety factor on the critical time step.
     pub timestep_safety: f64,
+    /// How the critical time step is found.
+    pub timestep_method: TimestepMethod,
     /// Verlet skin (m): pairs closer than R_i + R_j + skin are tracked; the search is redone when
     /// a particle has moved more than half of it.
     pub skin: f64,
@@ -42,12 +44,26 @@ impl Default for Settings {
         Settings {
             damping: 0.7,
             timestep_safety: 0.8,
+            timestep_method: TimestepMethod::Pfc,
             skin: 5e-5,
             fixed_dt: None,
             max_overlap_ratio: 0.5,
             track_energy: true,
         }
     }
+}
+
+/// How the engine finds the critical time step that `timestep_safety` multiplies.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub enum TimestepMethod {
+    /// PFC's estimate min over particles of sqrt(m / k_t) and sqrt(I / k_r)
+    /// ([`Engine::critical_timestep`], pfc-models.md section 5.5).
+    #[default]
+    Pfc,
+    /// The stability limit of the integrator itself, 2 / sqrt((1 + alpha) lambda_max), from the
+    /// largest eigenvalue of the linearised stiffness ([`Engine::stable_timestep`],
+    /// `stability.rs`).
+    Eigenvalue,
 }
 
 /// A numerical failure that stops a run, with where it happened and what to change.
@@ -1127,7 +1143,14 @@ impl Engine {
         if let Some(dt) = self.settings.fixed_dt {
             self.dt = dt;
         } else {
-            self.dt = self.critical_timestep()? * self.settings.timestep_safety;
+            let critical = match self.settings.timestep_method {
+                TimestepMethod::Pfc => self.critical_timestep()?,
+                TimestepMethod::Eigenvalue => match self.stable_timestep() {
+                    Some(dt) => dt,
+                    None => self.critical_timestep()?,
+                },
+            };
+            self.dt = critical * self.settings.timestep_safety;
         }
         self.needs_rebuild = false;
         Ok(())

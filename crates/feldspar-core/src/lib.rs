@@ -44,6 +44,7 @@ pub mod math;
 pub mod measure;
 pub mod particles;
 pub mod reduce;
+pub mod stability;
 pub mod team;
 pub mod walls;
 
@@ -54,7 +55,7 @@ pub use contact::{
     LinearMaterial, WallContact,
 };
 pub use energy::EnergyLedger;
-pub use engine::{Engine, EngineError, Settings};
+pub use engine::{Engine, EngineError, Settings, TimestepMethod};
 pub use events::{BondBreak, BondModel, FailureMode};
 pub use measure::MemoryUse;
 pub use particles::Particles;

@@ -2,7 +2,7 @@
 
 use crate::test::{LateralStrain, ModulusMethod, TestKind, TestParams};
 use feldspar_config as cfg;
-use feldspar_core::{BondMaterial, LinearMaterial, Settings};
+use feldspar_core::{BondMaterial, LinearMaterial, Settings, TimestepMethod};
 use feldspar_specimen::genesis::{PackingRelaxation, RadiusBin, RadiusDistribution};
 use feldspar_specimen::specimen::{
     JointSpec, MineralSpec, SpecimenParams, SpecimenShape, StiffnessReading,
@@ -95,6 +95,10 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
         settings: Settings {
             damping: c.numerics.damping,
             timestep_safety: c.numerics.timestep_safety,
+            timestep_method: match c.numerics.timestep_method {
+                cfg::TimestepMethod::Eigenvalue => TimestepMethod::Eigenvalue,
+                cfg::TimestepMethod::Pfc => TimestepMethod::Pfc,
+            },
             skin: c.numerics.skin * rmin,
             fixed_dt: None,
             max_overlap_ratio: 0.5,

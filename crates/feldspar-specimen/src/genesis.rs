@@ -37,7 +37,7 @@
 
 use crate::fire::Fire;
 use feldspar_core::grid::candidate_pairs;
-use feldspar_core::{Engine, LinearMaterial, Settings, Wall};
+use feldspar_core::{Engine, LinearMaterial, Settings, TimestepMethod, Wall};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -328,6 +328,7 @@ fn pack_rectangle_here(pp: &PackingParams) -> Result<(Engine, PackingReport), Ge
     let settings = Settings {
         damping: pp.damping,
         timestep_safety: 0.8,
+        timestep_method: TimestepMethod::Pfc,
         skin: pp.skin_ratio * pp.rmin,
         fixed_dt: None,
         max_overlap_ratio: 0.5,

@@ -1,0 +1,38 @@
+//! The critical time step of a specimen by PFC's estimate and by the largest eigenvalue:
+//! `cargo run --release -p feldspar-lab --example timestep -- RMIN_MM [grains]`
+//! (`0.4 grains` is the main job's quick UCS specimen). Prints both steps, their ratio and the
+//! time the eigenvalue took.
+fn main() {
+    let a: Vec<String> = std::env::args().skip(1).collect();
+    let rmin: f64 = a.first().map(|s| s.parse().unwrap()).unwrap_or(0.4);
+    let grains = a.get(1).is_some_and(|s| s == "grains");
+    let mut ov = vec![format!("specimen.rmin={}", rmin * 1e-3)];
+    if !grains {
+        ov.extend([
+            "grains.enabled=false".into(),
+            "minerals.quartz.fraction=1.0".into(),
+            "minerals.alkali_feldspar.fraction=0.0".into(),
+            "minerals.plagioclase.fraction=0.0".into(),
+            "minerals.biotite.fraction=0.0".into(),
+        ]);
+    }
+    let c = feldspar_config::parse_str("", "timestep", &ov).unwrap();
+    let s = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
+    let lt = feldspar_lab::LabTest::new(s, feldspar_lab::test_params(&c).unwrap()).unwrap();
+    let e = &lt.specimen.engine;
+    let pfc = e.critical_timestep().unwrap();
+    let t = std::time::Instant::now();
+    let lambda = e.max_frequency_squared();
+    let secs = t.elapsed().as_secs_f64();
+    let undamped = 2.0 / lambda.sqrt();
+    let damped = e.stable_timestep().unwrap();
+    println!(
+        "particles {} contacts {}: pfc {pfc:.4e} s, 2/omega_max {undamped:.4e} s ({:.3} x pfc), \
+         with damping {} {damped:.4e} s ({:.3} x pfc); eigenvalue in {secs:.3} s",
+        e.particles.len(),
+        e.contact_count(),
+        undamped / pfc,
+        e.settings.damping,
+        damped / pfc
+    );
+}
