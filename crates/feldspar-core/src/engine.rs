@@ -103,6 +103,7 @@ pub enum EngineError {
 /// Packed kinematics of one particle, mirrored from [`Particles`] right before every force
 /// pass so that a contact reads each end from one place (one bounds check, two cache lines).
 #[derive(Clone, Copy, Debug, Default)]
+#[repr(C)]
 pub(crate) struct Kin {
     pub(crate) x: [f64; 2],
     pub(crate) v: [f64; 2],

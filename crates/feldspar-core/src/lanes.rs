@@ -46,19 +46,21 @@ macro_rules! avx2_dispatch {
                     return unsafe { $avx($($a),*) };
                 }
             }
-            $body($($a),*)
+            $body::<false>($($a),*)
         }
 
         #[cfg(target_arch = "x86_64")]
         #[target_feature(enable = "avx2")]
         #[allow(clippy::too_many_arguments)]
         unsafe fn $avx($($a: $t),*) -> $r {
-            $body($($a),*)
+            $body::<true>($($a),*)
         }
 
+        /// The plain version with `AVX2 = false`; with `AVX2 = true` it may use AVX2
+        /// instructions directly, so only the dispatched version calls it so.
         #[inline(always)]
         #[allow(clippy::too_many_arguments)]
-        fn $body($($a: $t),*) -> $r $code
+        fn $body<const AVX2: bool>($($a: $t),*) -> $r $code
     };
 }
 
@@ -122,6 +124,34 @@ impl PairLanes {
         self.r2[l] = b.r;
     }
 
+    /// Copy the kinematics of a whole block, lane `l` from the ends `ends(l)`. With `AVX2`
+    /// (only inside the AVX2 versions of the chunk functions) four particles at a time are
+    /// loaded whole and transposed in registers, so that the law's vector loads read whole
+    /// vector stores: eight-byte stores read back by one 32-byte load would stall store
+    /// forwarding, as they did in the motion pass.
+    #[inline(always)]
+    fn set_block<const AVX2: bool>(&mut self, kin: &[Kin], ends: impl Fn(usize) -> (u32, u32)) {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            for q in (0..LANES).step_by(4) {
+                let e = [ends(q), ends(q + 1), ends(q + 2), ends(q + 3)];
+                let a = e.map(|(i, _)| &kin[i as usize]);
+                let b = e.map(|(_, j)| &kin[j as usize]);
+                // SAFETY: AVX2 is true only in the `_avx2` functions, which run after the
+                // processor was found to have AVX2; `a` and `b` are live references.
+                unsafe {
+                    transpose4(a, q, &mut self.x1, &mut self.v1, &mut self.w1, &mut self.r1);
+                    transpose4(b, q, &mut self.x2, &mut self.v2, &mut self.w2, &mut self.r2);
+                }
+            }
+            return;
+        }
+        for l in 0..LANES {
+            let (i, j) = ends(l);
+            self.set(l, kin, i, j);
+        }
+    }
+
     /// Geometry of lane `l`: the same operations as [`crate::contact::Pair::geometry`].
     #[inline(always)]
     fn geometry(&self, l: usize) -> LaneGeometry {
@@ -168,6 +198,53 @@ fn prefetch_ends(kin: &[Kin], ends: impl Iterator<Item = (u32, u32)>) {
         prefetch(&kin[i as usize]);
         prefetch(&kin[j as usize]);
     }
+}
+
+/// Lanes `q..q + 4` of `x`, `v`, `w` and `r` from the particles `k`: each [`Kin`] is read as
+/// one 32-byte (x, v) and one 16-byte (w, r) load, and the 4 x 4 block is transposed in
+/// registers (pure data movement: the values are bit for bit those of [`PairLanes::set`]).
+///
+/// # Safety
+/// The processor must have AVX (every AVX2 processor has).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn transpose4(
+    k: [&Kin; 4],
+    q: usize,
+    x: &mut [[f64; LANES]; 2],
+    v: &mut [[f64; LANES]; 2],
+    w: &mut [f64; LANES],
+    r: &mut [f64; LANES],
+) {
+    use std::arch::x86_64::*;
+    let p = k.map(|k| k as *const Kin as *const f64);
+    // rows (x0, x1, v0, v1) of the four particles (`Kin` is repr(C): x, v, w, r)
+    let a0 = _mm256_loadu_pd(p[0]);
+    let a1 = _mm256_loadu_pd(p[1]);
+    let a2 = _mm256_loadu_pd(p[2]);
+    let a3 = _mm256_loadu_pd(p[3]);
+    let t0 = _mm256_unpacklo_pd(a0, a1); // x0 of 0, 1; v0 of 0, 1
+    let t1 = _mm256_unpackhi_pd(a0, a1); // x1 of 0, 1; v1 of 0, 1
+    let t2 = _mm256_unpacklo_pd(a2, a3);
+    let t3 = _mm256_unpackhi_pd(a2, a3);
+    _mm256_storeu_pd(x[0][q..].as_mut_ptr(), _mm256_permute2f128_pd(t0, t2, 0x20));
+    _mm256_storeu_pd(v[0][q..].as_mut_ptr(), _mm256_permute2f128_pd(t0, t2, 0x31));
+    _mm256_storeu_pd(x[1][q..].as_mut_ptr(), _mm256_permute2f128_pd(t1, t3, 0x20));
+    _mm256_storeu_pd(v[1][q..].as_mut_ptr(), _mm256_permute2f128_pd(t1, t3, 0x31));
+    // (w, r) of the four particles
+    let c02 = _mm256_insertf128_pd(
+        _mm256_castpd128_pd256(_mm_loadu_pd(p[0].add(4))),
+        _mm_loadu_pd(p[2].add(4)),
+        1,
+    );
+    let c13 = _mm256_insertf128_pd(
+        _mm256_castpd128_pd256(_mm_loadu_pd(p[1].add(4))),
+        _mm_loadu_pd(p[3].add(4)),
+        1,
+    );
+    _mm256_storeu_pd(w[q..].as_mut_ptr(), _mm256_unpacklo_pd(c02, c13));
+    _mm256_storeu_pd(r[q..].as_mut_ptr(), _mm256_unpackhi_pd(c02, c13));
 }
 
 /// Slot and new state of one lane, kept until it is known whether the scalar law must redo it.
@@ -228,9 +305,9 @@ avx2_dispatch! {
                     bl.set_class(l, &classes[pr.class as usize]);
                 }
             }
+            pair.set_block::<AVX2>(kin, |l| (block[l].i, block[l].j));
             for l in 0..LANES {
                 let (pr, st) = (&block[l], &states[start + l]);
-                pair.set(l, kin, pr.i, pr.j);
                 bl.rgap[l] = pr.rgap;
                 bl.bonded[l] = st.status == BondStatus::Bonded;
                 bl.lin_fn[l] = st.lin_fn;
@@ -491,9 +568,9 @@ avx2_dispatch! {
             let next = &props[start + LANES..(start + 2 * LANES).min(n)];
             prefetch_ends(kin, next.iter().map(|p| (p.i, p.j)));
             let block = &props[start..start + LANES];
+            pair.set_block::<AVX2>(kin, |l| (block[l].i, block[l].j));
             for l in 0..LANES {
                 let (p, st) = (&block[l], &states[start + l]);
-                pair.set(l, kin, p.i, p.j);
                 jl.nj[0][l] = p.nj[0];
                 jl.nj[1][l] = p.nj[1];
                 jl.kn_a[l] = p.kn_a;
@@ -616,9 +693,7 @@ avx2_dispatch! {
             let next = &cs[start + LANES..(start + 2 * LANES).min(n)];
             prefetch_ends(kin, next.iter().map(|c| (c.i, c.j)));
             let block = &mut cs[start..start + LANES];
-            for l in 0..LANES {
-                pair.set(l, kin, block[l].i, block[l].j);
-            }
+            pair.set_block::<AVX2>(kin, |l| (block[l].i, block[l].j));
             for l in 0..LANES {
                 let c = &mut block[l];
                 let g = pair.geometry(l);
@@ -782,11 +857,12 @@ pub(crate) fn resultant(slots: &[SlotForce], inc: &[u32]) -> ([f64; 2], f64) {
     let mut t = 0.0;
     for &e in inc {
         let s = &slots[(e >> 1) as usize];
-        let end2 = e & 1 == 1;
-        // exactly f +/- s.f: adding the negation is subtracting
-        f[0] += pick(end2, s.f[0], -s.f[0]);
-        f[1] += pick(end2, s.f[1], -s.f[1]);
-        t += pick(end2, s.t2, s.t1);
+        let end2 = (e & 1) as usize;
+        // end 1 receives -f: the sign bit flipped (exactly f - s.f), without a select
+        let flip = ((end2 ^ 1) as u64) << 63;
+        f[0] += f64::from_bits(s.f[0].to_bits() ^ flip);
+        f[1] += f64::from_bits(s.f[1].to_bits() ^ flip);
+        t += [s.t1, s.t2][end2];
     }
     (f, t)
 }
@@ -970,7 +1046,7 @@ mod tests {
                     dt,
                     limit,
                 );
-                let b = bond_chunk_body(
+                let b = bond_chunk_body::<false>(
                     &props[lo..hi],
                     &mut states.clone()[lo..hi],
                     &mut vec![SlotForce::default(); nb][lo..hi],
@@ -1098,7 +1174,7 @@ mod tests {
                 &kin,
                 dt,
             );
-            let b = joint_chunk_body(
+            let b = joint_chunk_body::<false>(
                 &props[r.clone()],
                 &mut states.clone()[r.clone()],
                 &mut vec![SlotForce::default(); n][r.clone()],
@@ -1192,7 +1268,7 @@ mod tests {
         for lo in (0..n).step_by(256) {
             let hi = (lo + 256).min(n);
             let a = linear_chunk(&mut lane[lo..hi], &mut o_lane[lo..hi], &kin, dt, limit);
-            let b = linear_chunk_body(
+            let b = linear_chunk_body::<false>(
                 &mut contacts.clone()[lo..hi],
                 &mut vec![SlotForce::default(); n][lo..hi],
                 &kin,
@@ -1315,7 +1391,7 @@ mod tests {
         let mut kin2 = vec![Kin::default(); np];
         for (c, lo) in (0..np).step_by(STEP_CHUNK).enumerate() {
             let hi = (lo + STEP_CHUNK).min(np);
-            let a = motion_chunk_body(
+            let a = motion_chunk_body::<false>(
                 lo,
                 &mut x2[lo..hi],
                 &mut v2[lo..hi],

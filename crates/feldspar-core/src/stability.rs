@@ -131,7 +131,7 @@ impl Engine {
                     break;
                 }
             }
-            if !(b > 1e-12 * top.abs().max(a.abs())) {
+            if b.is_nan() || b <= 1e-12 * top.abs().max(a.abs()) {
                 break; // an invariant subspace: the Ritz values are exact
             }
             beta.push(b);
@@ -234,6 +234,7 @@ impl Ends {
 
     /// Add the normal spring `kn` along `e`, the shear spring `ks` along e's tangent and the
     /// bending spring `kb` on the relative rotation.
+    #[inline(always)]
     fn add(&self, u: &[Dof], out: &mut [Dof], e: [f64; 2], kn: f64, ks: f64, kb: f64) {
         self.spring(u, out, e, kn);
         self.spring(u, out, [-e[1], e[0]], ks);
@@ -247,6 +248,7 @@ impl Ends {
     }
 
     /// out += k s grad(s) for s = (u_2 - u_1) . e - (theta_2 d_2 + theta_1 d_1) (t . e).
+    #[inline(always)]
     fn spring(&self, u: &[Dof], out: &mut [Dof], e: [f64; 2], k: f64) {
         if k == 0.0 {
             return;
@@ -309,10 +311,10 @@ pub fn largest_tridiagonal_eigenvalue(a: &[f64], b: &[f64]) -> f64 {
     let off = |k: usize| if k < m - 1 { b[k].abs() } else { 0.0 };
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
-    for k in 0..m {
+    for (k, &ak) in a.iter().enumerate() {
         let r = off(k) + if k > 0 { off(k - 1) } else { 0.0 };
-        lo = lo.min(a[k] - r);
-        hi = hi.max(a[k] + r);
+        lo = lo.min(ak - r);
+        hi = hi.max(ak + r);
     }
     // number of eigenvalues below x (Sturm count of the LDL^T pivots)
     let below = |x: f64| {

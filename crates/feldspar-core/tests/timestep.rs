@@ -124,7 +124,12 @@ fn blows_up(damping: f64, f: f64) -> bool {
     e.prepare().unwrap();
     let k0 = e.kinetic_energy();
     for _ in 0..3000 {
-        if e.step().is_err() || !(e.kinetic_energy() < 1e3 * k0) {
+        let k = if e.step().is_ok() {
+            e.kinetic_energy()
+        } else {
+            f64::NAN
+        };
+        if k.is_nan() || k >= 1e3 * k0 {
             return true;
         }
     }

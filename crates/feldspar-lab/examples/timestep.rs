@@ -1,9 +1,16 @@
 //! The critical time step of a specimen by PFC's estimate and by the largest eigenvalue:
 //! `cargo run --release -p feldspar-lab --example timestep -- RMIN_MM [grains]`
-//! (`0.4 grains` is the main job's quick UCS specimen). Prints both steps, their ratio and the
-//! time the eigenvalue took.
+//! (`0.4 grains` is the main job's quick UCS specimen), or `-- FILE.bin` for a saved specimen
+//! (e.g. the bench's `feldspar-out/bench/specimen-55560.bin`). Prints both steps, their ratio
+//! and the time the eigenvalue took.
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
+    if let Some(path) = a.first().filter(|s| s.ends_with(".bin")) {
+        let s = feldspar_specimen::Specimen::load(std::path::Path::new(path)).unwrap();
+        let c = feldspar_config::default_config();
+        report(feldspar_lab::LabTest::new(s, feldspar_lab::test_params(&c).unwrap()).unwrap());
+        return;
+    }
     let rmin: f64 = a.first().map(|s| s.parse().unwrap()).unwrap_or(0.4);
     let grains = a.get(1).is_some_and(|s| s == "grains");
     let mut ov = vec![format!("specimen.rmin={}", rmin * 1e-3)];
@@ -18,7 +25,10 @@ fn main() {
     }
     let c = feldspar_config::parse_str("", "timestep", &ov).unwrap();
     let s = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
-    let lt = feldspar_lab::LabTest::new(s, feldspar_lab::test_params(&c).unwrap()).unwrap();
+    report(feldspar_lab::LabTest::new(s, feldspar_lab::test_params(&c).unwrap()).unwrap());
+}
+
+fn report(lt: feldspar_lab::LabTest) {
     let e = &lt.specimen.engine;
     let pfc = e.critical_timestep().unwrap();
     let t = std::time::Instant::now();
