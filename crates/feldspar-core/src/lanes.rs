@@ -220,18 +220,9 @@ unsafe fn transpose4(
     use std::arch::x86_64::*;
     let p = k.map(|k| k as *const Kin as *const f64);
     // rows (x0, x1, v0, v1) of the four particles (`Kin` is repr(C): x, v, w, r)
-    let a0 = _mm256_loadu_pd(p[0]);
-    let a1 = _mm256_loadu_pd(p[1]);
-    let a2 = _mm256_loadu_pd(p[2]);
-    let a3 = _mm256_loadu_pd(p[3]);
-    let t0 = _mm256_unpacklo_pd(a0, a1); // x0 of 0, 1; v0 of 0, 1
-    let t1 = _mm256_unpackhi_pd(a0, a1); // x1 of 0, 1; v1 of 0, 1
-    let t2 = _mm256_unpacklo_pd(a2, a3);
-    let t3 = _mm256_unpackhi_pd(a2, a3);
-    _mm256_storeu_pd(x[0][q..].as_mut_ptr(), _mm256_permute2f128_pd(t0, t2, 0x20));
-    _mm256_storeu_pd(v[0][q..].as_mut_ptr(), _mm256_permute2f128_pd(t0, t2, 0x31));
-    _mm256_storeu_pd(x[1][q..].as_mut_ptr(), _mm256_permute2f128_pd(t1, t3, 0x20));
-    _mm256_storeu_pd(v[1][q..].as_mut_ptr(), _mm256_permute2f128_pd(t1, t3, 0x31));
+    let [x0, x1] = x;
+    let [v0, v1] = v;
+    gather4x4(p, q, [x0, x1, v0, v1]);
     // (w, r) of the four particles
     let c02 = _mm256_insertf128_pd(
         _mm256_castpd128_pd256(_mm_loadu_pd(p[0].add(4))),
@@ -247,6 +238,56 @@ unsafe fn transpose4(
     _mm256_storeu_pd(r[q..].as_mut_ptr(), _mm256_unpackhi_pd(c02, c13));
 }
 
+/// Lanes `q..q + 4` of the four arrays `cols` from four rows of four consecutive `f64`s at
+/// `rows` (row `k` gives lane `q + k`): four loads and a transpose in registers.
+///
+/// # Safety
+/// The processor must have AVX, and each `rows[k]` must point to four readable `f64`s.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn gather4x4(rows: [*const f64; 4], q: usize, cols: [&mut [f64; LANES]; 4]) {
+    use std::arch::x86_64::*;
+    let a0 = _mm256_loadu_pd(rows[0]);
+    let a1 = _mm256_loadu_pd(rows[1]);
+    let a2 = _mm256_loadu_pd(rows[2]);
+    let a3 = _mm256_loadu_pd(rows[3]);
+    let t0 = _mm256_unpacklo_pd(a0, a1); // column 0 of rows 0, 1; column 2 of rows 0, 1
+    let t1 = _mm256_unpackhi_pd(a0, a1); // columns 1 and 3
+    let t2 = _mm256_unpacklo_pd(a2, a3);
+    let t3 = _mm256_unpackhi_pd(a2, a3);
+    let [c0, c1, c2, c3] = cols;
+    _mm256_storeu_pd(c0[q..].as_mut_ptr(), _mm256_permute2f128_pd(t0, t2, 0x20));
+    _mm256_storeu_pd(c1[q..].as_mut_ptr(), _mm256_permute2f128_pd(t1, t3, 0x20));
+    _mm256_storeu_pd(c2[q..].as_mut_ptr(), _mm256_permute2f128_pd(t0, t2, 0x31));
+    _mm256_storeu_pd(c3[q..].as_mut_ptr(), _mm256_permute2f128_pd(t1, t3, 0x31));
+}
+
+/// The inverse of [`gather4x4`]: lanes `q..q + 4` of the arrays `cols` written as four rows of
+/// four consecutive `f64`s at `rows`.
+///
+/// # Safety
+/// The processor must have AVX, and each `rows[k]` must point to four writable `f64`s that
+/// nothing else borrows.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn scatter4x4(cols: [&[f64; LANES]; 4], q: usize, rows: [*mut f64; 4]) {
+    use std::arch::x86_64::*;
+    let c0 = _mm256_loadu_pd(cols[0][q..].as_ptr());
+    let c1 = _mm256_loadu_pd(cols[1][q..].as_ptr());
+    let c2 = _mm256_loadu_pd(cols[2][q..].as_ptr());
+    let c3 = _mm256_loadu_pd(cols[3][q..].as_ptr());
+    let t0 = _mm256_unpacklo_pd(c0, c1); // (c0, c1) of lanes 0 and 2
+    let t1 = _mm256_unpackhi_pd(c0, c1); // lanes 1 and 3
+    let t2 = _mm256_unpacklo_pd(c2, c3);
+    let t3 = _mm256_unpackhi_pd(c2, c3);
+    _mm256_storeu_pd(rows[0], _mm256_permute2f128_pd(t0, t2, 0x20));
+    _mm256_storeu_pd(rows[1], _mm256_permute2f128_pd(t1, t3, 0x20));
+    _mm256_storeu_pd(rows[2], _mm256_permute2f128_pd(t0, t2, 0x31));
+    _mm256_storeu_pd(rows[3], _mm256_permute2f128_pd(t1, t3, 0x31));
+}
+
 /// Slot and new state of one lane, kept until it is known whether the scalar law must redo it.
 #[derive(Default)]
 struct LaneSlots {
@@ -258,6 +299,30 @@ struct LaneSlots {
 }
 
 impl LaneSlots {
+    /// Write every lane's slot to `outs[l]` (`outs` is the block's `LANES` slots); with `AVX2`
+    /// (only inside the `_avx2` functions) four at a time through a transpose in registers.
+    #[inline(always)]
+    fn store_block<const AVX2: bool>(&self, outs: &mut [SlotForce]) {
+        let outs = &mut outs[..LANES];
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            let base = outs.as_mut_ptr();
+            for q in (0..LANES).step_by(4) {
+                // SAFETY: AVX2 is true only after the processor was found to have it; the
+                // rows are slots q..q + 4 of `outs` (`SlotForce` is repr(C): four f64s), which
+                // this function borrows mutably.
+                unsafe {
+                    let rows = [0, 1, 2, 3].map(|k| base.add(q + k) as *mut f64);
+                    scatter4x4([&self.f[0], &self.f[1], &self.t1, &self.t2], q, rows);
+                }
+            }
+            return;
+        }
+        for (l, o) in outs.iter_mut().enumerate() {
+            *o = self.slot(l);
+        }
+    }
+
     #[inline(always)]
     fn slot(&self, l: usize) -> SlotForce {
         SlotForce {
@@ -306,17 +371,22 @@ avx2_dispatch! {
                 }
             }
             pair.set_block::<AVX2>(kin, |l| (block[l].i, block[l].j));
+            bl.set_states::<AVX2>(&states[start..start + LANES]);
             for l in 0..LANES {
-                let (pr, st) = (&block[l], &states[start + l]);
-                bl.rgap[l] = pr.rgap;
-                bl.bonded[l] = st.status == BondStatus::Bonded;
-                bl.lin_fn[l] = st.lin_fn;
-                bl.lin_fs[l] = st.lin_fs;
-                bl.pb_fn[l] = st.pb_fn;
-                bl.pb_fs[l] = st.pb_fs;
-                bl.pb_m[l] = st.pb_m;
+                bl.rgap[l] = block[l].rgap;
             }
             bond_lanes(&pair, &mut bl, dt, limit, &mut out);
+            if AVX2 && !out.scalar.contains(&true) {
+                // the common block: no lane fails, so the states and slots go back whole
+                bl.store_states::<AVX2>(&mut states[start..start + LANES]);
+                out.store_block::<AVX2>(&mut outs[start..start + LANES]);
+                for l in 0..LANES {
+                    r.dissipated += bl.friction[l];
+                    r.broken += 0.0;
+                    r.max_val = r.max_val.max(bl.health[l]);
+                }
+                continue;
+            }
             for l in 0..LANES {
                 let q = start + l;
                 if out.scalar[l] {
@@ -401,6 +471,80 @@ struct BondLanes {
 }
 
 impl BondLanes {
+    /// The states before the step of the block's bonds `states` (`LANES` of them); with
+    /// `AVX2` (only inside the `_avx2` functions) the four forces of four bonds at a time
+    /// through a transpose in registers.
+    #[inline(always)]
+    fn set_states<const AVX2: bool>(&mut self, states: &[BondState]) {
+        let states = &states[..LANES];
+        for (l, st) in states.iter().enumerate() {
+            self.bonded[l] = st.status == BondStatus::Bonded;
+            self.pb_m[l] = st.pb_m;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            for q in (0..LANES).step_by(4) {
+                // SAFETY: AVX2 is true only after the processor was found to have it;
+                // `BondState` is repr(C) and starts with lin_fn, lin_fs, pb_fn, pb_fs.
+                unsafe {
+                    let rows =
+                        [0, 1, 2, 3].map(|k| &states[q + k] as *const BondState as *const f64);
+                    gather4x4(
+                        rows,
+                        q,
+                        [
+                            &mut self.lin_fn,
+                            &mut self.lin_fs,
+                            &mut self.pb_fn,
+                            &mut self.pb_fs,
+                        ],
+                    );
+                }
+            }
+            return;
+        }
+        for (l, st) in states.iter().enumerate() {
+            self.lin_fn[l] = st.lin_fn;
+            self.lin_fs[l] = st.lin_fs;
+            self.pb_fn[l] = st.pb_fn;
+            self.pb_fs[l] = st.pb_fs;
+        }
+    }
+
+    /// Write the new forces of every lane back to `states` (the block's `LANES` bonds), as
+    /// [`BondLanes::set_states`] read them.
+    #[inline(always)]
+    fn store_states<const AVX2: bool>(&self, states: &mut [BondState]) {
+        let states = &mut states[..LANES];
+        for (l, st) in states.iter_mut().enumerate() {
+            st.pb_m = self.pb_m[l];
+        }
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 {
+            let base = states.as_mut_ptr();
+            for q in (0..LANES).step_by(4) {
+                // SAFETY: AVX2 is true only after the processor was found to have it; the
+                // rows are the first four f64s (repr(C)) of states q..q + 4 of `states`, which
+                // this function borrows mutably.
+                unsafe {
+                    let rows = [0, 1, 2, 3].map(|k| base.add(q + k) as *mut f64);
+                    scatter4x4(
+                        [&self.lin_fn, &self.lin_fs, &self.pb_fn, &self.pb_fs],
+                        q,
+                        rows,
+                    );
+                }
+            }
+            return;
+        }
+        for (l, st) in states.iter_mut().enumerate() {
+            st.lin_fn = self.lin_fn[l];
+            st.lin_fs = self.lin_fs[l];
+            st.pb_fn = self.pb_fn[l];
+            st.pb_fs = self.pb_fs[l];
+        }
+    }
+
     /// The constants of class `c` in lane `l`.
     #[inline(always)]
     fn set_class(&mut self, l: usize, c: &BondClass) {
@@ -606,6 +750,10 @@ avx2_dispatch! {
                 out.f[1][l] = f[1];
                 (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, 0.0);
             }
+            let whole = !out.scalar.contains(&true);
+            if whole {
+                out.store_block::<AVX2>(&mut outs[start..start + LANES]);
+            }
             for l in 0..LANES {
                 let q = start + l;
                 if out.scalar[l] {
@@ -617,7 +765,9 @@ avx2_dispatch! {
                 st.fn_ = fnorm[l];
                 st.fs = fs[l];
                 st.slip = false;
-                outs[q] = out.slot(l);
+                if !whole {
+                    outs[q] = out.slot(l);
+                }
                 r.dissipated += 0.0;
                 r.broken += 0.0;
             }
@@ -705,8 +855,8 @@ avx2_dispatch! {
                 out.f[1][l] = f[1];
                 (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, 0.0);
             }
+            out.store_block::<AVX2>(&mut outs[start..start + LANES]);
             for l in 0..LANES {
-                outs[start + l] = out.slot(l);
                 r.dissipated += diss[l];
                 note_overlap(&mut r, &block[l], pair.r1[l], pair.r2[l], limit);
             }
@@ -1143,12 +1293,15 @@ mod tests {
                 &m,
             ));
             let area = 2.0 * props[c].radius;
-            let gap = 8e-7 * rng.sym();
+            // contacts 512..576 (eight whole blocks): bonded and far from failure, so that
+            // their blocks go through the lanes whole
+            let calm = (512..576).contains(&c);
+            let gap = [8e-7, 1e-9][calm as usize] * rng.sym();
             states.push(JointState {
                 gap,
                 fn_: -props[c].kn_a * gap,
-                fs: 30e6 * area * rng.sym(),
-                status: if c % 7 == 3 {
+                fs: [30e6, 1e5][calm as usize] * area * rng.sym(),
+                status: if c % 7 == 3 && !calm {
                     BondStatus::BrokenTension
                 } else {
                     BondStatus::Bonded

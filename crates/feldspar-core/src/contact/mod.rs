@@ -23,6 +23,7 @@ use serde::{Deserialize, Serialize};
 
 /// The force a contact applies, written into the contact's own slot by the force pass.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[repr(C)]
 pub struct SlotForce {
     /// Force on end 2 (N); end 1 receives its opposite. For a wall contact: force on the particle.
     pub f: [f64; 2],

@@ -205,6 +205,7 @@ impl BondCoeffs {
 
 /// Mutable state of a parallel-bonded contact.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[repr(C)]
 pub struct BondState {
     /// Linear normal force (N).
     pub lin_fn: f64,
