@@ -923,12 +923,13 @@ avx2_dispatch! {
         let n = x.len().min(STEP_CHUNK);
         let (x, v, w) = (&mut x[..n], &mut v[..n], &mut w[..n]);
         let (force, torque, kin) = (&mut force[..n], &mut torque[..n], &mut kin[..n]);
-        for k in 0..n {
-            let i = first + k;
-            (force[k], torque[k]) = resultant(
-                c.slots,
-                &c.inc[c.inc_start[i] as usize..c.inc_start[i + 1] as usize],
-            );
+        // the chunk's incidence lists are one contiguous run, taken particle by particle
+        let starts = &c.inc_start[first..=first + n];
+        let mut rest = &c.inc[starts[0] as usize..starts[n] as usize];
+        for (k, w) in starts.windows(2).enumerate() {
+            let (mine, tail) = rest.split_at((w[1] - w[0]) as usize);
+            (force[k], torque[k]) = resultant(c.slots, mine);
+            rest = tail;
         }
         let mass = &c.mass[first..first + n];
         let inertia = &c.inertia[first..first + n];
@@ -1012,7 +1013,7 @@ pub(crate) fn resultant(slots: &[SlotForce], inc: &[u32]) -> ([f64; 2], f64) {
         let flip = ((end2 ^ 1) as u64) << 63;
         f[0] += f64::from_bits(s.f[0].to_bits() ^ flip);
         f[1] += f64::from_bits(s.f[1].to_bits() ^ flip);
-        t += [s.t1, s.t2][end2];
+        t += pick(end2 == 1, s.t2, s.t1);
     }
     (f, t)
 }
