@@ -288,6 +288,20 @@ unsafe fn scatter4x4(cols: [&[f64; LANES]; 4], q: usize, rows: [*mut f64; 4]) {
     _mm256_storeu_pd(rows[3], _mm256_permute2f128_pd(t1, t3, 0x31));
 }
 
+/// The four arrays `cols` written into the first four `f64`s of each of the `LANES` records
+/// `rows`, four records at a time ([`scatter4x4`]).
+///
+/// # Safety
+/// The processor must have AVX, and `T` must be `repr(C)` with four `f64`s first.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn store_rows<T>(cols: [&[f64; LANES]; 4], rows: &mut [T]) {
+    let base = rows[..LANES].as_mut_ptr();
+    for q in (0..LANES).step_by(4) {
+        scatter4x4(cols, q, [0, 1, 2, 3].map(|k| base.add(q + k) as *mut f64));
+    }
+}
+
 /// Slot and new state of one lane, kept until it is known whether the scalar law must redo it.
 #[derive(Default)]
 struct LaneSlots {
@@ -306,16 +320,9 @@ impl LaneSlots {
         let outs = &mut outs[..LANES];
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
-            let base = outs.as_mut_ptr();
-            for q in (0..LANES).step_by(4) {
-                // SAFETY: AVX2 is true only after the processor was found to have it; the
-                // rows are slots q..q + 4 of `outs` (`SlotForce` is repr(C): four f64s), which
-                // this function borrows mutably.
-                unsafe {
-                    let rows = [0, 1, 2, 3].map(|k| base.add(q + k) as *mut f64);
-                    scatter4x4([&self.f[0], &self.f[1], &self.t1, &self.t2], q, rows);
-                }
-            }
+            // SAFETY: AVX2 is true only after the processor was found to have it;
+            // `SlotForce` is repr(C): f, t1, t2.
+            unsafe { store_rows([&self.f[0], &self.f[1], &self.t1, &self.t2], outs) };
             return;
         }
         for (l, o) in outs.iter_mut().enumerate() {
@@ -521,20 +528,14 @@ impl BondLanes {
         }
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
-            let base = states.as_mut_ptr();
-            for q in (0..LANES).step_by(4) {
-                // SAFETY: AVX2 is true only after the processor was found to have it; the
-                // rows are the first four f64s (repr(C)) of states q..q + 4 of `states`, which
-                // this function borrows mutably.
-                unsafe {
-                    let rows = [0, 1, 2, 3].map(|k| base.add(q + k) as *mut f64);
-                    scatter4x4(
-                        [&self.lin_fn, &self.lin_fs, &self.pb_fn, &self.pb_fs],
-                        q,
-                        rows,
-                    );
-                }
-            }
+            // SAFETY: AVX2 is true only after the processor was found to have it; `BondState`
+            // is repr(C) and starts with lin_fn, lin_fs, pb_fn, pb_fs.
+            unsafe {
+                store_rows(
+                    [&self.lin_fn, &self.lin_fs, &self.pb_fn, &self.pb_fs],
+                    states,
+                )
+            };
             return;
         }
         for (l, st) in states.iter_mut().enumerate() {

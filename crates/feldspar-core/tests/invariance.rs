@@ -271,17 +271,7 @@ fn free_cluster() -> Engine {
     }
     let pairs = near_pairs(&e, 0.2 * R);
     let bm = unbreakable_bond(1e9, 2.0, 1.0);
-    let jm = JointMaterial {
-        sj_kn: 4e11,
-        sj_ks: 1.5e11,
-        sj_fric: 0.5,
-        sj_da: 0.0,
-        sj_ten: 1e30,
-        sj_coh: 1e30,
-        sj_fa: 0.0,
-        sj_rmul: 1.0,
-        bonded: true,
-    };
+    let jm = unbreakable_joint(4e11, 1.5e11);
     for (k, &(i, j)) in pairs.iter().enumerate() {
         if k % 7 == 3 {
             e.add_joint(i, j, [0.6, 0.8], &jm, 0.0);

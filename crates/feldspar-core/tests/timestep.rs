@@ -91,17 +91,7 @@ fn blows_up(damping: f64, f: f64) -> bool {
         e.add_particle(x, r, m);
     }
     let bm = unbreakable_bond(1.5e9, 2.0, 1.0);
-    let jm = JointMaterial {
-        sj_kn: 2e12,
-        sj_ks: 1e12,
-        sj_fric: 0.5,
-        sj_da: 0.0,
-        sj_ten: 1e30,
-        sj_coh: 1e30,
-        sj_fa: 0.0,
-        sj_rmul: 1.0,
-        bonded: true,
-    };
+    let jm = unbreakable_joint(2e12, 1e12);
     for (k, (i, j)) in near_pairs(&e, 0.1 * R).into_iter().enumerate() {
         if k % 5 == 2 {
             let d = [

@@ -1,6 +1,7 @@
 //! The critical time step of a specimen by PFC's estimate and by the largest eigenvalue:
-//! `cargo run --release -p feldspar-lab --example timestep -- RMIN_MM [grains]`
-//! (`0.4 grains` is the main job's quick UCS specimen), or `-- FILE.bin` for a saved specimen
+//! `cargo run --release -p feldspar-lab --example timestep -- RMIN_MM` for the grain-based
+//! Alashan specimen at that resolution (`0.4` is the main job's quick UCS specimen), or
+//! `-- FILE.bin` for a saved specimen
 //! (e.g. the bench's `feldspar-out/bench/specimen-55560.bin`). Prints both steps, their ratio
 //! and the time the eigenvalue took.
 fn main() {
@@ -12,17 +13,7 @@ fn main() {
         return;
     }
     let rmin: f64 = a.first().map(|s| s.parse().unwrap()).unwrap_or(0.4);
-    let grains = a.get(1).is_some_and(|s| s == "grains");
-    let mut ov = vec![format!("specimen.rmin={}", rmin * 1e-3)];
-    if !grains {
-        ov.extend([
-            "grains.enabled=false".into(),
-            "minerals.quartz.fraction=1.0".into(),
-            "minerals.alkali_feldspar.fraction=0.0".into(),
-            "minerals.plagioclase.fraction=0.0".into(),
-            "minerals.biotite.fraction=0.0".into(),
-        ]);
-    }
+    let ov = vec![format!("specimen.rmin={}", rmin * 1e-3)];
     let c = feldspar_config::parse_str("", "timestep", &ov).unwrap();
     let s = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
     report(feldspar_lab::LabTest::new(s, feldspar_lab::test_params(&c).unwrap()).unwrap());

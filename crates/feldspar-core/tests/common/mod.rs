@@ -42,6 +42,22 @@ pub fn unbreakable_bond(pb_emod: f64, pb_kratio: f64, pb_rmul: f64) -> BondMater
     }
 }
 
+/// A bonded smooth-joint material that never breaks, with normal and shear stiffness per area
+/// `sj_kn`, `sj_ks` (Pa/m) and friction 0.5.
+pub fn unbreakable_joint(sj_kn: f64, sj_ks: f64) -> JointMaterial {
+    JointMaterial {
+        sj_kn,
+        sj_ks,
+        sj_fric: 0.5,
+        sj_da: 0.0,
+        sj_ten: 1e30,
+        sj_coh: 1e30,
+        sj_fa: 0.0,
+        sj_rmul: 1.0,
+        bonded: true,
+    }
+}
+
 /// `|got - want| <= rel |want| + abs`, with a message naming the quantity.
 #[track_caller]
 pub fn assert_close(what: &str, got: f64, want: f64, rel: f64, abs: f64) {
