@@ -114,6 +114,23 @@ fn same_state_for_any_thread_count() {
     }
 }
 
+/// The same with the eigenvalue time step (`stability.rs`), which is recomputed at every
+/// neighbour search: its Lanczos sums are serial, so the step and the states agree bit for bit.
+#[test]
+fn same_state_for_any_thread_count_with_the_eigenvalue_step() {
+    let mut e0 = assembly();
+    e0.settings.timestep_method = TimestepMethod::Eigenvalue;
+    e0.invalidate();
+    let (a, _) = run(e0.clone(), 1, 300);
+    assert!(a.rebuilds > 2, "neighbour searches happened");
+    assert!(a.dt > 1.1 * a.critical_timestep().unwrap() * a.settings.timestep_safety);
+    for threads in [2, 3] {
+        let (b, _) = run(e0.clone(), threads, 300);
+        assert_eq!(a.dt.to_bits(), b.dt.to_bits(), "{threads} threads");
+        assert_eq!(a.state_hash(), b.state_hash(), "{threads} threads");
+    }
+}
+
 /// Serialising the engine with serde_json after 250 steps, deserialising it, restoring its
 /// caches and running 250 more steps gives the same state hash, ledger and events as 500
 /// uninterrupted steps. (serde_json is built with `float_roundtrip`, which makes its float
