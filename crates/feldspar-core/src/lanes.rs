@@ -6,8 +6,12 @@
 //! array per quantity, one entry per contact), the whole law, [`BondClass::coeffs`] included,
 //! runs as straight-line loops over those arrays with selects instead of branches, so that the
 //! compiler turns it into vector instructions (SSE2 everywhere; AVX2 when the processor has it,
-//! chosen at run time), and the results are scattered back. The motion pass integrates a chunk
-//! of particles the same way ([`motion_chunk`]).
+//! chosen at run time), and the results are scattered back. In the AVX2 versions the
+//! particles, the bond states and the slots move between their array-of-structs stores and the
+//! lane arrays four records at a time, through 4 x 4 transposes in registers ([`gather4x4`],
+//! [`scatter4x4`]): filling a lane array with eight-byte stores and reading it back as 32-byte
+//! vectors would stall store forwarding. The motion pass integrates a chunk of particles the
+//! same way ([`motion_chunk`]).
 //!
 //! Results are bit-identical to the scalar laws, on any processor: every lane performs the same
 //! IEEE-754 operations in the same order as the scalar law (additions, products, divisions and
