@@ -26,7 +26,9 @@ pub struct Settings {
     pub damping: f64,
     /// Safety factor on the critical time step.
     pub timestep_safety: f64,
-    /// How the critical time step is found.
+    /// How the critical time step is found. `Settings::default()` keeps PFC's estimate, which
+    /// the packing (genesis) uses; the job file's default (`numerics.timestep_method`) is
+    /// [`TimestepMethod::Eigenvalue`].
     pub timestep_method: TimestepMethod,
     /// Verlet skin (m): pairs closer than R_i + R_j + skin are tracked; the search is redone when
     /// a particle has moved more than half of it.
