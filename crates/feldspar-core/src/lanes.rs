@@ -387,16 +387,11 @@ avx2_dispatch! {
                 bl.rgap[l] = block[l].rgap;
             }
             bond_lanes(&pair, &mut bl, dt, limit, &mut out);
-            if AVX2 && !out.scalar.contains(&true) {
-                // the common block: no lane fails, so the states and slots go back whole
+            // the common block: no lane fails, so the states and slots go back whole
+            let whole = !out.scalar.contains(&true);
+            if whole {
                 bl.store_states::<AVX2>(&mut states[start..start + LANES]);
                 out.store_block::<AVX2>(&mut outs[start..start + LANES]);
-                for l in 0..LANES {
-                    r.dissipated += bl.friction[l];
-                    r.broken += 0.0;
-                    r.max_val = r.max_val.max(bl.health[l]);
-                }
-                continue;
             }
             for l in 0..LANES {
                 let q = start + l;
@@ -404,13 +399,15 @@ avx2_dispatch! {
                     scalar_bond(q, props, states, outs, brk, kin, classes, dt, limit, &mut r);
                     continue;
                 }
-                let st = &mut states[q];
-                st.lin_fn = bl.lin_fn[l];
-                st.lin_fs = bl.lin_fs[l];
-                st.pb_fn = bl.pb_fn[l];
-                st.pb_fs = bl.pb_fs[l];
-                st.pb_m = bl.pb_m[l];
-                outs[q] = out.slot(l);
+                if !whole {
+                    let st = &mut states[q];
+                    st.lin_fn = bl.lin_fn[l];
+                    st.lin_fs = bl.lin_fs[l];
+                    st.pb_fn = bl.pb_fn[l];
+                    st.pb_fs = bl.pb_fs[l];
+                    st.pb_m = bl.pb_m[l];
+                    outs[q] = out.slot(l);
+                }
                 r.dissipated += bl.friction[l];
                 r.broken += 0.0;
                 r.max_val = r.max_val.max(bl.health[l]);
