@@ -180,7 +180,7 @@ pub fn particle_stress(e: &Engine) -> Vec<[f64; 3]> {
         .chain(e.linear.iter().map(|c| (c.i, c.j)));
     let mut k = 0;
     for (i, j) in ends {
-        let f = slots[k].f;
+        let f = slots[k].f();
         k += 1;
         if f == [0.0; 2] {
             continue;
@@ -200,7 +200,7 @@ pub fn particle_stress(e: &Engine) -> Vec<[f64; 3]> {
         add(j, [-lj * nrm[0], -lj * nrm[1]], f);
     }
     for c in &e.wall_contacts {
-        let f = slots[k].f;
+        let f = slots[k].f();
         k += 1;
         if f == [0.0; 2] {
             continue;
@@ -260,7 +260,8 @@ pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError>
         .chain(e.linear.iter().map(|c| (c.i, c.j)))
         .chain(e.wall_contacts.iter().map(|c| (u32::MAX, c.p)));
     for (s, (a, b)) in slots.iter().zip(ends) {
-        let m = (s.f[0] * s.f[0] + s.f[1] * s.f[1]).sqrt();
+        let f = s.f();
+        let m = (f[0] * f[0] + f[1] * f[1]).sqrt();
         if a != u32::MAX {
             fsum[a as usize] += m;
         }

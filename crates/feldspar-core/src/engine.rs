@@ -4,7 +4,7 @@ use crate::contact::pbond::{contact_energy, BondClass, BondCoeffs, BondMaterial}
 use crate::contact::sjoint::{joint_energy, JointMaterial};
 use crate::contact::{
     BondProps, BondState, BondStatus, JointProps, JointState, LinearContact, LinearMaterial, Pair,
-    SlotForce, WallContact,
+    Slot, WallContact,
 };
 use crate::energy::EnergyLedger;
 use crate::events::{BondBreak, BondModel, FailureMode};
@@ -220,7 +220,7 @@ impl Share for MotionShare<'_> {
 struct StoreShare<'a, P, S> {
     props: &'a [P],
     state: &'a mut [S],
-    slots: &'a mut [SlotForce],
+    slots: &'a mut [Slot],
     brk: &'a mut [f64],
     acc: &'a mut [ChunkAcc],
 }
@@ -258,7 +258,7 @@ impl<P, S> StoreShare<'_, P, S> {
     /// `break_energies` are empty for stores that have none.
     fn each_chunk(
         self,
-        mut chunk: impl FnMut(&[P], &mut [S], &mut [SlotForce], &mut [f64]) -> ChunkAcc,
+        mut chunk: impl FnMut(&[P], &mut [S], &mut [Slot], &mut [f64]) -> ChunkAcc,
     ) {
         let n = self.slots.len();
         let (has_props, has_brk) = (!self.props.is_empty(), !self.brk.is_empty());
@@ -346,7 +346,7 @@ pub struct Engine {
     pub energy: EnergyLedger,
     /// Number of neighbour searches done.
     pub rebuilds: u64,
-    slots: Vec<SlotForce>,
+    slots: Vec<Slot>,
     x_ref: Vec<[f64; 2]>,
     needs_rebuild: bool,
     #[serde(default)]
@@ -695,7 +695,7 @@ impl Engine {
         let acc = &mut self.acc[..nchunk];
         self.kin.resize(p.len(), Kin::default());
         let (mass, inertia, fixity, radius) = (&p.mass, &p.inertia, &p.fixity, &p.r);
-        let (slots, inc_start, inc) = (&self.slots, &self.inc_start, &self.inc);
+        let (rows, inc_start, inc) = (Slot::rows_of(&self.slots), &self.inc_start, &self.inc);
         let work = MotionShare {
             first: 0,
             x: &mut p.x,
@@ -707,7 +707,7 @@ impl Engine {
             acc,
         };
         let input = MotionInput {
-            slots,
+            rows,
             inc_start,
             inc,
             mass,
@@ -786,7 +786,7 @@ impl Engine {
         if self.acc.len() < total {
             self.acc.resize(total, ChunkAcc::default());
         }
-        self.slots.resize(nb + nj + nl + nw, SlotForce::default());
+        self.slots.resize(nb + nj + nl + nw, Slot::default());
         if self.break_energy.len() < nb + nj {
             self.break_energy.resize(nb + nj, 0.0);
         }
@@ -847,7 +847,7 @@ impl Engine {
                     let i = c.p as usize;
                     let (slot, diss) =
                         c.step(&walls[c.wall as usize], p.x[i], p.v[i], p.w[i], p.r[i], dt);
-                    *out = slot;
+                    *out = slot.into();
                     r.dissipated += diss;
                     if c.fn_ > 0.0 {
                         r.max_val = r.max_val.max(c.fn_ / c.kn - limit * p.r[i]);
@@ -869,8 +869,9 @@ impl Engine {
         }
         for (c, s) in self.wall_contacts.iter().zip(&self.slots[nb + nj + nl..]) {
             let w = &mut self.walls[c.wall as usize];
-            w.force[0] -= s.f[0];
-            w.force[1] -= s.f[1];
+            let f = s.f();
+            w.force[0] -= f[0];
+            w.force[1] -= f[1];
         }
         if self.acc[..cb].iter().any(|a| a.flag) {
             self.collect_bond_events();
@@ -905,7 +906,7 @@ impl Engine {
     /// summed in incidence (slot) order, the same sums the next motion pass makes. Before the
     /// first force pass (no incidence lists yet) there is nothing to sum and it does nothing.
     pub fn sync_resultants(&mut self) {
-        let slots = &self.slots;
+        let rows = Slot::rows_of(&self.slots);
         let inc_start = &self.inc_start;
         let inc = &self.inc;
         let p = &mut self.particles;
@@ -919,10 +920,8 @@ impl Engine {
             .for_each(|(c, (fs, ts))| {
                 for k in 0..fs.len() {
                     let i = c * CHUNK + k;
-                    (fs[k], ts[k]) = resultant(
-                        slots,
-                        &inc[inc_start[i] as usize..inc_start[i + 1] as usize],
-                    );
+                    (fs[k], ts[k]) =
+                        resultant(rows, &inc[inc_start[i] as usize..inc_start[i + 1] as usize]);
                 }
             });
     }
@@ -1185,8 +1184,7 @@ impl Engine {
         }
         self.inc_start = start;
         self.inc = inc;
-        self.slots
-            .resize(self.contact_count(), SlotForce::default());
+        self.slots.resize(self.contact_count(), Slot::default());
     }
 
     /// (end 1, end 2) of every slot in slot order; end 1 of a wall contact is `u32::MAX`.
@@ -1303,8 +1301,8 @@ impl Engine {
             }
         });
         let s = &self.slots;
-        let contact = det_sum(s.len(), |k| norm(s[k].f));
-        let active = det_sum(s.len(), |k| if s[k].f != [0.0; 2] { 1.0 } else { 0.0 });
+        let contact = det_sum(s.len(), |k| norm(s[k].f()));
+        let active = det_sum(s.len(), |k| if s[k].f() != [0.0; 2] { 1.0 } else { 0.0 });
         let free = det_sum(p.len(), |i| {
             if p.fixity[i] & FIX_TRANSLATION == 0 {
                 1.0
@@ -1318,8 +1316,9 @@ impl Engine {
         (unbal / free) / (contact / active)
     }
 
-    /// Force of the last force pass in slot order (bonds, joints, linear, walls).
-    pub fn slots(&self) -> &[SlotForce] {
+    /// Force of the last force pass in slot order (bonds, joints, linear, walls); each [`Slot`]
+    /// gives its force and moments with [`Slot::f`], [`Slot::t1`] and [`Slot::t2`].
+    pub fn slots(&self) -> &[Slot] {
         &self.slots
     }
 
@@ -1341,10 +1340,11 @@ impl Engine {
             eat(p.w[i]);
         }
         for s in &self.slots {
-            eat(s.f[0]);
-            eat(s.f[1]);
-            eat(s.t1);
-            eat(s.t2);
+            let f = s.f();
+            eat(f[0]);
+            eat(f[1]);
+            eat(s.t1());
+            eat(s.t2());
         }
         h
     }
@@ -1354,7 +1354,7 @@ impl Engine {
         let n = self.particles.len();
         let mut c = vec![0u32; n];
         for (s, (a, b)) in self.slots.iter().zip(self.contact_ends()) {
-            if s.f != [0.0; 2] {
+            if s.f() != [0.0; 2] {
                 if a != u32::MAX {
                     c[a as usize] += 1;
                 }

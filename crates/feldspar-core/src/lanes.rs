@@ -27,7 +27,7 @@
 
 use crate::contact::pbond::{bond_step_at, BondClass, BondProps, BondState, BondStatus};
 use crate::contact::sjoint::{joint_step_at, JointProps, JointState};
-use crate::contact::{LinearContact, SlotForce};
+use crate::contact::{LinearContact, Slot, SlotForce};
 use crate::engine::{kin_pair, prefetch, ChunkAcc, Kin};
 use crate::particles::{FIX_ROTATION, FIX_TRANSLATION};
 use crate::team::STEP_CHUNK;
@@ -278,18 +278,59 @@ unsafe fn gather4x4(rows: [*const f64; 4], q: usize, cols: [&mut [f64; LANES]; 4
 #[inline]
 unsafe fn scatter4x4(cols: [&[f64; LANES]; 4], q: usize, rows: [*mut f64; 4]) {
     use std::arch::x86_64::*;
-    let c0 = _mm256_loadu_pd(cols[0][q..].as_ptr());
-    let c1 = _mm256_loadu_pd(cols[1][q..].as_ptr());
-    let c2 = _mm256_loadu_pd(cols[2][q..].as_ptr());
-    let c3 = _mm256_loadu_pd(cols[3][q..].as_ptr());
-    let t0 = _mm256_unpacklo_pd(c0, c1); // (c0, c1) of lanes 0 and 2
-    let t1 = _mm256_unpackhi_pd(c0, c1); // lanes 1 and 3
-    let t2 = _mm256_unpacklo_pd(c2, c3);
-    let t3 = _mm256_unpackhi_pd(c2, c3);
+    let c = cols.map(|c| _mm256_loadu_pd(c[q..].as_ptr()));
+    transpose_store(c, rows);
+}
+
+/// The four columns `c` (lane k of each in row k) written as four rows of four consecutive
+/// `f64`s at `rows`: a transpose in registers and four stores.
+///
+/// # Safety
+/// The processor must have AVX, and each `rows[k]` must point to four writable `f64`s that
+/// nothing else borrows.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn transpose_store(c: [std::arch::x86_64::__m256d; 4], rows: [*mut f64; 4]) {
+    use std::arch::x86_64::*;
+    let t0 = _mm256_unpacklo_pd(c[0], c[1]); // (c0, c1) of lanes 0 and 2
+    let t1 = _mm256_unpackhi_pd(c[0], c[1]); // lanes 1 and 3
+    let t2 = _mm256_unpacklo_pd(c[2], c[3]);
+    let t3 = _mm256_unpackhi_pd(c[2], c[3]);
     _mm256_storeu_pd(rows[0], _mm256_permute2f128_pd(t0, t2, 0x20));
     _mm256_storeu_pd(rows[1], _mm256_permute2f128_pd(t1, t3, 0x20));
     _mm256_storeu_pd(rows[2], _mm256_permute2f128_pd(t0, t2, 0x31));
     _mm256_storeu_pd(rows[3], _mm256_permute2f128_pd(t1, t3, 0x31));
+}
+
+/// Lanes `q..q + 4` of a block's force `f` and moments `t1`, `t2` written into the slots
+/// `outs[q..q + 4]` as [`Slot`] rows: (f, t2, 0) for end 2 and (-f, t1, 0) for end 1, the
+/// negation a sign flip in registers (exactly the scalar `-f`).
+///
+/// # Safety
+/// The processor must have AVX, and `outs` must hold at least `q + 4` slots.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn store_slots4(
+    f: &[[f64; LANES]; 2],
+    t1: &[f64; LANES],
+    t2: &[f64; LANES],
+    q: usize,
+    outs: &mut [Slot],
+) {
+    use std::arch::x86_64::*;
+    let f0 = _mm256_loadu_pd(f[0][q..].as_ptr());
+    let f1 = _mm256_loadu_pd(f[1][q..].as_ptr());
+    let m1 = _mm256_loadu_pd(t1[q..].as_ptr());
+    let m2 = _mm256_loadu_pd(t2[q..].as_ptr());
+    let zero = _mm256_setzero_pd();
+    let sign = _mm256_set1_pd(-0.0);
+    let base = outs[q..q + 4].as_mut_ptr();
+    let row = |k: usize, end: usize| (*base.add(k)).rows[end].as_mut_ptr();
+    transpose_store([f0, f1, m2, zero], [0, 1, 2, 3].map(|k| row(k, 1)));
+    let (n0, n1) = (_mm256_xor_pd(f0, sign), _mm256_xor_pd(f1, sign));
+    transpose_store([n0, n1, m1, zero], [0, 1, 2, 3].map(|k| row(k, 0)));
 }
 
 /// The four arrays `cols` written into the first four `f64`s of each of the `LANES` records
@@ -320,17 +361,19 @@ impl LaneSlots {
     /// Write every lane's slot to `outs[l]` (`outs` is the block's `LANES` slots); with `AVX2`
     /// (only inside the `_avx2` functions) four at a time through a transpose in registers.
     #[inline(always)]
-    fn store_block<const AVX2: bool>(&self, outs: &mut [SlotForce]) {
+    fn store_block<const AVX2: bool>(&self, outs: &mut [Slot]) {
         let outs = &mut outs[..LANES];
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
-            // SAFETY: AVX2 is true only after the processor was found to have it;
-            // `SlotForce` is repr(C): f, t1, t2.
-            unsafe { store_rows([&self.f[0], &self.f[1], &self.t1, &self.t2], outs) };
+            for q in (0..LANES).step_by(4) {
+                // SAFETY: AVX2 is true only after the processor was found to have it; `outs`
+                // holds LANES slots.
+                unsafe { store_slots4(&self.f, &self.t1, &self.t2, q, outs) };
+            }
             return;
         }
         for (l, o) in outs.iter_mut().enumerate() {
-            *o = self.slot(l);
+            *o = self.slot(l).into();
         }
     }
 
@@ -354,7 +397,7 @@ avx2_dispatch! {
     fn bond_chunk / bond_chunk_avx2 / bond_chunk_body(
         props: &[BondProps],
         states: &mut [BondState],
-        outs: &mut [SlotForce],
+        outs: &mut [Slot],
         brk: &mut [f64],
         kin: &[Kin],
         classes: &[BondClass],
@@ -406,7 +449,7 @@ avx2_dispatch! {
                     st.pb_fn = bl.pb_fn[l];
                     st.pb_fs = bl.pb_fs[l];
                     st.pb_m = bl.pb_m[l];
-                    outs[q] = out.slot(l);
+                    outs[q] = out.slot(l).into();
                 }
                 r.dissipated += bl.friction[l];
                 r.broken += 0.0;
@@ -427,7 +470,7 @@ fn scalar_bond(
     q: usize,
     props: &[BondProps],
     states: &mut [BondState],
-    outs: &mut [SlotForce],
+    outs: &mut [Slot],
     brk: &mut [f64],
     kin: &[Kin],
     classes: &[BondClass],
@@ -441,7 +484,7 @@ fn scalar_bond(
     let c = classes[pr.class as usize].coeffs(pr.rgap, k.r1, k.r2);
     let st = &mut states[q];
     let (slot, loss) = bond_step_at(&c, st, &k, &g, dt);
-    outs[q] = slot;
+    outs[q] = slot.into();
     r.dissipated += loss.friction;
     r.broken += loss.broken;
     if st.just_broke {
@@ -695,7 +738,7 @@ avx2_dispatch! {
     fn joint_chunk / joint_chunk_avx2 / joint_chunk_body(
         props: &[JointProps],
         states: &mut [JointState],
-        outs: &mut [SlotForce],
+        outs: &mut [Slot],
         brk: &mut [f64],
         kin: &[Kin],
         dt: f64,
@@ -768,7 +811,7 @@ avx2_dispatch! {
                 st.fs = fs[l];
                 st.slip = false;
                 if !whole {
-                    outs[q] = out.slot(l);
+                    outs[q] = out.slot(l).into();
                 }
                 r.dissipated += 0.0;
                 r.broken += 0.0;
@@ -803,7 +846,7 @@ fn scalar_joint(
     q: usize,
     props: &[JointProps],
     states: &mut [JointState],
-    outs: &mut [SlotForce],
+    outs: &mut [Slot],
     brk: &mut [f64],
     kin: &[Kin],
     dt: f64,
@@ -813,7 +856,7 @@ fn scalar_joint(
     let k = kin_pair(kin, pr.i, pr.j);
     let st = &mut states[q];
     let (slot, diss, broken) = joint_step_at(pr, st, &k, &k.geometry(), dt);
-    outs[q] = slot;
+    outs[q] = slot.into();
     r.dissipated += diss;
     r.broken += broken;
     if st.just_broke {
@@ -829,7 +872,7 @@ avx2_dispatch! {
     /// is the largest F_n/k_n - `limit` min(R_1, R_2) over the contacts in compression.
     fn linear_chunk / linear_chunk_avx2 / linear_chunk_body(
         cs: &mut [LinearContact],
-        outs: &mut [SlotForce],
+        outs: &mut [Slot],
         kin: &[Kin],
         dt: f64,
         limit: f64,
@@ -867,7 +910,7 @@ avx2_dispatch! {
             let c = &mut cs[q];
             let k = kin_pair(kin, c.i, c.j);
             let (slot, d) = c.step_at(&k, &k.geometry(), dt);
-            outs[q] = slot;
+            outs[q] = slot.into();
             r.dissipated += d;
             note_overlap(&mut r, c, k.r1, k.r2, limit);
         }
@@ -890,7 +933,8 @@ fn note_overlap(r: &mut ChunkAcc, c: &LinearContact, r1: f64, r2: f64, limit: f6
 /// What the motion pass reads besides a chunk's own particles: the slots and incidence lists of
 /// the last force pass, the constant particle properties and the step's constants.
 pub(crate) struct MotionInput<'a> {
-    pub(crate) slots: &'a [SlotForce],
+    /// The slots' rows ([`Slot::rows_of`]).
+    pub(crate) rows: &'a [[f64; 4]],
     pub(crate) inc_start: &'a [u32],
     pub(crate) inc: &'a [u32],
     pub(crate) mass: &'a [f64],
@@ -930,7 +974,7 @@ avx2_dispatch! {
         let mut rest = &c.inc[starts[0] as usize..starts[n] as usize];
         for (k, w) in starts.windows(2).enumerate() {
             let (mine, tail) = rest.split_at((w[1] - w[0]) as usize);
-            (force[k], torque[k]) = resultant(c.slots, mine);
+            (force[k], torque[k]) = resultant(c.rows, mine);
             rest = tail;
         }
         let mass = &c.mass[first..first + n];
@@ -1001,23 +1045,20 @@ avx2_dispatch! {
 
 }
 
-/// Resultant force and moment on one particle from the slots of its incidence list `inc`
-/// (slot index << 1 | end), summed in list order: end 2 (bit set) receives +f and t2, end 1
-/// receives -f and t1.
+/// Resultant force and moment on one particle from the slot rows ([`Slot::rows_of`]) of its
+/// incidence list `inc` (slot index << 1 | end), summed in list order: each incidence adds its
+/// end's row, (f, t2) for end 2 (bit set), (-f, t1) for end 1, as one four-wide addition (the
+/// fourth entry, 0, is not used).
 #[inline(always)]
-pub(crate) fn resultant(slots: &[SlotForce], inc: &[u32]) -> ([f64; 2], f64) {
-    let mut f = [0.0; 2];
-    let mut t = 0.0;
+pub(crate) fn resultant(rows: &[[f64; 4]], inc: &[u32]) -> ([f64; 2], f64) {
+    let mut acc = [0.0f64; 4];
     for &e in inc {
-        let s = &slots[(e >> 1) as usize];
-        let end2 = (e & 1) as usize;
-        // end 1 receives -f: the sign bit flipped (exactly f - s.f), without a select
-        let flip = ((end2 ^ 1) as u64) << 63;
-        f[0] += f64::from_bits(s.f[0].to_bits() ^ flip);
-        f[1] += f64::from_bits(s.f[1].to_bits() ^ flip);
-        t += pick(end2 == 1, s.t2, s.t1);
+        let row = &rows[e as usize];
+        for d in 0..4 {
+            acc[d] += row[d];
+        }
     }
-    (f, t)
+    ([acc[0], acc[1]], acc[2])
 }
 
 /// sign(v): 1, -1 or 0.
@@ -1083,8 +1124,10 @@ mod tests {
         )
     }
 
-    fn slot_bits(o: &SlotForce) -> [u64; 4] {
-        [o.f[0], o.f[1], o.t1, o.t2].map(f64::to_bits)
+    /// Every entry of both rows, the negated force and the unused fourth entries included.
+    fn slot_bits(o: &Slot) -> [u64; 8] {
+        let [a, b] = o.rows;
+        [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]].map(f64::to_bits)
     }
 
     fn classes() -> Vec<BondClass> {
@@ -1182,8 +1225,8 @@ mod tests {
         for chunk in [256usize, 37, 8] {
             let mut s_lane = states.clone();
             let mut s_ref = states.clone();
-            let mut o_lane = vec![SlotForce::default(); nb];
-            let mut o_ref = vec![SlotForce::default(); nb];
+            let mut o_lane = vec![Slot::default(); nb];
+            let mut o_ref = vec![Slot::default(); nb];
             let mut b_lane = vec![0.0; nb];
             let mut b_ref = vec![0.0; nb];
             let mut broke = 0;
@@ -1202,7 +1245,7 @@ mod tests {
                 let b = bond_chunk_body::<false>(
                     &props[lo..hi],
                     &mut states.clone()[lo..hi],
-                    &mut vec![SlotForce::default(); nb][lo..hi],
+                    &mut vec![Slot::default(); nb][lo..hi],
                     &mut vec![0.0; nb][lo..hi],
                     &kin,
                     &classes,
@@ -1242,8 +1285,7 @@ mod tests {
                 };
                 assert_eq!(bits(a), bits(b), "bond {q} state");
                 assert_eq!((a.status, a.just_broke), (b.status, b.just_broke));
-                let sb = |o: &SlotForce| [o.f[0], o.f[1], o.t1, o.t2].map(f64::to_bits);
-                assert_eq!(sb(&o_lane[q]), sb(&o_ref[q]), "bond {q} slot");
+                assert_eq!(slot_bits(&o_lane[q]), slot_bits(&o_ref[q]), "bond {q} slot");
                 assert_eq!(b_lane[q].to_bits(), b_ref[q].to_bits());
             }
             // the test covers failures, slip and both signs of the linear part
@@ -1316,8 +1358,7 @@ mod tests {
         let dt = 1e-7;
         let mut lane = states.clone();
         let mut reference = states.clone();
-        let (mut o_lane, mut o_ref) =
-            (vec![SlotForce::default(); n], vec![SlotForce::default(); n]);
+        let (mut o_lane, mut o_ref) = (vec![Slot::default(); n], vec![Slot::default(); n]);
         let (mut b_lane, mut b_ref) = (vec![0.0; n], vec![0.0; n]);
         for lo in (0..n).step_by(256) {
             let hi = (lo + 256).min(n);
@@ -1333,7 +1374,7 @@ mod tests {
             let b = joint_chunk_body::<false>(
                 &props[r.clone()],
                 &mut states.clone()[r.clone()],
-                &mut vec![SlotForce::default(); n][r.clone()],
+                &mut vec![Slot::default(); n][r.clone()],
                 &mut vec![0.0; n][r.clone()],
                 &kin,
                 dt,
@@ -1419,14 +1460,13 @@ mod tests {
         let limit = 0.5;
         let mut lane = contacts.clone();
         let mut reference = contacts.clone();
-        let (mut o_lane, mut o_ref) =
-            (vec![SlotForce::default(); n], vec![SlotForce::default(); n]);
+        let (mut o_lane, mut o_ref) = (vec![Slot::default(); n], vec![Slot::default(); n]);
         for lo in (0..n).step_by(256) {
             let hi = (lo + 256).min(n);
             let a = linear_chunk(&mut lane[lo..hi], &mut o_lane[lo..hi], &kin, dt, limit);
             let b = linear_chunk_body::<false>(
                 &mut contacts.clone()[lo..hi],
-                &mut vec![SlotForce::default(); n][lo..hi],
+                &mut vec![Slot::default(); n][lo..hi],
                 &kin,
                 dt,
                 limit,
@@ -1436,7 +1476,7 @@ mod tests {
                 let c = &mut reference[q];
                 let k = kin_pair(&kin, c.i, c.j);
                 let (slot, d) = c.step(&k, dt);
-                o_ref[q] = slot;
+                o_ref[q] = slot.into();
                 acc.dissipated += d;
                 if c.fn_ > 0.0 {
                     acc.max_val = acc.max_val.max(c.fn_ / c.kn - limit * k.r1.min(k.r2));
@@ -1471,13 +1511,14 @@ mod tests {
         let mut rng = Rng(0x0bad_cafe_f00d_beef);
         let np = 603;
         let ns = 2000;
-        let slots: Vec<SlotForce> = (0..ns)
+        let forces: Vec<SlotForce> = (0..ns)
             .map(|_| SlotForce {
                 f: [rng.sym(), rng.sym()],
                 t1: 1e-3 * rng.sym(),
                 t2: 1e-3 * rng.sym(),
             })
             .collect();
+        let slots: Vec<Slot> = forces.iter().map(|&s| s.into()).collect();
         let mut inc_start = vec![0u32];
         let mut inc = Vec::new();
         for p in 0..np {
@@ -1512,7 +1553,7 @@ mod tests {
             .collect();
         let (dt, alpha) = (1e-6, 0.7);
         let input = MotionInput {
-            slots: &slots,
+            rows: Slot::rows_of(&slots),
             inc_start: &inc_start,
             inc: &inc,
             mass: &mass,
@@ -1586,7 +1627,7 @@ mod tests {
                 let mut f = [0.0; 2];
                 let mut t = 0.0;
                 for &e in &inc[inc_start[i] as usize..inc_start[i + 1] as usize] {
-                    let s = &slots[(e >> 1) as usize];
+                    let s = &forces[(e >> 1) as usize];
                     let sign = if e & 1 == 1 { 1.0 } else { -1.0 };
                     f[0] += sign * s.f[0];
                     f[1] += sign * s.f[1];

@@ -52,7 +52,7 @@ pub use contact::pbond::BondMaterial;
 pub use contact::sjoint::JointMaterial;
 pub use contact::{
     BondClass, BondCoeffs, BondProps, BondState, BondStatus, JointProps, JointState, LinearContact,
-    LinearMaterial, WallContact,
+    LinearMaterial, Slot, SlotForce, WallContact,
 };
 pub use energy::EnergyLedger;
 pub use engine::{Engine, EngineError, Settings, TimestepMethod};

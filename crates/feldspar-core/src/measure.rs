@@ -28,7 +28,7 @@ impl Engine {
             .chain(self.joints.iter().map(|c| (c.i, c.j)))
             .chain(self.linear.iter().map(|c| (c.i, c.j)));
         for (i, j) in ends {
-            let f = slots[k].f;
+            let f = slots[k].f();
             k += 1;
             if f == [0.0; 2] {
                 continue;
@@ -37,7 +37,7 @@ impl Engine {
             add([-d[0], -d[1]], f);
         }
         for c in &self.wall_contacts {
-            let f = slots[k].f;
+            let f = slots[k].f();
             k += 1;
             if f == [0.0; 2] {
                 continue;
@@ -92,7 +92,7 @@ impl Engine {
     pub fn memory_use(&self) -> MemoryUse {
         use crate::contact::*;
         use std::mem::size_of;
-        let slot = size_of::<SlotForce>() + 2 * size_of::<u32>();
+        let slot = size_of::<Slot>() + 2 * size_of::<u32>();
         // x, v, w, r, mass, inertia, material, fixity, force, torque, x_ref, kin, inc_start
         let per_particle = 16 + 16 + 8 + 8 + 8 + 8 + 2 + 1 + 16 + 8 + 16 + 48 + 4;
         // bonds and joints also hold a break-energy scratch entry (written only on failure)

@@ -291,7 +291,7 @@ fn free_cluster() -> Engine {
 
 /// Largest contact force (N) over all contacts.
 fn max_slot_force(e: &Engine) -> f64 {
-    e.slots().iter().map(|s| norm(s.f)).fold(0.0, f64::max)
+    e.slots().iter().map(|s| norm(s.f())).fold(0.0, f64::max)
 }
 
 /// Centre of the particles.
@@ -337,7 +337,7 @@ fn rigid_translation_leaves_forces_zero() {
         let f = max_slot_force(&e);
         assert!(f <= 1e-9 * f_strain, "translation made a force of {f} N");
         for s in e.slots() {
-            assert!(s.t1.abs() <= 1e-9 * f_strain * R && s.t2.abs() <= 1e-9 * f_strain * R);
+            assert!(s.t1().abs() <= 1e-9 * f_strain * R && s.t2().abs() <= 1e-9 * f_strain * R);
         }
     }
     assert!(

@@ -33,6 +33,77 @@ pub struct SlotForce {
     pub t2: f64,
 }
 
+/// A contact's slot as the engine stores it: what each end receives, signs applied, as one
+/// 64-byte record (one cache line). Row 0 is end 1, (-f_x, -f_y, t_1, 0); row 1 is end 2,
+/// (f_x, f_y, t_2, 0). An incidence `e = slot << 1 | end_2` is then the index of its row in
+/// the flat sequence of rows, and the motion pass sums a particle's rows with one
+/// four-wide addition each (no sign flip, no choice of moment). The negation is exact, so the
+/// sums are bit for bit those of summing -f and t_1 or f and t_2 from a [`SlotForce`].
+/// Saved (serde) as the [`SlotForce`] it holds, so file formats do not depend on this layout.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(from = "SlotForce", into = "SlotForce")]
+#[repr(C, align(64))]
+pub struct Slot {
+    /// `rows[0]`: (-f, t_1, 0) for end 1; `rows[1]`: (f, t_2, 0) for end 2.
+    pub rows: [[f64; 4]; 2],
+}
+
+impl Slot {
+    /// Force on end 2 (N); for a wall contact the force on the particle.
+    #[inline(always)]
+    pub fn f(&self) -> [f64; 2] {
+        [self.rows[1][0], self.rows[1][1]]
+    }
+
+    /// Moment on end 1 (N m).
+    #[inline(always)]
+    pub fn t1(&self) -> f64 {
+        self.rows[0][2]
+    }
+
+    /// Moment on end 2 (N m).
+    #[inline(always)]
+    pub fn t2(&self) -> f64 {
+        self.rows[1][2]
+    }
+
+    /// The rows of `slots` as one flat sequence: row `2 k` is end 1 of slot `k`, row `2 k + 1`
+    /// its end 2, so an incidence `k << 1 | end_2` indexes its row directly.
+    #[inline(always)]
+    pub fn rows_of(slots: &[Slot]) -> &[[f64; 4]] {
+        // SAFETY: `Slot` is repr(C) and holds exactly two `[f64; 4]` (64 bytes, its alignment,
+        // so no padding): `n` slots are `2 n` consecutive `[f64; 4]`, and the borrow keeps them
+        // alive and unchanged.
+        unsafe { std::slice::from_raw_parts(slots.as_ptr() as *const [f64; 4], 2 * slots.len()) }
+    }
+
+    /// The force and the two moments as one [`SlotForce`].
+    #[inline(always)]
+    pub fn force(&self) -> SlotForce {
+        SlotForce {
+            f: self.f(),
+            t1: self.t1(),
+            t2: self.t2(),
+        }
+    }
+}
+
+impl From<SlotForce> for Slot {
+    #[inline(always)]
+    fn from(s: SlotForce) -> Slot {
+        Slot {
+            rows: [[-s.f[0], -s.f[1], s.t1, 0.0], [s.f[0], s.f[1], s.t2, 0.0]],
+        }
+    }
+}
+
+impl From<Slot> for SlotForce {
+    #[inline(always)]
+    fn from(s: Slot) -> SlotForce {
+        s.force()
+    }
+}
+
 /// Kinematics of the two ends of a ball-ball contact.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Pair {
