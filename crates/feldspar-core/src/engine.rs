@@ -13,7 +13,7 @@ use crate::lanes::{bond_chunk, joint_chunk, linear_chunk, motion_chunk, resultan
 use crate::math::*;
 use crate::particles::{Particles, FIX_TRANSLATION};
 use crate::reduce::{det_sum, CHUNK};
-use crate::team::{cut, members, step_chunks, team, Share, STEP_CHUNK};
+use crate::team::{members, step_chunks, team_chunks, Chunks, Claims, STEP_CHUNK};
 use crate::walls::Wall;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -167,146 +167,6 @@ impl ChunkAcc {
     }
 }
 
-/// One team member's share of the motion pass: particles `first..first + x.len()`.
-struct MotionShare<'a> {
-    first: usize,
-    x: &'a mut [[f64; 2]],
-    v: &'a mut [[f64; 2]],
-    w: &'a mut [f64],
-    force: &'a mut [[f64; 2]],
-    torque: &'a mut [f64],
-    kin: &'a mut [Kin],
-    acc: &'a mut [ChunkAcc],
-}
-
-impl Share for MotionShare<'_> {
-    fn split(self, left: usize, members: usize) -> (Self, Self) {
-        let (at, c) = cut(self.x.len(), left, members);
-        let (x0, x1) = self.x.split_at_mut(at);
-        let (v0, v1) = self.v.split_at_mut(at);
-        let (w0, w1) = self.w.split_at_mut(at);
-        let (f0, f1) = self.force.split_at_mut(at);
-        let (t0, t1) = self.torque.split_at_mut(at);
-        let (k0, k1) = self.kin.split_at_mut(at);
-        let (a0, a1) = self.acc.split_at_mut(c);
-        (
-            MotionShare {
-                first: self.first,
-                x: x0,
-                v: v0,
-                w: w0,
-                force: f0,
-                torque: t0,
-                kin: k0,
-                acc: a0,
-            },
-            MotionShare {
-                first: self.first + at,
-                x: x1,
-                v: v1,
-                w: w1,
-                force: f1,
-                torque: t1,
-                kin: k1,
-                acc: a1,
-            },
-        )
-    }
-}
-
-/// One store's part of a force-pass share: its contacts (`props`, constant), their state, their
-/// slots, their break-energy scratch entries (empty for stores that cannot break) and one
-/// accumulator per chunk.
-struct StoreShare<'a, P, S> {
-    props: &'a [P],
-    state: &'a mut [S],
-    slots: &'a mut [Slot],
-    brk: &'a mut [f64],
-    acc: &'a mut [ChunkAcc],
-}
-
-impl<P: Sync, S: Send> StoreShare<'_, P, S> {
-    fn split(self, left: usize, members: usize) -> (Self, Self) {
-        let (at, c) = cut(self.slots.len(), left, members);
-        let (p0, p1) = self.props.split_at(at.min(self.props.len()));
-        let (s0, s1) = self.state.split_at_mut(at.min(self.state.len()));
-        let (o0, o1) = self.slots.split_at_mut(at);
-        let (b0, b1) = self.brk.split_at_mut(at.min(self.brk.len()));
-        let (a0, a1) = self.acc.split_at_mut(c);
-        (
-            StoreShare {
-                props: p0,
-                state: s0,
-                slots: o0,
-                brk: b0,
-                acc: a0,
-            },
-            StoreShare {
-                props: p1,
-                state: s1,
-                slots: o1,
-                brk: b1,
-                acc: a1,
-            },
-        )
-    }
-}
-
-impl<P, S> StoreShare<'_, P, S> {
-    /// Run `chunk(props, states, slots, break_energies)` on each [`STEP_CHUNK`] chunk of the
-    /// share in order and keep what it returns as that chunk's accumulator. `props` and
-    /// `break_energies` are empty for stores that have none.
-    fn each_chunk(
-        self,
-        mut chunk: impl FnMut(&[P], &mut [S], &mut [Slot], &mut [f64]) -> ChunkAcc,
-    ) {
-        let n = self.slots.len();
-        let (has_props, has_brk) = (!self.props.is_empty(), !self.brk.is_empty());
-        for (c, a) in self.acc.iter_mut().enumerate() {
-            let (lo, hi) = (c * STEP_CHUNK, ((c + 1) * STEP_CHUNK).min(n));
-            let part = |present: bool| if present { lo..hi } else { 0..0 };
-            *a = chunk(
-                &self.props[part(has_props)],
-                &mut self.state[lo..hi],
-                &mut self.slots[lo..hi],
-                &mut self.brk[part(has_brk)],
-            );
-        }
-    }
-}
-
-/// One team member's share of the force pass: a contiguous part of each of the four stores.
-/// Linear and wall contacts keep their state in the contact itself (`state`; `props` empty).
-struct ForceShare<'a> {
-    bonds: StoreShare<'a, BondProps, BondState>,
-    joints: StoreShare<'a, JointProps, JointState>,
-    linear: StoreShare<'a, (), LinearContact>,
-    walls: StoreShare<'a, (), WallContact>,
-}
-
-impl Share for ForceShare<'_> {
-    fn split(self, left: usize, members: usize) -> (Self, Self) {
-        let (b0, b1) = self.bonds.split(left, members);
-        let (j0, j1) = self.joints.split(left, members);
-        let (l0, l1) = self.linear.split(left, members);
-        let (w0, w1) = self.walls.split(left, members);
-        (
-            ForceShare {
-                bonds: b0,
-                joints: j0,
-                linear: l0,
-                walls: w0,
-            },
-            ForceShare {
-                bonds: b1,
-                joints: j1,
-                linear: l1,
-                walls: w1,
-            },
-        )
-    }
-}
-
 /// The DEM model: particles, walls, contacts and their state, and the step.
 ///
 /// Every field that matters for the future of a run is serialisable, so a saved engine resumes
@@ -360,6 +220,9 @@ pub struct Engine {
     acc: Vec<ChunkAcc>,
     #[serde(skip)]
     kin: Vec<Kin>,
+    /// The chunk claims of the passes ([`team_chunks`]), reused from pass to pass.
+    #[serde(skip)]
+    claims: Claims,
     /// Strain energy released by each bond (then each joint) that broke in the current force
     /// pass; written only on failure and read by the event collectors of the same pass.
     #[serde(skip)]
@@ -395,6 +258,7 @@ impl Engine {
             inc: Vec::new(),
             acc: Vec::new(),
             kin: Vec::new(),
+            claims: Claims::default(),
             break_energy: Vec::new(),
         }
     }
@@ -696,16 +560,17 @@ impl Engine {
         self.kin.resize(p.len(), Kin::default());
         let (mass, inertia, fixity, radius) = (&p.mass, &p.inertia, &p.fixity, &p.r);
         let (rows, inc_start, inc) = (Slot::rows_of(&self.slots), &self.inc_start, &self.inc);
-        let work = MotionShare {
-            first: 0,
-            x: &mut p.x,
-            v: &mut p.v,
-            w: &mut p.w,
-            force: &mut p.force,
-            torque: &mut p.torque,
-            kin: &mut self.kin,
-            acc,
-        };
+        let (x, v, w) = (
+            Chunks::new(&mut p.x, STEP_CHUNK),
+            Chunks::new(&mut p.v, STEP_CHUNK),
+            Chunks::new(&mut p.w, STEP_CHUNK),
+        );
+        let (force, torque) = (
+            Chunks::new(&mut p.force, STEP_CHUNK),
+            Chunks::new(&mut p.torque, STEP_CHUNK),
+        );
+        let kin = Chunks::new(&mut self.kin, STEP_CHUNK);
+        let chunk_acc = Chunks::new(acc, 1);
         let input = MotionInput {
             rows,
             inc_start,
@@ -718,22 +583,23 @@ impl Engine {
             dt,
             alpha,
         };
-        team(work, members(), &|m: MotionShare| {
-            for (c, a) in m.acc.iter_mut().enumerate() {
-                let lo = c * STEP_CHUNK;
-                let hi = (lo + STEP_CHUNK).min(m.x.len());
-                *a = motion_chunk(
-                    m.first + lo,
-                    &mut m.x[lo..hi],
-                    &mut m.v[lo..hi],
-                    &mut m.w[lo..hi],
-                    &mut m.force[lo..hi],
-                    &mut m.torque[lo..hi],
-                    &mut m.kin[lo..hi],
+        team_chunks(&mut self.claims, &[nchunk], members(), &|_, c| {
+            // SAFETY: `team_chunks` runs each chunk `c` once, so no two members hold the same
+            // chunk of any of these slices.
+            unsafe {
+                chunk_acc.get(c)[0] = motion_chunk(
+                    c * STEP_CHUNK,
+                    x.get(c),
+                    v.get(c),
+                    w.get(c),
+                    force.get(c),
+                    torque.get(c),
+                    kin.get(c),
                     &input,
                 );
             }
         });
+        let acc = &self.acc[..nchunk];
         let mut max_d2: f64 = 0.0;
         for a in acc.iter() {
             if self.settings.track_energy {
@@ -802,60 +668,86 @@ impl Engine {
         let classes = &self.bond_classes;
         let limit = self.settings.max_overlap_ratio;
         let walls = &self.walls;
-        let work = ForceShare {
-            bonds: StoreShare {
-                props: &self.bonds,
-                state: &mut self.bond_state,
-                slots: s_b,
-                brk: brk_b,
-                acc: acc_b,
-            },
-            joints: StoreShare {
-                props: &self.joints,
-                state: &mut self.joint_state,
-                slots: s_j,
-                brk: brk_j,
-                acc: acc_j,
-            },
-            linear: StoreShare {
-                props: &[],
-                state: &mut self.linear,
-                slots: s_l,
-                brk: &mut [],
-                acc: acc_l,
-            },
-            walls: StoreShare {
-                props: &[],
-                state: &mut self.wall_contacts,
-                slots: s_w,
-                brk: &mut [],
-                acc: acc_w,
-            },
-        };
-        team(work, members(), &|m: ForceShare| {
-            m.bonds.each_chunk(|props, states, outs, brk| {
-                bond_chunk(props, states, outs, brk, kin, classes, dt, limit)
-            });
-            m.joints.each_chunk(|props, states, outs, brk| {
-                joint_chunk(props, states, outs, brk, kin, dt)
-            });
-            m.linear
-                .each_chunk(|_, cs, outs, _| linear_chunk(cs, outs, kin, dt, limit));
-            m.walls.each_chunk(|_, cs, outs, _| {
-                let mut r = ChunkAcc::fresh();
-                for (c, out) in cs.iter_mut().zip(outs) {
-                    let i = c.p as usize;
-                    let (slot, diss) =
-                        c.step(&walls[c.wall as usize], p.x[i], p.v[i], p.w[i], p.r[i], dt);
-                    *out = slot.into();
-                    r.dissipated += diss;
-                    if c.fn_ > 0.0 {
-                        r.max_val = r.max_val.max(c.fn_ / c.kn - limit * p.r[i]);
+        let (bonds, joints) = (&self.bonds, &self.joints);
+        /// A store's accumulators (one per chunk), states and slots, in chunks.
+        #[allow(clippy::type_complexity)]
+        fn chunked<'a, S>(
+            a: &'a mut [ChunkAcc],
+            s: &'a mut [S],
+            o: &'a mut [Slot],
+        ) -> (Chunks<'a, ChunkAcc>, Chunks<'a, S>, Chunks<'a, Slot>) {
+            (
+                Chunks::new(a, 1),
+                Chunks::new(s, STEP_CHUNK),
+                Chunks::new(o, STEP_CHUNK),
+            )
+        }
+        let (acc_b, state_b, out_b) = chunked(acc_b, &mut self.bond_state[..], s_b);
+        let brk_b = Chunks::new(brk_b, STEP_CHUNK);
+        let (acc_j, state_j, out_j) = chunked(acc_j, &mut self.joint_state[..], s_j);
+        let brk_j = Chunks::new(brk_j, STEP_CHUNK);
+        let (acc_l, state_l, out_l) = chunked(acc_l, &mut self.linear[..], s_l);
+        let (acc_w, state_w, out_w) = chunked(acc_w, &mut self.wall_contacts[..], s_w);
+        let part = |c: usize, n: usize| (c * STEP_CHUNK).min(n)..((c + 1) * STEP_CHUNK).min(n);
+        team_chunks(
+            &mut self.claims,
+            &[cb, cj, cl, cw],
+            members(),
+            &|store, c| {
+                // SAFETY: `team_chunks` runs each chunk `c` of each store once, so no two members
+                // hold the same chunk of any of these slices.
+                unsafe {
+                    match store {
+                        0 => {
+                            acc_b.get(c)[0] = bond_chunk(
+                                &bonds[part(c, nb)],
+                                state_b.get(c),
+                                out_b.get(c),
+                                brk_b.get(c),
+                                kin,
+                                classes,
+                                dt,
+                                limit,
+                            )
+                        }
+                        1 => {
+                            acc_j.get(c)[0] = joint_chunk(
+                                &joints[part(c, nj)],
+                                state_j.get(c),
+                                out_j.get(c),
+                                brk_j.get(c),
+                                kin,
+                                dt,
+                            )
+                        }
+                        2 => {
+                            acc_l.get(c)[0] =
+                                linear_chunk(state_l.get(c), out_l.get(c), kin, dt, limit)
+                        }
+                        _ => {
+                            let mut r = ChunkAcc::fresh();
+                            for (c, out) in state_w.get(c).iter_mut().zip(out_w.get(c)) {
+                                let i = c.p as usize;
+                                let (slot, diss) = c.step(
+                                    &walls[c.wall as usize],
+                                    p.x[i],
+                                    p.v[i],
+                                    p.w[i],
+                                    p.r[i],
+                                    dt,
+                                );
+                                *out = slot.into();
+                                r.dissipated += diss;
+                                if c.fn_ > 0.0 {
+                                    r.max_val = r.max_val.max(c.fn_ / c.kn - limit * p.r[i]);
+                                }
+                            }
+                            acc_w.get(c)[0] = r;
+                        }
                     }
                 }
-                r
-            });
-        });
+            },
+        );
         // sequential, ordered reductions
         let track = self.settings.track_energy;
         for a in &self.acc[..total] {

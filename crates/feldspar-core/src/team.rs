@@ -19,8 +19,15 @@
 //!
 //! A share is split at chunk boundaries only, so the chunking, and with it every result, is
 //! the same for any team size.
+//!
+//! The passes of a step use [`team_chunks`]: each member starts on its fixed share, but the
+//! chunks are claimed at run time, and a member that is done takes the last chunks of the
+//! others. Fixed shares left member 0 spinning for 4-17 us of a 70 us pass of the quick
+//! specimen (the two cores of a virtual machine do not run at the same speed from moment to
+//! moment); with the claims it waits 2-3 us, about the time of one chunk.
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::marker::PhantomData;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Mutex;
 
 /// Items per chunk of the step passes. Small enough that a store of a few thousand contacts
@@ -100,6 +107,173 @@ pub fn team<S: Share>(work: S, members: usize, run: &(impl Fn(S) + Sync)) {
             }
         },
     );
+}
+
+/// One member's range of chunks of one store, claimed from both ends: its owner takes chunks
+/// from the front, members that have run out of work take them from the back. The front and
+/// the back are packed into one word (front in the low half), changed only by
+/// compare-and-swap, so that a chunk is handed out once however the claims interleave.
+#[derive(Default)]
+#[repr(align(64))]
+struct Range(AtomicU64);
+
+impl Range {
+    fn set(&self, front: usize, back: usize) {
+        self.0
+            .store(front as u64 | (back as u64) << 32, Ordering::Relaxed);
+    }
+
+    /// Take the first chunk left (`front_end`) or the last one.
+    #[inline]
+    fn claim(&self, front_end: bool) -> Option<usize> {
+        let mut now = self.0.load(Ordering::Relaxed);
+        loop {
+            let (f, b) = (now & 0xffff_ffff, now >> 32);
+            if f >= b {
+                return None;
+            }
+            let (next, got) = if front_end {
+                (now + 1, f)
+            } else {
+                (f | (b - 1) << 32, b - 1)
+            };
+            match self
+                .0
+                .compare_exchange_weak(now, next, Ordering::Relaxed, Ordering::Relaxed)
+            {
+                Ok(_) => return Some(got as usize),
+                Err(seen) => now = seen,
+            }
+        }
+    }
+}
+
+/// The chunk ranges of a pass ([`team_chunks`]), kept between passes so that a step
+/// allocates nothing (they are reset at the start of every pass; a clone starts empty).
+#[derive(Default)]
+pub struct Claims(Vec<Range>);
+
+impl Clone for Claims {
+    fn clone(&self) -> Claims {
+        Claims::default()
+    }
+}
+
+impl std::fmt::Debug for Claims {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Claims({} ranges)", self.0.len())
+    }
+}
+
+/// A team member's index: what [`team`] hands out when the work is claimed at run time.
+struct Member {
+    first: usize,
+}
+
+impl Share for Member {
+    fn split(self, left: usize, _members: usize) -> (Self, Self) {
+        let first = self.first;
+        (
+            Member { first },
+            Member {
+                first: first + left,
+            },
+        )
+    }
+}
+
+/// Run `run(store, chunk)` once for every chunk `0..chunks[store]` of every store, on
+/// `members` team members ([`team`]; one member runs everything in order, inline).
+///
+/// Member `t` starts on the same contiguous share of each store as [`team`] would give it
+/// (so its contacts mostly touch its own particles) and takes its chunks from the front; when
+/// its share of a store is done it takes the remaining chunks of the other shares from their
+/// back, before it goes on to the next store. So a member whose core runs slower for a while
+/// (the host of a virtual machine takes it away, another process runs on it) hands its last
+/// chunks to the others instead of keeping them waiting. Which member runs a chunk is decided
+/// at run time; what a chunk computes is not, so the results are the same as with fixed
+/// shares, for any number of members.
+pub fn team_chunks(
+    claims: &mut Claims,
+    chunks: &[usize],
+    members: usize,
+    run: &(impl Fn(usize, usize) + Sync),
+) {
+    if members <= 1 {
+        for (s, &n) in chunks.iter().enumerate() {
+            for c in 0..n {
+                run(s, c);
+            }
+        }
+        return;
+    }
+    let ranges = &mut claims.0;
+    ranges.resize_with(chunks.len() * members, Range::default);
+    for (s, &n) in chunks.iter().enumerate() {
+        let mut start = 0;
+        for t in 0..members {
+            let end = n * (t + 1) / members;
+            ranges[s * members + t].set(start, end);
+            start = end;
+        }
+    }
+    let ranges = &claims.0;
+    team(Member { first: 0 }, members, &|m: Member| {
+        let t = m.first;
+        for s in 0..chunks.len() {
+            let mine = &ranges[s * members..(s + 1) * members];
+            while let Some(c) = mine[t].claim(true) {
+                run(s, c);
+            }
+            for k in 1..members {
+                while let Some(c) = mine[(t + k) % members].claim(false) {
+                    run(s, c);
+                }
+            }
+        }
+    });
+}
+
+/// Mutable access to the chunks of a slice from several team members at once: chunk `c` is
+/// items `c * per..(c + 1) * per` (the last one shorter). [`team_chunks`] runs every chunk
+/// once, so the chunks that members take are disjoint.
+pub struct Chunks<'a, T> {
+    ptr: *mut T,
+    len: usize,
+    per: usize,
+    _borrow: PhantomData<&'a mut [T]>,
+}
+
+// SAFETY: a `Chunks` is a mutable borrow of the slice cut into parts; handing parts to other
+// threads is sound for `T: Send`, as for `split_at_mut`, given `get`'s contract.
+unsafe impl<T: Send> Sync for Chunks<'_, T> {}
+// SAFETY: as above.
+unsafe impl<T: Send> Send for Chunks<'_, T> {}
+
+impl<'a, T> Chunks<'a, T> {
+    /// Borrow `items` for the pass, in chunks of `per` items.
+    pub fn new(items: &'a mut [T], per: usize) -> Self {
+        Chunks {
+            ptr: items.as_mut_ptr(),
+            len: items.len(),
+            per,
+            _borrow: PhantomData,
+        }
+    }
+
+    /// Chunk `c` (empty past the end).
+    ///
+    /// # Safety
+    /// No other reference to the same chunk may be live: call it once per chunk and member,
+    /// as the `run` of [`team_chunks`] does for the chunk it was given.
+    #[inline]
+    #[allow(clippy::mut_from_ref)]
+    pub unsafe fn get(&self, c: usize) -> &mut [T] {
+        let lo = (c * self.per).min(self.len);
+        let hi = ((c + 1) * self.per).min(self.len);
+        // SAFETY: lo <= hi <= len, inside the borrowed slice; exclusivity is the caller's.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(lo), hi - lo) }
+    }
 }
 
 /// Team size for the passes of a step: one member per thread of the current pool.
@@ -189,5 +363,70 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Every chunk of every store runs exactly once, for any team size, including stores
+    /// with fewer chunks than members and empty ones.
+    #[test]
+    fn team_chunks_runs_every_chunk_once() {
+        use std::sync::atomic::AtomicUsize;
+        let stores = [37usize, 0, 1, 5, 256];
+        for members in 1..=5 {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(members)
+                .build()
+                .unwrap();
+            let runs: Vec<Vec<AtomicUsize>> = stores
+                .iter()
+                .map(|&n| (0..n).map(|_| AtomicUsize::new(0)).collect())
+                .collect();
+            let mut claims = Claims::default();
+            for _pass in 0..20 {
+                pool.install(|| {
+                    team_chunks(&mut claims, &stores, members, &|s, c| {
+                        runs[s][c].fetch_add(1, Ordering::Relaxed);
+                    })
+                });
+            }
+            for (s, r) in runs.iter().enumerate() {
+                for (c, k) in r.iter().enumerate() {
+                    assert_eq!(
+                        k.load(Ordering::Relaxed),
+                        20,
+                        "members {members} store {s} chunk {c}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// A member that runs slowly hands the end of its share to the other one, which takes
+    /// those chunks from the back; still every chunk runs once.
+    #[test]
+    fn a_slow_member_hands_its_last_chunks_over() {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            crate::reduce::on_pool(|| {
+                let caller = rayon::current_thread_index();
+                let ran_by = Mutex::new(vec![Vec::new(); 16]);
+                let mut claims = Claims::default();
+                team_chunks(&mut claims, &[16], 2, &|_, c| {
+                    let me = rayon::current_thread_index();
+                    let ms = if me == caller { 3 } else { 1 };
+                    std::thread::sleep(std::time::Duration::from_millis(ms));
+                    ran_by.lock().unwrap()[c].push(me);
+                });
+                let ran_by = ran_by.into_inner().unwrap();
+                assert!(ran_by.iter().all(|r| r.len() == 1), "{ran_by:?}");
+                // member 0 (the caller) owns chunks 0..8; the other member took some of them
+                let taken = (0..8).filter(|&c| ran_by[c][0] != caller).count();
+                assert!(taken > 0, "{ran_by:?}");
+                // and took them from the back: the taken chunks are the last of the share
+                assert!((8 - taken..8).all(|c| ran_by[c][0] != caller), "{ran_by:?}");
+            })
+        });
     }
 }
