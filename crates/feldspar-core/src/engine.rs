@@ -559,7 +559,7 @@ impl Engine {
         let acc = &mut self.acc[..nchunk];
         self.kin.resize(p.len(), Kin::default());
         let (mass, inertia, fixity, radius) = (&p.mass, &p.inertia, &p.fixity, &p.r);
-        let (rows, inc_start, inc) = (Slot::rows_of(&self.slots), &self.inc_start, &self.inc);
+        let (slots, inc_start, inc) = (&self.slots, &self.inc_start, &self.inc);
         let (x, v, w) = (
             Chunks::new(&mut p.x, STEP_CHUNK),
             Chunks::new(&mut p.v, STEP_CHUNK),
@@ -572,7 +572,7 @@ impl Engine {
         let kin = Chunks::new(&mut self.kin, STEP_CHUNK);
         let chunk_acc = Chunks::new(acc, 1);
         let input = MotionInput {
-            rows,
+            slots,
             inc_start,
             inc,
             mass,
@@ -798,7 +798,7 @@ impl Engine {
     /// summed in incidence (slot) order, the same sums the next motion pass makes. Before the
     /// first force pass (no incidence lists yet) there is nothing to sum and it does nothing.
     pub fn sync_resultants(&mut self) {
-        let rows = Slot::rows_of(&self.slots);
+        let slots = &self.slots;
         let inc_start = &self.inc_start;
         let inc = &self.inc;
         let p = &mut self.particles;
@@ -812,8 +812,10 @@ impl Engine {
             .for_each(|(c, (fs, ts))| {
                 for k in 0..fs.len() {
                     let i = c * CHUNK + k;
-                    (fs[k], ts[k]) =
-                        resultant(rows, &inc[inc_start[i] as usize..inc_start[i + 1] as usize]);
+                    (fs[k], ts[k]) = resultant::<false>(
+                        slots,
+                        &inc[inc_start[i] as usize..inc_start[i + 1] as usize],
+                    );
                 }
             });
     }

@@ -303,36 +303,6 @@ unsafe fn transpose_store(c: [std::arch::x86_64::__m256d; 4], rows: [*mut f64; 4
     _mm256_storeu_pd(rows[3], _mm256_permute2f128_pd(t1, t3, 0x31));
 }
 
-/// Lanes `q..q + 4` of a block's force `f` and moments `t1`, `t2` written into the slots
-/// `outs[q..q + 4]` as [`Slot`] rows: (f, t2, 0) for end 2 and (-f, t1, 0) for end 1, the
-/// negation a sign flip in registers (exactly the scalar `-f`).
-///
-/// # Safety
-/// The processor must have AVX, and `outs` must hold at least `q + 4` slots.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-#[inline]
-unsafe fn store_slots4(
-    f: &[[f64; LANES]; 2],
-    t1: &[f64; LANES],
-    t2: &[f64; LANES],
-    q: usize,
-    outs: &mut [Slot],
-) {
-    use std::arch::x86_64::*;
-    let f0 = _mm256_loadu_pd(f[0][q..].as_ptr());
-    let f1 = _mm256_loadu_pd(f[1][q..].as_ptr());
-    let m1 = _mm256_loadu_pd(t1[q..].as_ptr());
-    let m2 = _mm256_loadu_pd(t2[q..].as_ptr());
-    let zero = _mm256_setzero_pd();
-    let sign = _mm256_set1_pd(-0.0);
-    let base = outs[q..q + 4].as_mut_ptr();
-    let row = |k: usize, end: usize| (*base.add(k)).rows[end].as_mut_ptr();
-    transpose_store([f0, f1, m2, zero], [0, 1, 2, 3].map(|k| row(k, 1)));
-    let (n0, n1) = (_mm256_xor_pd(f0, sign), _mm256_xor_pd(f1, sign));
-    transpose_store([n0, n1, m1, zero], [0, 1, 2, 3].map(|k| row(k, 0)));
-}
-
 /// The four arrays `cols` written into the first four `f64`s of each of the `LANES` records
 /// `rows`, four records at a time ([`scatter4x4`]).
 ///
@@ -365,11 +335,9 @@ impl LaneSlots {
         let outs = &mut outs[..LANES];
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
-            for q in (0..LANES).step_by(4) {
-                // SAFETY: AVX2 is true only after the processor was found to have it; `outs`
-                // holds LANES slots.
-                unsafe { store_slots4(&self.f, &self.t1, &self.t2, q, outs) };
-            }
+            // SAFETY: AVX2 is true only after the processor was found to have it; `Slot` is
+            // repr(C): f_x, f_y, t_1, t_2.
+            unsafe { store_rows([&self.f[0], &self.f[1], &self.t1, &self.t2], outs) };
             return;
         }
         for (l, o) in outs.iter_mut().enumerate() {
@@ -933,8 +901,7 @@ fn note_overlap(r: &mut ChunkAcc, c: &LinearContact, r1: f64, r2: f64, limit: f6
 /// What the motion pass reads besides a chunk's own particles: the slots and incidence lists of
 /// the last force pass, the constant particle properties and the step's constants.
 pub(crate) struct MotionInput<'a> {
-    /// The slots' rows ([`Slot::rows_of`]).
-    pub(crate) rows: &'a [[f64; 4]],
+    pub(crate) slots: &'a [Slot],
     pub(crate) inc_start: &'a [u32],
     pub(crate) inc: &'a [u32],
     pub(crate) mass: &'a [f64],
@@ -974,7 +941,7 @@ avx2_dispatch! {
         let mut rest = &c.inc[starts[0] as usize..starts[n] as usize];
         for (k, w) in starts.windows(2).enumerate() {
             let (mine, tail) = rest.split_at((w[1] - w[0]) as usize);
-            (force[k], torque[k]) = resultant(c.rows, mine);
+            (force[k], torque[k]) = resultant::<AVX2>(c.slots, mine);
             rest = tail;
         }
         let mass = &c.mass[first..first + n];
@@ -1045,20 +1012,64 @@ avx2_dispatch! {
 
 }
 
-/// Resultant force and moment on one particle from the slot rows ([`Slot::rows_of`]) of its
-/// incidence list `inc` (slot index << 1 | end), summed in list order: each incidence adds its
-/// end's row, (f, t2) for end 2 (bit set), (-f, t1) for end 1, as one four-wide addition (the
-/// fourth entry, 0, is not used).
+/// Resultant force and moment on one particle from the slots of its incidence list `inc`
+/// (slot index << 1 | end), summed in list order: end 2 (bit set) receives +f and t2, end 1
+/// receives -f and t1. With `AVX2` (only inside the `_avx2` functions) each slot is one
+/// aligned four-wide load, its end's moment is moved into the third entry and the force's sign
+/// flipped in registers, and the row is added with one four-wide addition; the entries are
+/// summed in the same order, so the sums are bit for bit the scalar ones.
 #[inline(always)]
-pub(crate) fn resultant(rows: &[[f64; 4]], inc: &[u32]) -> ([f64; 2], f64) {
-    let mut acc = [0.0f64; 4];
-    for &e in inc {
-        let row = &rows[e as usize];
-        for d in 0..4 {
-            acc[d] += row[d];
-        }
+pub(crate) fn resultant<const AVX2: bool>(slots: &[Slot], inc: &[u32]) -> ([f64; 2], f64) {
+    #[cfg(target_arch = "x86_64")]
+    if AVX2 {
+        // SAFETY: AVX2 is true only after the processor was found to have it.
+        return unsafe { resultant_avx(slots, inc) };
     }
-    ([acc[0], acc[1]], acc[2])
+    let mut f = [0.0; 2];
+    let mut t = 0.0;
+    for &e in inc {
+        let s = &slots[(e >> 1) as usize];
+        let end2 = (e & 1) as usize;
+        // end 1 receives -f: the sign bit flipped (exactly f - s.f), without a select
+        let flip = ((end2 ^ 1) as u64) << 63;
+        f[0] += f64::from_bits(s.values[0].to_bits() ^ flip);
+        f[1] += f64::from_bits(s.values[1].to_bits() ^ flip);
+        t += pick(end2 == 1, s.values[3], s.values[2]);
+    }
+    (f, t)
+}
+
+/// [`resultant`] in AVX registers: per incidence one aligned load of the slot, an in-lane
+/// permute that puts t_1 (end 1) or t_2 (end 2) third, a sign flip of the force for end 1,
+/// and one four-wide addition (the fourth entry is not used).
+///
+/// # Safety
+/// The processor must have AVX.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn resultant_avx(slots: &[Slot], inc: &[u32]) -> ([f64; 2], f64) {
+    use std::arch::x86_64::*;
+    // `_mm256_permutevar_pd` picks within each 128-bit half by bit 1 of each index: entries
+    // 0 and 1 keep f_x, f_y; entry 2 takes t_1 (index 0) or t_2 (index 2)
+    let pick_t = [
+        _mm256_setr_epi64x(0, 2, 0, 0),
+        _mm256_setr_epi64x(0, 2, 2, 2),
+    ];
+    let sign = [_mm256_setr_pd(-0.0, -0.0, 0.0, 0.0), _mm256_setzero_pd()];
+    let mut acc = _mm256_setzero_pd();
+    for &e in inc {
+        let s = &slots[(e >> 1) as usize];
+        let end2 = (e & 1) as usize;
+        // SAFETY: `Slot` is four f64 aligned to 32 bytes.
+        let row = unsafe { _mm256_load_pd(s.values.as_ptr()) };
+        let row = _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t[end2]), sign[end2]);
+        acc = _mm256_add_pd(acc, row);
+    }
+    let mut out = [0.0f64; 4];
+    // SAFETY: `out` holds four f64.
+    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), acc) };
+    ([out[0], out[1]], out[2])
 }
 
 /// sign(v): 1, -1 or 0.
@@ -1124,10 +1135,8 @@ mod tests {
         )
     }
 
-    /// Every entry of both rows, the negated force and the unused fourth entries included.
-    fn slot_bits(o: &Slot) -> [u64; 8] {
-        let [a, b] = o.rows;
-        [a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3]].map(f64::to_bits)
+    fn slot_bits(o: &Slot) -> [u64; 4] {
+        o.values.map(f64::to_bits)
     }
 
     fn classes() -> Vec<BondClass> {
@@ -1553,7 +1562,7 @@ mod tests {
             .collect();
         let (dt, alpha) = (1e-6, 0.7);
         let input = MotionInput {
-            rows: Slot::rows_of(&slots),
+            slots: &slots,
             inc_start: &inc_start,
             inc: &inc,
             mass: &mass,

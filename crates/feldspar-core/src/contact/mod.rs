@@ -33,48 +33,35 @@ pub struct SlotForce {
     pub t2: f64,
 }
 
-/// A contact's slot as the engine stores it: what each end receives, signs applied, as one
-/// 64-byte record (one cache line). Row 0 is end 1, (-f_x, -f_y, t_1, 0); row 1 is end 2,
-/// (f_x, f_y, t_2, 0). An incidence `e = slot << 1 | end_2` is then the index of its row in
-/// the flat sequence of rows, and the motion pass sums a particle's rows with one
-/// four-wide addition each (no sign flip, no choice of moment). The negation is exact, so the
-/// sums are bit for bit those of summing -f and t_1 or f and t_2 from a [`SlotForce`].
-/// Saved (serde) as the [`SlotForce`] it holds, so file formats do not depend on this layout.
+/// A contact's slot as the engine stores it: the [`SlotForce`] (f_x, f_y, t_1, t_2) in one
+/// 32-byte record aligned to 32 bytes, so that it never straddles two cache lines and the
+/// motion pass reads it with one aligned four-wide load (and picks its end's moment and sign
+/// in registers). Saved (serde) as the [`SlotForce`] it holds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(from = "SlotForce", into = "SlotForce")]
-#[repr(C, align(64))]
+#[repr(C, align(32))]
 pub struct Slot {
-    /// `rows[0]`: (-f, t_1, 0) for end 1; `rows[1]`: (f, t_2, 0) for end 2.
-    pub rows: [[f64; 4]; 2],
+    /// f_x, f_y (force on end 2, N), t_1, t_2 (moments on ends 1 and 2, N m).
+    pub values: [f64; 4],
 }
 
 impl Slot {
     /// Force on end 2 (N); for a wall contact the force on the particle.
     #[inline(always)]
     pub fn f(&self) -> [f64; 2] {
-        [self.rows[1][0], self.rows[1][1]]
+        [self.values[0], self.values[1]]
     }
 
     /// Moment on end 1 (N m).
     #[inline(always)]
     pub fn t1(&self) -> f64 {
-        self.rows[0][2]
+        self.values[2]
     }
 
     /// Moment on end 2 (N m).
     #[inline(always)]
     pub fn t2(&self) -> f64 {
-        self.rows[1][2]
-    }
-
-    /// The rows of `slots` as one flat sequence: row `2 k` is end 1 of slot `k`, row `2 k + 1`
-    /// its end 2, so an incidence `k << 1 | end_2` indexes its row directly.
-    #[inline(always)]
-    pub fn rows_of(slots: &[Slot]) -> &[[f64; 4]] {
-        // SAFETY: `Slot` is repr(C) and holds exactly two `[f64; 4]` (64 bytes, its alignment,
-        // so no padding): `n` slots are `2 n` consecutive `[f64; 4]`, and the borrow keeps them
-        // alive and unchanged.
-        unsafe { std::slice::from_raw_parts(slots.as_ptr() as *const [f64; 4], 2 * slots.len()) }
+        self.values[3]
     }
 
     /// The force and the two moments as one [`SlotForce`].
@@ -92,7 +79,7 @@ impl From<SlotForce> for Slot {
     #[inline(always)]
     fn from(s: SlotForce) -> Slot {
         Slot {
-            rows: [[-s.f[0], -s.f[1], s.t1, 0.0], [s.f[0], s.f[1], s.t2, 0.0]],
+            values: [s.f[0], s.f[1], s.t1, s.t2],
         }
     }
 }
