@@ -29,8 +29,9 @@
 //!
 //! Parallel work is split into fixed-size chunks and every reduction is summed chunk by chunk in
 //! index order, so the state after any number of steps is bit-identical for any number of threads.
-//! The two passes of a step give each thread the same contiguous share of the particles and of
-//! every contact store in every step ([`team`]), so that a share's data stays in its core's cache.
+//! The two passes of a step start each thread on the same contiguous share of the particles and
+//! of every contact store in every step, so that a share's data stays in its core's cache; a
+//! thread that is done takes the last chunks of the others ([`team::team_chunks`]).
 //! The core does no I/O.
 #![warn(missing_docs)]
 

@@ -297,27 +297,30 @@ mod tests {
         }
     }
 
-    /// Member 0 runs on the calling thread, in every pass, whoever else joins.
-    #[test]
-    fn member_zero_runs_on_the_caller() {
+    /// Run `f` on a pool of two threads with the other worker kept awake
+    /// ([`crate::reduce::on_pool`]); `f` gets the index of the thread it runs on.
+    fn on_two_workers(f: impl FnOnce(Option<usize>) + Send) {
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(2)
             .build()
             .unwrap();
-        pool.install(|| {
-            crate::reduce::on_pool(|| {
-                let caller = rayon::current_thread_index();
-                for _ in 0..200 {
-                    let mut items = vec![usize::MAX; 4 * STEP_CHUNK];
-                    let first = std::sync::Mutex::new(None);
-                    team(Tags(&mut items, 0), 2, &|t: Tags| {
-                        if t.1 == 0 {
-                            *first.lock().unwrap() = Some(rayon::current_thread_index());
-                        }
-                    });
-                    assert_eq!(first.into_inner().unwrap(), Some(caller));
-                }
-            })
+        pool.install(|| crate::reduce::on_pool(|| f(rayon::current_thread_index())));
+    }
+
+    /// Member 0 runs on the calling thread, in every pass, whoever else joins.
+    #[test]
+    fn member_zero_runs_on_the_caller() {
+        on_two_workers(|caller| {
+            for _ in 0..200 {
+                let mut items = vec![usize::MAX; 4 * STEP_CHUNK];
+                let first = std::sync::Mutex::new(None);
+                team(Tags(&mut items, 0), 2, &|t: Tags| {
+                    if t.1 == 0 {
+                        *first.lock().unwrap() = Some(rayon::current_thread_index());
+                    }
+                });
+                assert_eq!(first.into_inner().unwrap(), Some(caller));
+            }
         });
     }
 
@@ -404,29 +407,22 @@ mod tests {
     /// those chunks from the back; still every chunk runs once.
     #[test]
     fn a_slow_member_hands_its_last_chunks_over() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(2)
-            .build()
-            .unwrap();
-        pool.install(|| {
-            crate::reduce::on_pool(|| {
-                let caller = rayon::current_thread_index();
-                let ran_by = Mutex::new(vec![Vec::new(); 16]);
-                let mut claims = Claims::default();
-                team_chunks(&mut claims, &[16], 2, &|_, c| {
-                    let me = rayon::current_thread_index();
-                    let ms = if me == caller { 3 } else { 1 };
-                    std::thread::sleep(std::time::Duration::from_millis(ms));
-                    ran_by.lock().unwrap()[c].push(me);
-                });
-                let ran_by = ran_by.into_inner().unwrap();
-                assert!(ran_by.iter().all(|r| r.len() == 1), "{ran_by:?}");
-                // member 0 (the caller) owns chunks 0..8; the other member took some of them
-                let taken = (0..8).filter(|&c| ran_by[c][0] != caller).count();
-                assert!(taken > 0, "{ran_by:?}");
-                // and took them from the back: the taken chunks are the last of the share
-                assert!((8 - taken..8).all(|c| ran_by[c][0] != caller), "{ran_by:?}");
-            })
+        on_two_workers(|caller| {
+            let ran_by = Mutex::new(vec![Vec::new(); 16]);
+            let mut claims = Claims::default();
+            team_chunks(&mut claims, &[16], 2, &|_, c| {
+                let me = rayon::current_thread_index();
+                let ms = if me == caller { 3 } else { 1 };
+                std::thread::sleep(std::time::Duration::from_millis(ms));
+                ran_by.lock().unwrap()[c].push(me);
+            });
+            let ran_by = ran_by.into_inner().unwrap();
+            assert!(ran_by.iter().all(|r| r.len() == 1), "{ran_by:?}");
+            // member 0 (the caller) owns chunks 0..8; the other member took some of them
+            let taken = (0..8).filter(|&c| ran_by[c][0] != caller).count();
+            assert!(taken > 0, "{ran_by:?}");
+            // and took them from the back: the taken chunks are the last of the share
+            assert!((8 - taken..8).all(|c| ran_by[c][0] != caller), "{ran_by:?}");
         });
     }
 }
