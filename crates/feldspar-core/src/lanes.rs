@@ -385,12 +385,17 @@ avx2_dispatch! {
             let block = &props[start..start + LANES];
             let class = block[0].class;
             if block.iter().all(|p| p.class == class) {
-                // one class (the common case inside a grain): broadcast its constants
-                bl.set_class_all(&classes[class as usize]);
+                // one class (the common case inside a grain): broadcast its constants, unless
+                // the previous block already did
+                if bl.broadcast != Some(class) {
+                    bl.set_class_all(&classes[class as usize]);
+                    bl.broadcast = Some(class);
+                }
             } else {
                 for (l, pr) in block.iter().enumerate() {
                     bl.set_class(l, &classes[pr.class as usize]);
                 }
+                bl.broadcast = None;
             }
             pair.set_block::<AVX2>(kin, |l| (block[l].i, block[l].j));
             bl.set_states::<AVX2>(&states[start..start + LANES]);
@@ -478,6 +483,9 @@ struct BondLanes {
     pb_coh: [f64; LANES],
     tan_fa: [f64; LANES],
     pb_mcf: [f64; LANES],
+    /// The class whose constants fill every lane (by [`BondLanes::set_class_all`]), if any,
+    /// so that a run of blocks of one class broadcasts them once.
+    broadcast: Option<u32>,
     bonded: [bool; LANES],
     // state: before the step, then after it
     lin_fn: [f64; LANES],
@@ -1206,11 +1214,13 @@ mod tests {
             props.push(BondProps {
                 i,
                 j,
-                // every other block of eight bonds of one class, the others mixed
-                class: if (b / 8) % 2 == 0 {
-                    (b / 16) % 3
-                } else {
+                // blocks of eight bonds in fours: two of one class, one mixed, one of the
+                // same class again (its constants broadcast anew after the mixed block), then
+                // the next class
+                class: if (b / 8) % 4 == 2 {
                     b % 3
+                } else {
+                    (b / 32) % 3
                 } as u32,
                 rgap,
             });
