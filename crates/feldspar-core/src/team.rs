@@ -9,22 +9,19 @@
 //! main job's 3,553-disk quick specimen ran slower on two threads than on one on this
 //! project's 2-core machine: about one context switch per thread per step, from the thread
 //! that finished its part of a pass first and fell asleep in rayon's idle loop, to be woken
-//! (tens of microseconds on a virtual machine) for the next. [`team`] instead gives member `t`
-//! of `T` the same contiguous share of every store in every step (the first half of each store
-//! to member 0 when `T = 2`, and so on); member 0 always runs on the calling thread, which
-//! waits for the other shares by spinning. Since stores and particles are both in spatial
-//! (Morton) order, a member's contacts mostly touch its own particles, so its data can stay in
-//! its core's cache from step to step. One member (one thread) runs the pass inline without
-//! touching the pool.
+//! (tens of microseconds on a virtual machine) for the next. Instead the passes run on a team
+//! ([`team`]): member `t` of `T` starts on the same contiguous share of every store in every
+//! step (the first half of each store to member 0 when `T = 2`, and so on); member 0 always
+//! runs on the calling thread, which waits for the others by spinning. Since stores and
+//! particles are both in spatial (Morton) order, a member's contacts mostly touch its own
+//! particles, so its data can stay in its core's cache from step to step. One member (one
+//! thread) runs the pass inline without touching the pool.
 //!
-//! A share is split at chunk boundaries only, so the chunking, and with it every result, is
-//! the same for any team size.
-//!
-//! The passes of a step use [`team_chunks`]: each member starts on its fixed share, but the
-//! chunks are claimed at run time, and a member that is done takes the last chunks of the
-//! others. Fixed shares left member 0 spinning for 4-17 us of a 70 us pass of the quick
-//! specimen (the two cores of a virtual machine do not run at the same speed from moment to
-//! moment); with the claims it waits 2-3 us, about the time of one chunk.
+//! The chunks of a share are claimed at run time ([`team_chunks`]), and a member that is done
+//! takes the last chunks of the others. Fixed shares left member 0 spinning for 4-17 us of a
+//! 70 us pass of the quick specimen (the two cores of a virtual machine do not run at the same
+//! speed from moment to moment); with the claims it waits 2-3 us, about the time of one chunk.
+//! The chunking itself, and with it every result, is the same for any team size.
 
 use std::marker::PhantomData;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
@@ -40,45 +37,35 @@ pub fn step_chunks(n: usize) -> usize {
     n.div_ceil(STEP_CHUNK)
 }
 
-/// Work that can be cut between team members at chunk boundaries.
-pub trait Share: Sized + Send {
-    /// Cut off the share of the first `left` of `members` members: each store gives them
-    /// `chunks * left / members` of its chunks (rounded down), the rest go to the others.
-    fn split(self, left: usize, members: usize) -> (Self, Self);
-}
-
-/// Where to cut a store of `len` items for the first `left` of `members` members: the item
-/// index and the chunk index of the cut.
-#[inline]
-pub fn cut(len: usize, left: usize, members: usize) -> (usize, usize) {
-    let chunks = step_chunks(len) * left / members;
-    ((chunks * STEP_CHUNK).min(len), chunks)
-}
-
-/// Run `work` on `members` members: `run` once per member, on its share; member 0 on the
-/// calling thread. With one member `run` gets all of `work`, inline.
+/// Run `run(t)` once for every member `t` in `0..members`; member 0 on the calling thread.
+/// With one member `run(0)` runs inline.
 ///
-/// Each split is a [`rayon::join`] whose right half (the other members' shares) is *claimed*
-/// by whoever starts it first: normally another worker, which steals it at once when
-/// [`on_pool`](crate::reduce::on_pool) keeps it awake; or the calling thread itself once its
-/// own share is done, if nobody has. The calling thread waits for a claimed right half by
-/// spinning, not by rayon's idle loop, which would put it to sleep after a few dozen
-/// microseconds and cost a wake-up (tens of microseconds on a virtual machine) in every pass.
-pub fn team<S: Share>(work: S, members: usize, run: &(impl Fn(S) + Sync)) {
-    if members <= 1 {
-        run(work);
+/// The members are forked by a tree of [`rayon::join`]s. The right half of each split (the
+/// higher members) is *claimed* by whoever starts it first: normally another worker, which
+/// steals it at once when [`on_pool`](crate::reduce::on_pool) keeps it awake; or the calling
+/// thread itself once its own half is done, if nobody has. The calling thread waits for a
+/// claimed right half by spinning, not by rayon's idle loop, which would put it to sleep after
+/// a few dozen microseconds and cost a wake-up (tens of microseconds on a virtual machine) in
+/// every pass.
+pub fn team(members: usize, run: &(impl Fn(usize) + Sync)) {
+    fork(0, members.max(1), run);
+}
+
+/// [`team`] for members `first..first + members`.
+fn fork(first: usize, members: usize, run: &(impl Fn(usize) + Sync)) {
+    if members == 1 {
+        run(first);
         return;
     }
     let left = members / 2;
-    let (a, b) = work.split(left, members);
-    let right = Mutex::new(Some(b));
+    let right = Mutex::new(Some(first + left));
     let done = AtomicBool::new(false);
     let claim = || right.lock().unwrap_or_else(|e| e.into_inner()).take();
     rayon::join(
         || {
-            team(a, left, run);
+            fork(first, left, run);
             match claim() {
-                Some(b) => team(b, members - left, run),
+                Some(b) => fork(b, members - left, run),
                 None => {
                     let mut spins = 0u32;
                     while !done.load(Ordering::Acquire) {
@@ -103,7 +90,7 @@ pub fn team<S: Share>(work: S, members: usize, run: &(impl Fn(S) + Sync)) {
                     }
                 }
                 let _done = Done(&done);
-                team(b, members - left, run);
+                fork(b, members - left, run);
             }
         },
     );
@@ -165,27 +152,10 @@ impl std::fmt::Debug for Claims {
     }
 }
 
-/// A team member's index: what [`team`] hands out when the work is claimed at run time.
-struct Member {
-    first: usize,
-}
-
-impl Share for Member {
-    fn split(self, left: usize, _members: usize) -> (Self, Self) {
-        let first = self.first;
-        (
-            Member { first },
-            Member {
-                first: first + left,
-            },
-        )
-    }
-}
-
 /// Run `run(store, chunk)` once for every chunk `0..chunks[store]` of every store, on
 /// `members` team members ([`team`]; one member runs everything in order, inline).
 ///
-/// Member `t` starts on the same contiguous share of each store as [`team`] would give it
+/// Member `t` starts on the `t`-th of `members` equal contiguous shares of each store's chunks
 /// (so its contacts mostly touch its own particles) and takes its chunks from the front; when
 /// its share of a store is done it takes the remaining chunks of the other shares from their
 /// back, before it goes on to the next store. So a member whose core runs slower for a while
@@ -218,8 +188,7 @@ pub fn team_chunks(
         }
     }
     let ranges = &claims.0;
-    team(Member { first: 0 }, members, &|m: Member| {
-        let t = m.first;
+    team(members, &|t| {
         for s in 0..chunks.len() {
             let mine = &ranges[s * members..(s + 1) * members];
             while let Some(c) = mine[t].claim(true) {
@@ -286,17 +255,6 @@ pub fn members() -> usize {
 mod tests {
     use super::*;
 
-    /// A store of `len` items tagged by the member that processed them.
-    struct Tags<'a>(&'a mut [usize], usize);
-
-    impl Share for Tags<'_> {
-        fn split(self, left: usize, members: usize) -> (Self, Self) {
-            let (at, _) = cut(self.0.len(), left, members);
-            let (a, b) = self.0.split_at_mut(at);
-            (Tags(a, self.1), Tags(b, self.1 + left))
-        }
-    }
-
     /// Run `f` on a pool of two threads with the other worker kept awake
     /// ([`crate::reduce::on_pool`]); `f` gets the index of the thread it runs on.
     fn on_two_workers(f: impl FnOnce(Option<usize>) + Send) {
@@ -312,10 +270,9 @@ mod tests {
     fn member_zero_runs_on_the_caller() {
         on_two_workers(|caller| {
             for _ in 0..200 {
-                let mut items = vec![usize::MAX; 4 * STEP_CHUNK];
-                let first = std::sync::Mutex::new(None);
-                team(Tags(&mut items, 0), 2, &|t: Tags| {
-                    if t.1 == 0 {
+                let first = Mutex::new(None);
+                team(2, &|t| {
+                    if t == 0 {
                         *first.lock().unwrap() = Some(rayon::current_thread_index());
                     }
                 });
@@ -324,45 +281,28 @@ mod tests {
         });
     }
 
-    /// Every item is processed once, shares are contiguous, start at chunk boundaries
-    /// and are as even as whole chunks allow.
+    /// Every member index runs once, for team sizes up to and beyond the pool's threads.
     #[test]
-    fn shares_cover_everything_once_at_chunk_boundaries() {
-        for members in 1..=5 {
-            for len in [0, 1, 255, 256, 257, 1405, 5253, 10_000] {
-                let mut owner = vec![usize::MAX; len];
-                let pool = rayon::ThreadPoolBuilder::new()
-                    .num_threads(members)
-                    .build()
-                    .unwrap();
+    fn every_member_runs_once() {
+        use std::sync::atomic::AtomicUsize;
+        for threads in 1..=3 {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            for members in 1..=5 {
+                let runs: Vec<AtomicUsize> = (0..members).map(|_| AtomicUsize::new(0)).collect();
                 pool.install(|| {
-                    team(Tags(&mut owner, 0), members, &|t: Tags| {
-                        for x in t.0.iter_mut() {
-                            assert_eq!(*x, usize::MAX, "an item processed twice");
-                            *x = t.1;
-                        }
+                    team(members, &|t| {
+                        runs[t].fetch_add(1, Ordering::Relaxed);
                     })
                 });
-                assert!(owner.iter().all(|&o| o < members), "len {len}");
-                // contiguous and ordered by member
-                assert!(owner.windows(2).all(|w| w[0] <= w[1]));
-                // shares start on chunk boundaries
-                for k in 1..len {
-                    if owner[k] != owner[k - 1] {
-                        assert_eq!(k % STEP_CHUNK, 0, "len {len} members {members}");
-                    }
-                }
-                // evenness: at most one chunk per split level between two shares
-                let chunks = step_chunks(len);
-                if chunks >= members {
-                    for m in 0..members {
-                        let n = owner.iter().filter(|&&o| o == m).count();
-                        let per = chunks as f64 / members as f64;
-                        assert!(
-                            (n.div_ceil(STEP_CHUNK) as f64 - per).abs() <= 2.0,
-                            "len {len} members {members} member {m}: {n}"
-                        );
-                    }
+                for (t, r) in runs.iter().enumerate() {
+                    assert_eq!(
+                        r.load(Ordering::Relaxed),
+                        1,
+                        "{threads} threads, member {t}"
+                    );
                 }
             }
         }
