@@ -13,7 +13,7 @@ use crate::lanes::{bond_chunk, joint_chunk, linear_chunk, motion_chunk, resultan
 use crate::math::*;
 use crate::particles::{Particles, FIX_TRANSLATION};
 use crate::reduce::{det_sum, CHUNK};
-use crate::team::{members, step_chunks, team_chunks, Chunks, Claims, STEP_CHUNK};
+use crate::team::{chunk_range, members, step_chunks, team_chunks, Chunks, Claims, STEP_CHUNK};
 use crate::walls::Wall;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -688,7 +688,7 @@ impl Engine {
         let brk_j = Chunks::new(brk_j, STEP_CHUNK);
         let (acc_l, state_l, out_l) = chunked(acc_l, &mut self.linear[..], s_l);
         let (acc_w, state_w, out_w) = chunked(acc_w, &mut self.wall_contacts[..], s_w);
-        let part = |c: usize, n: usize| (c * STEP_CHUNK).min(n)..((c + 1) * STEP_CHUNK).min(n);
+        let part = |c: usize, n: usize| chunk_range(c, STEP_CHUNK, n);
         team_chunks(
             &mut self.claims,
             &[cb, cj, cl, cw],
@@ -726,10 +726,10 @@ impl Engine {
                         }
                         _ => {
                             let mut r = ChunkAcc::fresh();
-                            for (c, out) in state_w.get(c).iter_mut().zip(out_w.get(c)) {
-                                let i = c.p as usize;
-                                let (slot, diss) = c.step(
-                                    &walls[c.wall as usize],
+                            for (wc, out) in state_w.get(c).iter_mut().zip(out_w.get(c)) {
+                                let i = wc.p as usize;
+                                let (slot, diss) = wc.step(
+                                    &walls[wc.wall as usize],
                                     p.x[i],
                                     p.v[i],
                                     p.w[i],
@@ -738,8 +738,8 @@ impl Engine {
                                 );
                                 *out = slot.into();
                                 r.dissipated += diss;
-                                if c.fn_ > 0.0 {
-                                    r.max_val = r.max_val.max(c.fn_ / c.kn - limit * p.r[i]);
+                                if wc.fn_ > 0.0 {
+                                    r.max_val = r.max_val.max(wc.fn_ / wc.kn - limit * p.r[i]);
                                 }
                             }
                             acc_w.get(c)[0] = r;
@@ -831,7 +831,7 @@ impl Engine {
         let mut out = Vec::new();
         for c in 0..step_chunks(len) {
             if acc[first_chunk + c].flag {
-                out.extend((c * STEP_CHUNK..((c + 1) * STEP_CHUNK).min(len)).filter(|&k| broke(k)));
+                out.extend(chunk_range(c, STEP_CHUNK, len).filter(|&k| broke(k)));
             }
         }
         out

@@ -278,25 +278,14 @@ unsafe fn gather4x4(rows: [*const f64; 4], q: usize, cols: [&mut [f64; LANES]; 4
 #[inline]
 unsafe fn scatter4x4(cols: [&[f64; LANES]; 4], q: usize, rows: [*mut f64; 4]) {
     use std::arch::x86_64::*;
-    let c = cols.map(|c| _mm256_loadu_pd(c[q..].as_ptr()));
-    transpose_store(c, rows);
-}
-
-/// The four columns `c` (lane k of each in row k) written as four rows of four consecutive
-/// `f64`s at `rows`: a transpose in registers and four stores.
-///
-/// # Safety
-/// The processor must have AVX, and each `rows[k]` must point to four writable `f64`s that
-/// nothing else borrows.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx")]
-#[inline]
-unsafe fn transpose_store(c: [std::arch::x86_64::__m256d; 4], rows: [*mut f64; 4]) {
-    use std::arch::x86_64::*;
-    let t0 = _mm256_unpacklo_pd(c[0], c[1]); // (c0, c1) of lanes 0 and 2
-    let t1 = _mm256_unpackhi_pd(c[0], c[1]); // lanes 1 and 3
-    let t2 = _mm256_unpacklo_pd(c[2], c[3]);
-    let t3 = _mm256_unpackhi_pd(c[2], c[3]);
+    let c0 = _mm256_loadu_pd(cols[0][q..].as_ptr());
+    let c1 = _mm256_loadu_pd(cols[1][q..].as_ptr());
+    let c2 = _mm256_loadu_pd(cols[2][q..].as_ptr());
+    let c3 = _mm256_loadu_pd(cols[3][q..].as_ptr());
+    let t0 = _mm256_unpacklo_pd(c0, c1); // (c0, c1) of lanes 0 and 2
+    let t1 = _mm256_unpackhi_pd(c0, c1); // lanes 1 and 3
+    let t2 = _mm256_unpacklo_pd(c2, c3);
+    let t3 = _mm256_unpackhi_pd(c2, c3);
     _mm256_storeu_pd(rows[0], _mm256_permute2f128_pd(t0, t2, 0x20));
     _mm256_storeu_pd(rows[1], _mm256_permute2f128_pd(t1, t3, 0x20));
     _mm256_storeu_pd(rows[2], _mm256_permute2f128_pd(t0, t2, 0x31));
@@ -1040,9 +1029,10 @@ pub(crate) fn resultant<const AVX2: bool>(slots: &[Slot], inc: &[u32]) -> ([f64;
         let end2 = (e & 1) as usize;
         // end 1 receives -f: the sign bit flipped (exactly f - s.f), without a select
         let flip = ((end2 ^ 1) as u64) << 63;
-        f[0] += f64::from_bits(s.values[0].to_bits() ^ flip);
-        f[1] += f64::from_bits(s.values[1].to_bits() ^ flip);
-        t += pick(end2 == 1, s.values[3], s.values[2]);
+        let sf = s.f();
+        f[0] += f64::from_bits(sf[0].to_bits() ^ flip);
+        f[1] += f64::from_bits(sf[1].to_bits() ^ flip);
+        t += pick(end2 == 1, s.t2(), s.t1());
     }
     (f, t)
 }
@@ -1058,27 +1048,38 @@ pub(crate) fn resultant<const AVX2: bool>(slots: &[Slot], inc: &[u32]) -> ([f64;
 #[inline]
 unsafe fn resultant_avx(slots: &[Slot], inc: &[u32]) -> ([f64; 2], f64) {
     use std::arch::x86_64::*;
-    // `_mm256_permutevar_pd` picks within each 128-bit half by bit 1 of each index: entries
-    // 0 and 1 keep f_x, f_y; entry 2 takes t_1 (index 0) or t_2 (index 2)
-    let pick_t = [
-        _mm256_setr_epi64x(0, 2, 0, 0),
-        _mm256_setr_epi64x(0, 2, 2, 2),
-    ];
-    let sign = [_mm256_setr_pd(-0.0, -0.0, 0.0, 0.0), _mm256_setzero_pd()];
     let mut acc = _mm256_setzero_pd();
     for &e in inc {
         let s = &slots[(e >> 1) as usize];
         let end2 = (e & 1) as usize;
-        // SAFETY: `Slot` is four f64 aligned to 32 bytes.
-        let row = unsafe { _mm256_load_pd(s.values.as_ptr()) };
-        let row = _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t[end2]), sign[end2]);
-        acc = _mm256_add_pd(acc, row);
+        // SAFETY: `Slot` and the rows of `PICK_T` and `SIGN` are four 8-byte values aligned
+        // to 32 bytes.
+        let (row, pick_t, sign) = unsafe {
+            (
+                _mm256_load_pd(s.values.as_ptr()),
+                _mm256_load_si256(RESULTANT_PICK_T.0[end2].as_ptr() as *const __m256i),
+                _mm256_load_pd(RESULTANT_SIGN.0[end2].as_ptr()),
+            )
+        };
+        acc = _mm256_add_pd(acc, _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t), sign));
     }
     let mut out = [0.0f64; 4];
     // SAFETY: `out` holds four f64.
     unsafe { _mm256_storeu_pd(out.as_mut_ptr(), acc) };
     ([out[0], out[1]], out[2])
 }
+
+/// Rows of four 8-byte values aligned to 32 bytes, for aligned vector loads.
+#[repr(C, align(32))]
+struct Aligned4<T>([[T; 4]; 2]);
+
+/// The in-lane permute of [`resultant_avx`] for end 1 and end 2: `_mm256_permutevar_pd` picks
+/// within each 128-bit half by bit 1 of each index, so entries 0 and 1 keep f_x, f_y and
+/// entry 2 takes t_1 (index 0) or t_2 (index 2).
+static RESULTANT_PICK_T: Aligned4<i64> = Aligned4([[0, 2, 0, 0], [0, 2, 2, 2]]);
+
+/// The sign mask of [`resultant_avx`]: end 1 receives -f, end 2 +f.
+static RESULTANT_SIGN: Aligned4<f64> = Aligned4([[-0.0, -0.0, 0.0, 0.0], [0.0; 4]]);
 
 /// sign(v): 1, -1 or 0.
 #[inline(always)]

@@ -238,11 +238,17 @@ impl<'a, T> Chunks<'a, T> {
     #[inline]
     #[allow(clippy::mut_from_ref)]
     pub unsafe fn get(&self, c: usize) -> &mut [T] {
-        let lo = (c * self.per).min(self.len);
-        let hi = ((c + 1) * self.per).min(self.len);
-        // SAFETY: lo <= hi <= len, inside the borrowed slice; exclusivity is the caller's.
-        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(lo), hi - lo) }
+        let r = chunk_range(c, self.per, self.len);
+        // SAFETY: start <= end <= len, inside the borrowed slice; exclusivity is the caller's.
+        unsafe { std::slice::from_raw_parts_mut(self.ptr.add(r.start), r.len()) }
     }
+}
+
+/// Items `c * per..(c + 1) * per` of `len`, clipped to `len` (empty past the end): chunk `c`
+/// of [`Chunks`], and of a store read by all members alike.
+#[inline]
+pub fn chunk_range(c: usize, per: usize, len: usize) -> std::ops::Range<usize> {
+    (c * per).min(len)..((c + 1) * per).min(len)
 }
 
 /// Team size for the passes of a step: one member per thread of the current pool.
