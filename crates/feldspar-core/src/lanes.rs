@@ -5,8 +5,9 @@
 //! same for every contact. Here a block of [`LANES`] contacts is gathered into arrays (one
 //! array per quantity, one entry per contact), the whole law, [`BondClass::coeffs`] included,
 //! runs as straight-line loops over those arrays with selects instead of branches, so that the
-//! compiler turns it into vector instructions (SSE2 everywhere; AVX2 when the processor has it,
-//! chosen at run time), and the results are scattered back. In the AVX2 versions the
+//! compiler turns it into vector instructions (SSE2 everywhere; AVX2 or AVX-512 when the
+//! processor has them, chosen at run time, [`isa`]), and the results are scattered back. In
+//! the AVX2 and AVX-512 versions the
 //! particles, the bond states and the slots move between their array-of-structs stores and the
 //! lane arrays four records at a time, through 4 x 4 transposes in registers ([`gather4x4`],
 //! [`scatter4x4`]): filling a lane array with eight-byte stores and reading it back as 32-byte
@@ -16,7 +17,9 @@
 //! Results are bit-identical to the scalar laws, on any processor: every lane performs the same
 //! IEEE-754 operations in the same order as the scalar law (additions, products, divisions and
 //! square roots are correctly rounded in vector registers as in scalar ones, and Rust never
-//! fuses a product and a sum on its own), and the chunk's sums are made in contact order. The
+//! fuses a product and a sum on its own), and the chunk's sums are made in a fixed order that
+//! does not depend on the instruction set ([`LaneAcc`]: contact q of a chunk into part
+//! q mod [`LANES`]; the motion pass four parts wide, [`MOTION_SUMS`]). The
 //! rare cases go through the scalar law for that contact, from its state before the step: a
 //! bond or joint that fails in this step, a broken bond, an unbonded joint, and the short block
 //! at the end of a chunk. The tests check the equality bit by bit, and the engine's state hash
@@ -35,20 +38,82 @@ use crate::team::STEP_CHUNK;
 /// Contacts per block.
 pub(crate) const LANES: usize = 8;
 
-/// Define `$name`, which runs the code block compiled for AVX2 when the processor has it (4
-/// lanes of f64 per instruction, no fused multiply-add, so the same roundings as SSE2) and as
-/// it is otherwise; `$body` is the plain version (the tests call it directly).
+/// The instruction sets the lane kernels are compiled for, in order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub(crate) enum Isa {
+    /// The baseline (SSE2 on x86-64): 2 lanes of f64 per instruction.
+    Plain,
+    /// AVX2: 4 lanes of f64 per instruction.
+    Avx2,
+    /// AVX-512 (F, DQ and VL): 8 lanes of f64 per instruction and 32 vector registers, so a
+    /// whole block of [`LANES`] contacts is one register.
+    Avx512,
+}
+
+/// The best [`Isa`] of this processor (the detection is cached by the standard library); in
+/// the tests, no better than [`isa_cap::CAP`] of the calling thread.
+#[inline(always)]
+pub(crate) fn isa() -> Isa {
+    #[cfg(target_arch = "x86_64")]
+    let best = if std::is_x86_feature_detected!("avx512f")
+        && std::is_x86_feature_detected!("avx512dq")
+        && std::is_x86_feature_detected!("avx512vl")
+    {
+        Isa::Avx512
+    } else if std::is_x86_feature_detected!("avx2") {
+        Isa::Avx2
+    } else {
+        Isa::Plain
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let best = Isa::Plain;
+    #[cfg(test)]
+    let best = best.min(isa_cap::CAP.with(|c| c.get()));
+    best
+}
+
+/// A per-thread cap on [`isa`] for the tests, so that each compiled version of the kernels is
+/// compared with the plain one on a processor that has them all.
+#[cfg(test)]
+pub(crate) mod isa_cap {
+    use super::Isa;
+    use std::cell::Cell;
+
+    thread_local! {
+        /// The best instruction set the kernels may use on this thread.
+        pub(crate) static CAP: Cell<Isa> = const { Cell::new(Isa::Avx512) };
+    }
+
+    /// Run `f` once with each instruction set this processor has, best first.
+    pub(crate) fn each(mut f: impl FnMut(Isa)) {
+        for cap in [Isa::Avx512, Isa::Avx2, Isa::Plain] {
+            CAP.with(|c| c.set(Isa::Avx512));
+            if super::isa() >= cap {
+                CAP.with(|c| c.set(cap));
+                f(cap);
+            }
+        }
+        CAP.with(|c| c.set(Isa::Avx512));
+    }
+}
+
+/// Define `$name`, which runs the code block compiled for the best instruction set of the
+/// processor ([`isa`]): AVX-512 or AVX2 when it has them (no fused multiply-add in either, so
+/// the same roundings as SSE2), as it is otherwise; `$body` is the plain version (the tests
+/// call it directly). In both vector versions the body's `AVX2` is true, so its explicit
+/// 256-bit transposes are used; the compiler picks the register width of the lane loops.
 macro_rules! avx2_dispatch {
-    ($(#[$m:meta])* fn $name:ident / $avx:ident / $body:ident ($($a:ident : $t:ty),* $(,)?) -> $r:ty $code:block) => {
+    ($(#[$m:meta])* fn $name:ident / $avx:ident / $avx512:ident / $body:ident ($($a:ident : $t:ty),* $(,)?) -> $r:ty $code:block) => {
         $(#[$m])*
         #[allow(clippy::too_many_arguments)]
         pub(crate) fn $name($($a: $t),*) -> $r {
             #[cfg(target_arch = "x86_64")]
-            {
-                if std::is_x86_feature_detected!("avx2") {
-                    // SAFETY: the processor has AVX2 (checked just above).
-                    return unsafe { $avx($($a),*) };
-                }
+            match isa() {
+                // SAFETY: the processor has AVX-512F, DQ and VL (`isa` checked them).
+                Isa::Avx512 => return unsafe { $avx512($($a),*) },
+                // SAFETY: the processor has AVX2 (`isa` checked it).
+                Isa::Avx2 => return unsafe { $avx($($a),*) },
+                Isa::Plain => {}
             }
             $body::<false>($($a),*)
         }
@@ -57,6 +122,13 @@ macro_rules! avx2_dispatch {
         #[target_feature(enable = "avx2")]
         #[allow(clippy::too_many_arguments)]
         unsafe fn $avx($($a: $t),*) -> $r {
+            $body::<true>($($a),*)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = "avx2,avx512f,avx512dq,avx512vl")]
+        #[allow(clippy::too_many_arguments)]
+        unsafe fn $avx512($($a: $t),*) -> $r {
             $body::<true>($($a),*)
         }
 
@@ -344,14 +416,76 @@ impl LaneSlots {
     }
 }
 
+/// The partial results of a force-pass chunk in [`LANES`] interleaved parts: contact `q` of
+/// the chunk adds into part `q mod LANES`, so that a block's lanes add into their own parts
+/// with vector additions instead of a chain of dependent scalar ones. [`LaneAcc::chunk`]
+/// combines the parts in a fixed tree, so the sums are the same for any number of threads
+/// (and any processor); the maximum and the flag do not depend on the order at all.
+#[derive(Clone, Copy)]
+pub(crate) struct LaneAcc {
+    dissipated: [f64; LANES],
+    broken: [f64; LANES],
+    max_val: [f64; LANES],
+    flag: bool,
+}
+
+impl LaneAcc {
+    /// Nothing summed, no overlap seen (`max_val` = -inf).
+    pub(crate) fn fresh() -> LaneAcc {
+        LaneAcc {
+            dissipated: [0.0; LANES],
+            broken: [0.0; LANES],
+            max_val: [f64::NEG_INFINITY; LANES],
+            flag: false,
+        }
+    }
+
+    /// Contact `q` of the chunk: its dissipation, released bond energy and health.
+    #[inline(always)]
+    pub(crate) fn add(&mut self, q: usize, dissipated: f64, broken: f64, health: f64) {
+        let l = q % LANES;
+        self.dissipated[l] += dissipated;
+        self.broken[l] += broken;
+        self.max_val[l] = self.max_val[l].max(health);
+    }
+
+    /// A whole block of lanes (contact `start + l` in lane `l`, `start` a multiple of
+    /// [`LANES`]) that released no bond energy: `broken` gains +0 exactly, so it is left out.
+    #[inline(always)]
+    fn add_block(&mut self, dissipated: &[f64; LANES], health: &[f64; LANES]) {
+        for l in 0..LANES {
+            self.dissipated[l] += dissipated[l];
+            self.max_val[l] = self.max_val[l].max(health[l]);
+        }
+    }
+
+    /// The chunk's accumulator: each sum as ((p0 + p1) + (p2 + p3)) + ((p4 + p5) + (p6 + p7)).
+    pub(crate) fn chunk(&self) -> ChunkAcc {
+        fn tree(p: &[f64; LANES]) -> f64 {
+            ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7]))
+        }
+        ChunkAcc {
+            dissipated: tree(&self.dissipated),
+            broken: tree(&self.broken),
+            max_val: self
+                .max_val
+                .iter()
+                .copied()
+                .fold(f64::NEG_INFINITY, f64::max),
+            flag: self.flag,
+        }
+    }
+}
+const _: () = assert!(LANES == 8 && STEP_CHUNK.is_multiple_of(LANES));
+
 // ---------------------------------------------------------------- parallel bonds
 
 avx2_dispatch! {
     /// One chunk of the bond store: `props`, `states` and `outs` are the same bonds, `brk` their
     /// break-energy entries. Returns the chunk's accumulator: friction dissipation and
-    /// broken-bond energy summed in bond order, the largest overlap beyond `limit` times the
-    /// smaller radius (`max_val`) and whether a bond broke (`flag`).
-    fn bond_chunk / bond_chunk_avx2 / bond_chunk_body(
+    /// broken-bond energy (summed as [`LaneAcc`] does), the largest overlap beyond `limit`
+    /// times the smaller radius (`max_val`) and whether a bond broke (`flag`).
+    fn bond_chunk / bond_chunk_avx2 / bond_chunk_avx512 / bond_chunk_body(
         props: &[BondProps],
         states: &mut [BondState],
         outs: &mut [Slot],
@@ -361,7 +495,7 @@ avx2_dispatch! {
         dt: f64,
         limit: f64,
     ) -> ChunkAcc {
-        let mut r = ChunkAcc::fresh();
+        let mut r = LaneAcc::fresh();
         let n = states.len();
         let mut pair = PairLanes::default();
         let mut bl = BondLanes::default();
@@ -393,10 +527,11 @@ avx2_dispatch! {
             }
             bond_lanes(&pair, &mut bl, dt, limit, &mut out);
             // the common block: no lane fails, so the states and slots go back whole
-            let whole = !out.scalar.contains(&true);
-            if whole {
+            if !out.scalar.contains(&true) {
                 bl.store_states::<AVX2>(&mut states[start..start + LANES]);
                 out.store_block::<AVX2>(&mut outs[start..start + LANES]);
+                r.add_block(&bl.friction, &bl.health);
+                continue;
             }
             for l in 0..LANES {
                 let q = start + l;
@@ -404,24 +539,20 @@ avx2_dispatch! {
                     scalar_bond(q, props, states, outs, brk, kin, classes, dt, limit, &mut r);
                     continue;
                 }
-                if !whole {
-                    let st = &mut states[q];
-                    st.lin_fn = bl.lin_fn[l];
-                    st.lin_fs = bl.lin_fs[l];
-                    st.pb_fn = bl.pb_fn[l];
-                    st.pb_fs = bl.pb_fs[l];
-                    st.pb_m = bl.pb_m[l];
-                    outs[q] = out.slot(l).into();
-                }
-                r.dissipated += bl.friction[l];
-                r.broken += 0.0;
-                r.max_val = r.max_val.max(bl.health[l]);
+                let st = &mut states[q];
+                st.lin_fn = bl.lin_fn[l];
+                st.lin_fs = bl.lin_fs[l];
+                st.pb_fn = bl.pb_fn[l];
+                st.pb_fs = bl.pb_fs[l];
+                st.pb_m = bl.pb_m[l];
+                outs[q] = out.slot(l).into();
+                r.add(q, bl.friction[l], 0.0, bl.health[l]);
             }
         }
         for q in full..n {
             scalar_bond(q, props, states, outs, brk, kin, classes, dt, limit, &mut r);
         }
-        r
+        r.chunk()
     }
 }
 
@@ -438,7 +569,7 @@ fn scalar_bond(
     classes: &[BondClass],
     dt: f64,
     limit: f64,
-    r: &mut ChunkAcc,
+    r: &mut LaneAcc,
 ) {
     let pr = &props[q];
     let k = kin_pair(kin, pr.i, pr.j);
@@ -447,14 +578,13 @@ fn scalar_bond(
     let st = &mut states[q];
     let (slot, loss) = bond_step_at(&c, st, &k, &g, dt);
     outs[q] = slot.into();
-    r.dissipated += loss.friction;
-    r.broken += loss.broken;
     if st.just_broke {
         brk[q] = loss.broken;
         r.flag = true;
     }
     // health: overlap beyond the limit (no extra square root)
-    r.max_val = r.max_val.max(loss.overlap - limit * k.r1.min(k.r2));
+    let health = loss.overlap - limit * k.r1.min(k.r2);
+    r.add(q, loss.friction, loss.broken, health);
 }
 
 /// Class constants and states of a bond block, one entry per lane.
@@ -700,7 +830,7 @@ fn linear_lane(
 
 avx2_dispatch! {
     /// One chunk of the smooth-joint store (as [`bond_chunk`]; joints report no overlap).
-    fn joint_chunk / joint_chunk_avx2 / joint_chunk_body(
+    fn joint_chunk / joint_chunk_avx2 / joint_chunk_avx512 / joint_chunk_body(
         props: &[JointProps],
         states: &mut [JointState],
         outs: &mut [Slot],
@@ -708,7 +838,7 @@ avx2_dispatch! {
         kin: &[Kin],
         dt: f64,
     ) -> ChunkAcc {
-        let mut r = ChunkAcc::fresh();
+        let mut r = LaneAcc::fresh();
         let n = states.len();
         let mut pair = PairLanes::default();
         let mut out = LaneSlots::default();
@@ -778,14 +908,14 @@ avx2_dispatch! {
                 if !whole {
                     outs[q] = out.slot(l).into();
                 }
-                r.dissipated += 0.0;
-                r.broken += 0.0;
+                // an intact joint dissipates nothing and releases nothing: its parts gain +0
+                // exactly, so they are left alone
             }
         }
         for q in full..n {
             scalar_joint(q, props, states, outs, brk, kin, dt, &mut r);
         }
-        r
+        r.chunk()
     }
 }
 
@@ -815,15 +945,14 @@ fn scalar_joint(
     brk: &mut [f64],
     kin: &[Kin],
     dt: f64,
-    r: &mut ChunkAcc,
+    r: &mut LaneAcc,
 ) {
     let pr = &props[q];
     let k = kin_pair(kin, pr.i, pr.j);
     let st = &mut states[q];
     let (slot, diss, broken) = joint_step_at(pr, st, &k, &k.geometry(), dt);
     outs[q] = slot.into();
-    r.dissipated += diss;
-    r.broken += broken;
+    r.add(q, diss, broken, f64::NEG_INFINITY);
     if st.just_broke {
         brk[q] = broken;
         r.flag = true;
@@ -835,18 +964,19 @@ fn scalar_joint(
 avx2_dispatch! {
     /// One chunk of the linear-contact store (as [`bond_chunk`]; nothing breaks). `max_val`
     /// is the largest F_n/k_n - `limit` min(R_1, R_2) over the contacts in compression.
-    fn linear_chunk / linear_chunk_avx2 / linear_chunk_body(
+    fn linear_chunk / linear_chunk_avx2 / linear_chunk_avx512 / linear_chunk_body(
         cs: &mut [LinearContact],
         outs: &mut [Slot],
         kin: &[Kin],
         dt: f64,
         limit: f64,
     ) -> ChunkAcc {
-        let mut r = ChunkAcc::fresh();
+        let mut r = LaneAcc::fresh();
         let n = cs.len();
         let mut pair = PairLanes::default();
         let mut out = LaneSlots::default();
         let mut diss = [0.0; LANES];
+        let mut health = [0.0; LANES];
         // full blocks in lanes, then the short last block contact by contact
         let full = n - n % LANES;
         for start in (0..full).step_by(LANES) {
@@ -861,35 +991,35 @@ avx2_dispatch! {
                 c.fn_ = fn1;
                 c.fs = fs1;
                 diss[l] = d;
+                // `overlap_health` with a select: the quotient is computed in every lane
+                let (r1, r2) = (pair.r1[l], pair.r2[l]);
+                health[l] = pick(fn1 > 0.0, fn1 / c.kn - limit * r1.min(r2), f64::NEG_INFINITY);
                 out.f[0][l] = f[0];
                 out.f[1][l] = f[1];
                 (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, 0.0);
             }
             out.store_block::<AVX2>(&mut outs[start..start + LANES]);
-            for l in 0..LANES {
-                r.dissipated += diss[l];
-                note_overlap(&mut r, &block[l], pair.r1[l], pair.r2[l], limit);
-            }
+            r.add_block(&diss, &health);
         }
         for q in full..n {
             let c = &mut cs[q];
             let k = kin_pair(kin, c.i, c.j);
             let (slot, d) = c.step_at(&k, &k.geometry(), dt);
             outs[q] = slot.into();
-            r.dissipated += d;
-            note_overlap(&mut r, c, k.r1, k.r2, limit);
+            r.add(q, d, 0.0, overlap_health(c, k.r1, k.r2, limit));
         }
-        r
+        r.chunk()
     }
 }
 
-/// Health of a linear contact after its step: a contact in compression raises `max_val` to its
-/// overlap F_n/k_n beyond `limit` times the smaller radius (no extra square root).
+/// Health of a linear contact after its step: for a contact in compression its overlap
+/// F_n/k_n beyond `limit` times the smaller radius (no extra square root); -inf otherwise.
 #[inline(always)]
-fn note_overlap(r: &mut ChunkAcc, c: &LinearContact, r1: f64, r2: f64, limit: f64) {
+fn overlap_health(c: &LinearContact, r1: f64, r2: f64, limit: f64) -> f64 {
     if c.fn_ > 0.0 {
-        let ov = c.fn_ / c.kn;
-        r.max_val = r.max_val.max(ov - limit * r1.min(r2));
+        c.fn_ / c.kn - limit * r1.min(r2)
+    } else {
+        f64::NEG_INFINITY
     }
 }
 
@@ -918,9 +1048,13 @@ avx2_dispatch! {
     ///
     /// The resultants are summed first (in incidence order, [`resultant`]), then all the chunk's
     /// particles are integrated in one loop with selects in place of branches, so that it compiles
-    /// to vector instructions, and the damping work and the displacement are reduced last, in
-    /// particle order. Bit-identical to integrating particle by particle.
-    fn motion_chunk / motion_chunk_avx2 / motion_chunk_body(
+    /// to vector instructions; the motion is bit-identical to integrating particle by particle.
+    /// The damping work and the displacement are reduced last, in [`MOTION_SUMS`] interleaved
+    /// partial results (the k-th particle of the chunk into result k mod 4, its x, y and
+    /// rotation work in that order), combined as (s_0 + s_1) + (s_2 + s_3): a fixed order, so
+    /// the energy ledger is the same for any number of threads, without a chain of dependent
+    /// additions through the whole chunk (three per particle, the pass's longest latency).
+    fn motion_chunk / motion_chunk_avx2 / motion_chunk_avx512 / motion_chunk_body(
         first: usize,
         x: &mut [[f64; 2]],
         v: &mut [[f64; 2]],
@@ -990,19 +1124,23 @@ avx2_dispatch! {
             out.w = w[k];
             out.r = radius[k];
         }
-        // ordered reductions; a fixed degree of freedom adds 0 (x - 0 = x exactly)
-        let mut damp_work = 0.0;
-        let mut max_d2: f64 = 0.0;
-        for k in 0..n {
-            damp_work -= work[0][k];
-            damp_work -= work[1][k];
-            damp_work -= work[2][k];
-            max_d2 = max_d2.max(d2s[k]);
+        // reductions in a fixed order, four partial sums wide (see `motion_chunk`); a fixed
+        // degree of freedom and the zeros past `n` subtract 0 (x - 0 = x exactly) and the
+        // zeros past `n` do not raise the maximum (d2 >= 0)
+        let mut damp = [0.0f64; MOTION_SUMS];
+        let mut max_d2 = [0.0f64; MOTION_SUMS];
+        for q in (0..n).step_by(MOTION_SUMS) {
+            for l in 0..MOTION_SUMS {
+                damp[l] -= work[0][q + l];
+                damp[l] -= work[1][q + l];
+                damp[l] -= work[2][q + l];
+                max_d2[l] = max_d2[l].max(d2s[q + l]);
+            }
         }
         ChunkAcc {
-            dissipated: damp_work,
+            dissipated: (damp[0] + damp[1]) + (damp[2] + damp[3]),
             broken: 0.0,
-            max_val: max_d2,
+            max_val: max_d2[0].max(max_d2[1]).max(max_d2[2].max(max_d2[3])),
             flag: bad,
         }
     }
@@ -1080,6 +1218,11 @@ static RESULTANT_PICK_T: Aligned4<i64> = Aligned4([[0, 2, 0, 0], [0, 2, 2, 2]]);
 
 /// The sign mask of [`resultant_avx`]: end 1 receives -f, end 2 +f.
 static RESULTANT_SIGN: Aligned4<f64> = Aligned4([[-0.0, -0.0, 0.0, 0.0], [0.0; 4]]);
+
+/// Partial sums of the motion pass's reductions ([`motion_chunk`]); [`STEP_CHUNK`] is a
+/// multiple of it, so the zeroed tail of the chunk's work arrays pads the last group.
+pub(crate) const MOTION_SUMS: usize = 4;
+const _: () = assert!(STEP_CHUNK.is_multiple_of(MOTION_SUMS));
 
 /// sign(v): 1, -1 or 0.
 #[inline(always)]
@@ -1179,6 +1322,11 @@ mod tests {
     /// give exactly the scalar law's states, slots and sums.
     #[test]
     fn bond_lanes_match_the_scalar_law() {
+        // every compiled version of the kernel against the plain one
+        isa_cap::each(|_| bond_lanes_match_the_scalar_law_once());
+    }
+
+    fn bond_lanes_match_the_scalar_law_once() {
         let classes = classes();
         let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
         let np = 400;
@@ -1272,10 +1420,7 @@ mod tests {
                     dt,
                     limit,
                 );
-                let mut r = ChunkAcc {
-                    max_val: f64::NEG_INFINITY,
-                    ..Default::default()
-                };
+                let mut r = LaneAcc::fresh();
                 for q in 0..hi - lo {
                     scalar_bond(
                         q,
@@ -1290,6 +1435,7 @@ mod tests {
                         &mut r,
                     );
                 }
+                let r = r.chunk();
                 for acc in [a, b] {
                     assert_eq!(acc.dissipated.to_bits(), r.dissipated.to_bits());
                     assert_eq!(acc.broken.to_bits(), r.broken.to_bits());
@@ -1326,6 +1472,11 @@ mod tests {
     /// unbonded (open or sliding): the lane path must give exactly the scalar law's results.
     #[test]
     fn joint_lanes_match_the_scalar_law() {
+        // every compiled version of the kernel against the plain one
+        isa_cap::each(|_| joint_lanes_match_the_scalar_law_once());
+    }
+
+    fn joint_lanes_match_the_scalar_law_once() {
         use crate::contact::sjoint::JointMaterial;
         let mut rng = Rng(0x2545_f491_4f6c_dd1d);
         let np = 300;
@@ -1399,7 +1550,7 @@ mod tests {
                 &kin,
                 dt,
             );
-            let mut acc = ChunkAcc::fresh();
+            let mut acc = LaneAcc::fresh();
             for q in 0..hi - lo {
                 scalar_joint(
                     q,
@@ -1412,6 +1563,7 @@ mod tests {
                     &mut acc,
                 );
             }
+            let acc = acc.chunk();
             assert_eq!(acc_bits(&a), acc_bits(&acc));
             assert_eq!(acc_bits(&b), acc_bits(&acc));
         }
@@ -1455,6 +1607,11 @@ mod tests {
     /// Linear contacts apart, touching, just touching (activation correction) and sliding.
     #[test]
     fn linear_lanes_match_the_scalar_law() {
+        // every compiled version of the kernel against the plain one
+        isa_cap::each(|_| linear_lanes_match_the_scalar_law_once());
+    }
+
+    fn linear_lanes_match_the_scalar_law_once() {
         let mut rng = Rng(0x1234_5678_9abc_def1);
         let np = 300;
         let kin = random_kin(&mut rng, np);
@@ -1491,17 +1648,26 @@ mod tests {
                 dt,
                 limit,
             );
-            let mut acc = ChunkAcc::fresh();
+            // contact q of the chunk into part q mod LANES, the parts summed as a tree
+            let mut parts = [0.0f64; LANES];
+            let mut worst = f64::NEG_INFINITY;
             for q in lo..hi {
                 let c = &mut reference[q];
                 let k = kin_pair(&kin, c.i, c.j);
                 let (slot, d) = c.step(&k, dt);
                 o_ref[q] = slot.into();
-                acc.dissipated += d;
+                parts[(q - lo) % LANES] += d;
                 if c.fn_ > 0.0 {
-                    acc.max_val = acc.max_val.max(c.fn_ / c.kn - limit * k.r1.min(k.r2));
+                    worst = worst.max(c.fn_ / c.kn - limit * k.r1.min(k.r2));
                 }
             }
+            let p = parts;
+            let acc = ChunkAcc {
+                dissipated: ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7])),
+                broken: 0.0,
+                max_val: worst,
+                flag: false,
+            };
             assert_eq!(acc_bits(&a), acc_bits(&acc));
             assert_eq!(acc_bits(&b), acc_bits(&acc));
         }
@@ -1528,6 +1694,11 @@ mod tests {
     /// the engine docs), with free, translation-fixed, rotation-fixed and fixed particles.
     #[test]
     fn motion_lanes_match_particle_by_particle() {
+        // every compiled version of the kernel against the plain one
+        isa_cap::each(|_| motion_lanes_match_particle_by_particle_once());
+    }
+
+    fn motion_lanes_match_particle_by_particle_once() {
         let mut rng = Rng(0x0bad_cafe_f00d_beef);
         let np = 603;
         let ns = 2000;
@@ -1641,9 +1812,11 @@ mod tests {
             }
         };
         for (c, lo) in (0..np).step_by(STEP_CHUNK).enumerate() {
-            let mut work = 0.0;
+            // the damping work in four partial sums, particle k of the chunk into sum k mod 4
+            let mut sums = [0.0f64; MOTION_SUMS];
             let mut max_d2: f64 = 0.0;
             for i in lo..(lo + STEP_CHUNK).min(np) {
+                let work = &mut sums[(i - lo) % MOTION_SUMS];
                 let mut f = [0.0; 2];
                 let mut t = 0.0;
                 for &e in &inc[inc_start[i] as usize..inc_start[i + 1] as usize] {
@@ -1662,7 +1835,7 @@ mod tests {
                     for d in 0..2 {
                         let fd = -alpha * f[d].abs() * sgn(vi[d]);
                         let v1 = vi[d] + (f[d] + fd) * (1.0 / mass[i]) * dt;
-                        work -= fd * 0.5 * (vi[d] + v1) * dt;
+                        *work -= fd * 0.5 * (vi[d] + v1) * dt;
                         vi[d] = v1;
                     }
                 }
@@ -1670,7 +1843,7 @@ mod tests {
                 if fixity[i] & FIX_ROTATION == 0 {
                     let td = -alpha * t.abs() * sgn(wi);
                     let w1 = wi + (t + td) / inertia[i] * dt;
-                    work -= td * 0.5 * (wi + w1) * dt;
+                    *work -= td * 0.5 * (wi + w1) * dt;
                     wi = w1;
                 }
                 let xi = [x0[i][0] + vi[0] * dt, x0[i][1] + vi[1] * dt];
@@ -1689,6 +1862,7 @@ mod tests {
                     [xi[0], xi[1], vi[0], vi[1], wi, radius[i]].map(f64::to_bits)
                 );
             }
+            let work = (sums[0] + sums[1]) + (sums[2] + sums[3]);
             assert_eq!(accs[c].dissipated.to_bits(), work.to_bits());
             assert_eq!(accs[c].max_val.to_bits(), max_d2.to_bits());
             assert!(!accs[c].flag);

@@ -28,7 +28,10 @@
 //! sums the new forces right away, for callers that read [`Particles::force`] between steps.
 //!
 //! Parallel work is split into fixed-size chunks and every reduction is summed chunk by chunk in
-//! index order, so the state after any number of steps is bit-identical for any number of threads.
+//! a fixed order (within a chunk of a step pass, in a few interleaved parts combined as a fixed
+//! tree, so that the sums are not one long chain of dependent additions; the chunks' results in
+//! chunk order), so the state after any number of steps, energy ledger included, is
+//! bit-identical for any number of threads.
 //! The two passes of a step start each thread on the same contiguous share of the particles and
 //! of every contact store in every step, so that a share's data stays in its core's cache; a
 //! thread that is done takes the last chunks of the others ([`team::team_chunks`]).
