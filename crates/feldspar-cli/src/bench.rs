@@ -131,6 +131,7 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             "steps_per_second": o.steps as f64 / seconds.max(1e-12),
             "contact_steps_per_second": cps,
             "threads": threads,
+            "vector_isa": feldspar_core::vector_isa(),
             "state_hash": hash,
             "setup_seconds": setup_seconds,
             "specimen_cached": cached,
@@ -148,6 +149,10 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
         println!("  particles                 {particles}");
         println!("  contacts                  {contacts} ({bonds} parallel bonds)");
         println!("  threads                   {threads}");
+        println!(
+            "  vector instructions       {} (the lane kernels' version for this processor)",
+            feldspar_core::vector_isa()
+        );
         println!(
             "  setup                     {setup_seconds:.2} s ({})",
             if cached {

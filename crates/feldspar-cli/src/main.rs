@@ -189,9 +189,10 @@ Builds a standard bonded specimen (a 40 mm x 80 mm rectangle, rmin 0.1 mm, rmax/
 grains, one mineral with the quartz parameters of the Alashan preset, every contact
 parallel-bonded: about 55,560 particles), sets up a UCS test (platens at 0.01 m/s), runs
 --warmup steps and then times --steps steps. Reports particles, contacts, bonds, steps,
-seconds, contact-steps per second, threads, the engine's state hash at the end (the same for
-any --threads), the setup time, the engine's memory (bytes per particle, bond and linear
-contact) and the state streamed per second: the engine state's bytes times steps per second.
+seconds, contact-steps per second, threads, the vector instructions the step runs with
+(avx512, avx2 or plain, chosen for the processor; the results are the same with each), the
+engine's state hash at the end (the same for any --threads), the setup time, the engine's
+memory (bytes per particle, bond and linear contact) and the state streamed per second: the engine state's bytes times steps per second.
 Every step reads the whole state at least once, so that figure is a floor on the step's memory
 traffic; compare it with the machine's STREAM bandwidth to see how memory-bound the step is.
 
@@ -327,7 +328,7 @@ struct BenchArgs {
     #[arg(long, value_name = "N", default_value_t = 200)]
     warmup: u64,
     /// Print one JSON object (particles, contacts, bonds, steps, seconds,
-    /// contact_steps_per_second, threads, state_hash, setup_seconds, engine_bytes,
+    /// contact_steps_per_second, threads, vector_isa, state_hash, setup_seconds, engine_bytes,
     /// bytes_per_particle, bytes_per_bond, bytes_per_linear_contact, state_gb_per_second)
     /// instead of a table.
     #[arg(long)]

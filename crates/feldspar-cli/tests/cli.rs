@@ -726,9 +726,15 @@ fn bench_is_thread_independent_and_caches_its_specimen() {
         "setup_seconds",
         "engine_bytes",
         "state_gb_per_second",
+        "vector_isa",
     ] {
         assert!(a.get(k).is_some(), "bench JSON lacks {k}: {a}");
     }
+    assert!(
+        ["avx512", "avx2", "plain"].contains(&a["vector_isa"].as_str().unwrap()),
+        "{}",
+        a["vector_isa"]
+    );
     // the streamed-state figure is the engine's bytes times its steps per second
     let streamed = a["engine_bytes"].as_f64().unwrap() * a["steps_per_second"].as_f64().unwrap();
     let reported = a["state_gb_per_second"].as_f64().unwrap() * 1e9;

@@ -72,6 +72,17 @@ pub(crate) fn isa() -> Isa {
     best
 }
 
+impl Isa {
+    /// The name `feldspar bench` reports: "avx512", "avx2" or "plain".
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            Isa::Plain => "plain",
+            Isa::Avx2 => "avx2",
+            Isa::Avx512 => "avx512",
+        }
+    }
+}
+
 /// A per-thread cap on [`isa`] for the tests, so that each compiled version of the kernels is
 /// compared with the plain one on a processor that has them all.
 #[cfg(test)]

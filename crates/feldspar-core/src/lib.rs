@@ -64,3 +64,10 @@ pub use events::{BondBreak, BondModel, FailureMode};
 pub use measure::MemoryUse;
 pub use particles::Particles;
 pub use walls::Wall;
+
+/// The instruction set the step's lane kernels run with on this processor, chosen at run time:
+/// "avx512" (AVX-512 F, DQ and VL), "avx2" or "plain" (the baseline, SSE2 on x86-64). The
+/// results are bit-identical with each.
+pub fn vector_isa() -> &'static str {
+    lanes::isa().name()
+}
