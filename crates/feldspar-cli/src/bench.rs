@@ -18,6 +18,9 @@ pub struct BenchOptions {
     pub steps: u64,
     /// Steps run before timing.
     pub warmup: u64,
+    /// Timed windows of `steps` steps, one after the other (at least 1): the report gives
+    /// their median and their best, for machines whose speed drifts from moment to moment.
+    pub repeat: u32,
     /// Requested particle count (None: rmin = 0.1 mm, about 55,560 particles).
     pub particles: Option<u64>,
     /// Print one JSON object instead of a table.
@@ -98,21 +101,37 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
         Ok(())
     };
     let (warmup, steps) = (o.warmup, o.steps);
-    let seconds = feldspar_core::reduce::on_pool(|| -> Result<f64, CliError> {
+    let windows = feldspar_core::reduce::on_pool(|| -> Result<Vec<f64>, CliError> {
         for _ in 0..warmup {
             step(e)?;
         }
-        let t = Instant::now();
-        for _ in 0..steps {
-            step(e)?;
+        let mut windows = Vec::new();
+        for _ in 0..o.repeat.max(1) {
+            let t = Instant::now();
+            for _ in 0..steps {
+                step(e)?;
+            }
+            windows.push(t.elapsed().as_secs_f64());
         }
-        Ok(t.elapsed().as_secs_f64())
+        Ok(windows)
     })?;
+    // the median window (the mean of the two middle ones for an even count) and the best
+    let mut sorted = windows.clone();
+    sorted.sort_by(f64::total_cmp);
+    let m = sorted.len() / 2;
+    let seconds = if sorted.len() % 2 == 1 {
+        sorted[m]
+    } else {
+        0.5 * (sorted[m - 1] + sorted[m])
+    };
+    let best_seconds = sorted[0];
     let particles = e.particles.len();
     let contacts = e.contact_count();
     let bonds = e.bonds.len();
     let threads = rayon::current_num_threads();
-    let cps = contacts as f64 * o.steps as f64 / seconds.max(1e-12);
+    let rate = |s: f64| contacts as f64 * o.steps as f64 / s.max(1e-12);
+    let cps = rate(seconds);
+    let window_cps: Vec<f64> = windows.iter().map(|&s| rate(s)).collect();
     let hash = e.state_hash();
     let mem = e.memory_use();
     // every step reads the whole engine state at least once (and writes most of it), so
@@ -130,6 +149,9 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             "seconds": seconds,
             "steps_per_second": o.steps as f64 / seconds.max(1e-12),
             "contact_steps_per_second": cps,
+            "repeat": windows.len(),
+            "best_contact_steps_per_second": rate(best_seconds),
+            "window_contact_steps_per_second": window_cps,
             "threads": threads,
             "vector_isa": feldspar_core::vector_isa(),
             "state_hash": hash,
@@ -165,12 +187,27 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             "  steps                     {} after {} warm-up steps",
             o.steps, o.warmup
         );
-        println!("  time                      {seconds:.3} s");
+        if windows.len() > 1 {
+            let list: Vec<String> = window_cps.iter().map(|c| format!("{c:.3e}")).collect();
+            println!(
+                "  windows                   {} of {} steps: {} contact-steps/s (best {:.3e})",
+                windows.len(),
+                o.steps,
+                list.join(", "),
+                rate(best_seconds)
+            );
+        }
+        let of = if windows.len() > 1 {
+            " (median window)"
+        } else {
+            ""
+        };
+        println!("  time                      {seconds:.3} s{of}");
         println!(
-            "  steps per second          {:.1}",
+            "  steps per second          {:.1}{of}",
             o.steps as f64 / seconds.max(1e-12)
         );
-        println!("  contact-steps per second  {cps:.3e}");
+        println!("  contact-steps per second  {cps:.3e}{of}");
         println!(
             "  engine state              {:.1} MB ({} B per particle, {} B per bond, {} B per linear contact)",
             mem.total as f64 / 1e6,

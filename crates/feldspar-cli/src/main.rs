@@ -203,7 +203,8 @@ const BENCH_AFTER: &str = "\
 Examples:
   feldspar bench
   feldspar bench --particles 5000 --steps 500 --json
-  feldspar bench --threads 1 --json; feldspar bench --threads 2 --json   (same state_hash)";
+  feldspar bench --threads 1 --json; feldspar bench --threads 2 --json   (same state_hash)
+  feldspar bench --repeat 5 --steps 1000   (median and best of 5 windows, for a drifting machine)";
 
 /// Progress output formats.
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -327,8 +328,15 @@ struct BenchArgs {
     /// Steps before timing starts.
     #[arg(long, value_name = "N", default_value_t = 200)]
     warmup: u64,
+    /// Time N windows of --steps steps one after the other and report their median (seconds,
+    /// steps and contact-steps per second) and their best: on a machine whose speed drifts,
+    /// compare medians or bests of several windows, not single runs. The state hash is then
+    /// that after warm-up + N x --steps steps.
+    #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    repeat: u32,
     /// Print one JSON object (particles, contacts, bonds, steps, seconds,
-    /// contact_steps_per_second, threads, vector_isa, state_hash, setup_seconds, engine_bytes,
+    /// contact_steps_per_second, repeat, best_contact_steps_per_second,
+    /// window_contact_steps_per_second, threads, vector_isa, state_hash, setup_seconds, engine_bytes,
     /// bytes_per_particle, bytes_per_bond, bytes_per_linear_contact, state_gb_per_second)
     /// instead of a table.
     #[arg(long)]
@@ -582,6 +590,7 @@ fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
     bench::run(&bench::BenchOptions {
         steps: a.steps,
         warmup: a.warmup,
+        repeat: a.repeat,
         particles: a.particles,
         json: a.json,
         cache: Path::new("feldspar-out").join("bench"),

@@ -742,6 +742,30 @@ fn bench_is_thread_independent_and_caches_its_specimen() {
         (streamed - reported).abs() <= 1e-9 * streamed,
         "{reported} against {streamed}"
     );
+    // --repeat: the median and the best of the timed windows
+    let (r, _) = run("2", &["--repeat", "3"]);
+    let w: Vec<f64> = r["window_contact_steps_per_second"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!((w.len(), r["repeat"].as_u64()), (3, Some(3)), "{r}");
+    let mut sorted = w.clone();
+    sorted.sort_by(f64::total_cmp);
+    let (median, best) = (
+        r["contact_steps_per_second"].as_f64().unwrap(),
+        r["best_contact_steps_per_second"].as_f64().unwrap(),
+    );
+    assert_eq!(median, sorted[1], "{r}");
+    assert_eq!(best, sorted[2], "{r}");
+    assert_eq!(
+        a["window_contact_steps_per_second"]
+            .as_array()
+            .unwrap()
+            .len(),
+        1
+    );
     assert_eq!(a["threads"], 1);
     assert_eq!(b["threads"], 2);
     assert_eq!(a["state_hash"], b["state_hash"]);
