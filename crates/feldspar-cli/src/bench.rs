@@ -131,13 +131,14 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
     let threads = rayon::current_num_threads();
     let rate = |s: f64| contacts as f64 * o.steps as f64 / s.max(1e-12);
     let cps = rate(seconds);
+    let steps_per_second = o.steps as f64 / seconds.max(1e-12);
     let window_cps: Vec<f64> = windows.iter().map(|&s| rate(s)).collect();
     let hash = e.state_hash();
     let mem = e.memory_use();
     // every step reads the whole engine state at least once (and writes most of it), so
     // state bytes x steps per second is a floor on the memory traffic: set it beside the
     // machine's STREAM bandwidth to see how close the step is to being memory-bound
-    let state_gb_per_s = mem.total as f64 * o.steps as f64 / seconds.max(1e-12) / 1e9;
+    let state_gb_per_s = mem.total as f64 * steps_per_second / 1e9;
     if o.json {
         let v = json!({
             "particles": particles,
@@ -147,7 +148,7 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             "steps": o.steps,
             "warmup_steps": o.warmup,
             "seconds": seconds,
-            "steps_per_second": o.steps as f64 / seconds.max(1e-12),
+            "steps_per_second": steps_per_second,
             "contact_steps_per_second": cps,
             "repeat": windows.len(),
             "best_contact_steps_per_second": rate(best_seconds),
@@ -203,10 +204,7 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             ""
         };
         println!("  time                      {seconds:.3} s{of}");
-        println!(
-            "  steps per second          {:.1}{of}",
-            o.steps as f64 / seconds.max(1e-12)
-        );
+        println!("  steps per second          {steps_per_second:.1}{of}");
         println!("  contact-steps per second  {cps:.3e}{of}");
         println!(
             "  engine state              {:.1} MB ({} B per particle, {} B per bond, {} B per linear contact)",

@@ -97,9 +97,10 @@ pub(crate) mod isa_cap {
 
     /// Run `f` once with each instruction set this processor has, best first.
     pub(crate) fn each(mut f: impl FnMut(Isa)) {
+        CAP.with(|c| c.set(Isa::Avx512));
+        let best = super::isa();
         for cap in [Isa::Avx512, Isa::Avx2, Isa::Plain] {
-            CAP.with(|c| c.set(Isa::Avx512));
-            if super::isa() >= cap {
+            if best >= cap {
                 CAP.with(|c| c.set(cap));
                 f(cap);
             }
@@ -212,7 +213,7 @@ impl PairLanes {
     }
 
     /// Copy the kinematics of a whole block, lane `l` from the ends `ends(l)`. With `AVX2`
-    /// (only inside the AVX2 versions of the chunk functions) four particles at a time are
+    /// (only inside the vector versions of the chunk functions, `_avx2` and `_avx512`) four particles at a time are
     /// loaded whole and transposed in registers, so that the law's vector loads read whole
     /// vector stores: eight-byte stores read back by one 32-byte load would stall store
     /// forwarding, as they did in the motion pass.
@@ -224,8 +225,8 @@ impl PairLanes {
                 let e = [ends(q), ends(q + 1), ends(q + 2), ends(q + 3)];
                 let a = e.map(|(i, _)| &kin[i as usize]);
                 let b = e.map(|(_, j)| &kin[j as usize]);
-                // SAFETY: AVX2 is true only in the `_avx2` functions, which run after the
-                // processor was found to have AVX2; `a` and `b` are live references.
+                // SAFETY: AVX2 is true only in the `_avx2` and `_avx512` functions, which run
+                // after the processor was found to have AVX2; `a` and `b` are live references.
                 unsafe {
                     transpose4(a, q, &mut self.x1, &mut self.v1, &mut self.w1, &mut self.r1);
                     transpose4(b, q, &mut self.x2, &mut self.v2, &mut self.w2, &mut self.r2);
@@ -401,7 +402,7 @@ struct LaneSlots {
 
 impl LaneSlots {
     /// Write every lane's slot to `outs[l]` (`outs` is the block's `LANES` slots); with `AVX2`
-    /// (only inside the `_avx2` functions) four at a time through a transpose in registers.
+    /// (only inside the `_avx2` and `_avx512` functions) four at a time through a transpose in registers.
     #[inline(always)]
     fn store_block<const AVX2: bool>(&self, outs: &mut [Slot]) {
         let outs = &mut outs[..LANES];
@@ -629,7 +630,7 @@ struct BondLanes {
 
 impl BondLanes {
     /// The states before the step of the block's bonds `states` (`LANES` of them); with
-    /// `AVX2` (only inside the `_avx2` functions) the four forces of four bonds at a time
+    /// `AVX2` (only inside the `_avx2` and `_avx512` functions) the four forces of four bonds at a time
     /// through a transpose in registers.
     #[inline(always)]
     fn set_states<const AVX2: bool>(&mut self, states: &[BondState]) {
@@ -1160,7 +1161,7 @@ avx2_dispatch! {
 
 /// Resultant force and moment on one particle from the slots of its incidence list `inc`
 /// (slot index << 1 | end), summed in list order: end 2 (bit set) receives +f and t2, end 1
-/// receives -f and t1. With `AVX2` (only inside the `_avx2` functions) each slot is one
+/// receives -f and t1. With `AVX2` (only inside the `_avx2` and `_avx512` functions) each slot is one
 /// aligned four-wide load, its end's moment is moved into the third entry and the force's sign
 /// flipped in registers, and the row is added with one four-wide addition; the entries are
 /// summed in the same order, so the sums are bit for bit the scalar ones.
