@@ -312,6 +312,7 @@ pub(crate) struct RawNumerics {
     pub damping: Option<Number>,
     pub timestep_safety: Option<Number>,
     pub timestep_method: Option<TimestepMethod>,
+    pub rotational_inertia_scale: Option<Number>,
     pub skin: Option<Number>,
     pub energy: Option<bool>,
 }

@@ -493,6 +493,7 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         damping: n.damping.map_or(0.7, |q| q.0),
         timestep_safety: n.timestep_safety.map_or(0.8, |q| q.0),
         timestep_method: n.timestep_method.unwrap_or(TimestepMethod::Eigenvalue),
+        rotational_inertia_scale: n.rotational_inertia_scale.map_or(1.0, |q| q.0),
         skin: n.skin.map_or(0.5, |q| q.0),
         energy: n.energy.unwrap_or(true),
     };

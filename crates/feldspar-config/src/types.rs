@@ -460,6 +460,13 @@ pub struct NumericsConfig {
     pub timestep_safety: f64,
     /// How the critical time step is found. Default `Eigenvalue`.
     pub timestep_method: TimestepMethod,
+    /// Factor on every disk's moment of inertia (m R^2 / 2) during a test, in [1, 100]
+    /// (rotational inertia scaling, a quasi-static device like PFC's density scaling but on
+    /// the rotations alone). Default 1: the disks' own inertia. The highest natural
+    /// frequency of a bonded packing is a rotational one, so a factor of 2 lengthens the
+    /// critical step by about 1.37x and 4 by about 1.57x (then the translations set it);
+    /// README, loading-rate convergence.
+    pub rotational_inertia_scale: f64,
     /// Verlet-list skin as a fraction of `rmin`, > 0. Default 0.5.
     pub skin: f64,
     /// Whether energy terms (strain, kinetic, damping, friction, bond) are tracked. Default true.

@@ -299,6 +299,12 @@ impl Config {
             "",
             R::OpenClosed(0.0, 1.0),
         )?;
+        check(
+            "numerics.rotational_inertia_scale",
+            n.rotational_inertia_scale,
+            "",
+            R::Closed(1.0, 100.0),
+        )?;
         check("numerics.skin", n.skin, "", R::Positive)?;
 
         check(

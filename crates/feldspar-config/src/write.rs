@@ -214,6 +214,11 @@ impl Config {
             &name(&n.timestep_method),
             "eigenvalue | pfc",
         );
+        w.f(
+            "rotational_inertia_scale",
+            n.rotational_inertia_scale,
+            "disks' moments of inertia x this in tests, [1, 100]",
+        );
         w.f("skin", n.skin, "Verlet skin, fraction of rmin");
         w.b("energy", n.energy, "track energy terms");
 

@@ -211,3 +211,21 @@ fn lateral_strain_is_measured_by_circles_unless_outermost_is_asked_for() {
     assert_eq!(e.key(), Some("test.lateral_strain"));
     assert_eq!(e.kind(), Some(ErrorKind::InvalidValue));
 }
+
+#[test]
+fn rotational_inertia_scale_is_one_to_a_hundred() {
+    let c = feldspar_config::parse_str("", "x.toml", &[]).unwrap();
+    assert_eq!(c.numerics.rotational_inertia_scale, 1.0);
+    let c = feldspar_config::parse_str("[numerics]\nrotational_inertia_scale = 2\n", "x.toml", &[])
+        .unwrap();
+    assert_eq!(c.numerics.rotational_inertia_scale, 2.0);
+    let e = err("[numerics]\nrotational_inertia_scale = 0.5\n");
+    assert_eq!(
+        e.to_string(),
+        "jobs/x.toml: key numerics.rotational_inertia_scale: 0.5 is out of range: must be in [1, 100] (line 2, column 28)"
+    );
+    assert_eq!(
+        err("[numerics]\nrotational_inertia_scale = \"fast\"\n").key(),
+        Some("numerics.rotational_inertia_scale")
+    );
+}

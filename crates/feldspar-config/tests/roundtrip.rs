@@ -158,6 +158,7 @@ fn written_form_spells_out_every_value() {
         "[numerics]",
         "damping = ",
         "timestep_safety = ",
+        "rotational_inertia_scale = ",
         "skin = ",
         "energy = ",
         "[output]",

@@ -155,6 +155,7 @@ pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
             cfg::LateralStrainMethod::Circles => LateralStrain::Circles,
             cfg::LateralStrainMethod::Outermost => LateralStrain::Outermost,
         },
+        inertia_scale: c.numerics.rotational_inertia_scale,
     })
 }
 

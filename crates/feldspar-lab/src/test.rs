@@ -193,6 +193,11 @@ pub struct TestParams {
     pub ramp_steps: u64,
     /// How the lateral strain is measured (UCS).
     pub lateral_strain: LateralStrain,
+    /// Rotational inertia scaling: [`LabTest::new`] multiplies every disk's moment of inertia
+    /// by this factor (>= 1; 1 = the disks' own m R^2 / 2), which lengthens the critical time
+    /// step where the rotations set it (`numerics.rotational_inertia_scale`).
+    #[serde(default = "one")]
+    pub inertia_scale: f64,
 }
 
 fn one() -> f64 {
@@ -345,6 +350,19 @@ impl LabTest {
     /// Set up a test on a specimen (adds the platens).
     pub fn new(mut specimen: Specimen, params: TestParams) -> Result<LabTest, LabError> {
         let e = &mut specimen.engine;
+        if params.inertia_scale != 1.0 {
+            if !(params.inertia_scale.is_finite() && params.inertia_scale >= 1.0) {
+                return Err(LabError::Setup(format!(
+                    "the rotational inertia scale must be a finite number >= 1, not {}",
+                    params.inertia_scale
+                )));
+            }
+            for i in e.particles.inertia.iter_mut() {
+                *i *= params.inertia_scale;
+            }
+            // the critical time step changes with the inertia
+            e.invalidate();
+        }
         let p = &e.particles;
         if p.is_empty() {
             return Err(LabError::Setup("the specimen has no particles".into()));

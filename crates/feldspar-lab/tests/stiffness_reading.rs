@@ -47,6 +47,7 @@ fn modulus(grains: bool, reading: StiffnessReading) -> f64 {
         record_every: 50,
         fast_factor: 1.0,
         ramp_steps: 0,
+        inertia_scale: 1.0,
         lateral_strain: LateralStrain::Circles,
     };
     let mut t = LabTest::new(s, tp).unwrap();
