@@ -4,23 +4,13 @@
 //! in `lateral_strain.rs`) Young's modulus and Poisson's ratio with the disks' moments of
 //! inertia times 4 must agree with those of the disks' own inertia, in fewer steps.
 
+mod common;
+
 use feldspar_lab::{specimen_params, test_params, LabTest};
 
 /// (E, nu, time step, steps, first disk's inertia) of the small lattice UCS test.
 fn lattice_test(scale: f64) -> (f64, f64, f64, u64, f64) {
-    let (_, _, text) = *feldspar_config::examples()
-        .iter()
-        .find(|(n, _, _)| *n == "lattice-ucs")
-        .unwrap();
-    let sets = [
-        "specimen.width=8 mm".to_string(),
-        "specimen.height=16 mm".to_string(),
-        "specimen.rmin=0.2 mm".to_string(),
-        "test.max_strain=4e-4".to_string(),
-        "test.strain_rate=1.0".to_string(),
-        format!("numerics.rotational_inertia_scale={scale}"),
-    ];
-    let c = feldspar_config::parse_str(text, "lattice-ucs", &sets).unwrap();
+    let c = common::small_lattice(&[format!("numerics.rotational_inertia_scale={scale}")]);
     let spec = feldspar_specimen::build(&specimen_params(&c)).unwrap();
     let own = spec.engine.particles.inertia[0];
     let tp = test_params(&c).unwrap();

@@ -4,22 +4,12 @@
 //! specimen; dividing their eps_xx by the platen strain instead gave 0.168, 5 % low, because the
 //! platen contacts add 4.4 % to the platen strain.
 
+mod common;
+
 use feldspar_lab::{specimen_params, test_params, LabTest, LateralStrain};
 
-fn lattice_nu(method: &str, width_mm: f64) -> f64 {
-    let (_, _, text) = *feldspar_config::examples()
-        .iter()
-        .find(|(n, _, _)| *n == "lattice-ucs")
-        .unwrap();
-    let sets = [
-        format!("specimen.width={width_mm} mm"),
-        format!("specimen.height={} mm", 2.0 * width_mm),
-        "specimen.rmin=0.2 mm".to_string(),
-        "test.max_strain=4e-4".to_string(),
-        "test.strain_rate=1.0".to_string(),
-        format!("test.lateral_strain={method}"),
-    ];
-    let c = feldspar_config::parse_str(text, "lattice-ucs", &sets).unwrap();
+fn lattice_nu(method: &str) -> f64 {
+    let c = common::small_lattice(&[format!("test.lateral_strain={method}")]);
     let spec = feldspar_specimen::build(&specimen_params(&c)).unwrap();
     let tp = test_params(&c).unwrap();
     let mut t = LabTest::new(spec, tp).unwrap();
@@ -41,7 +31,7 @@ fn lattice_nu(method: &str, width_mm: f64) -> f64 {
 fn both_methods_measure_the_lattice_poisson_ratio() {
     let want = 3.0 / 17.0;
     for (method, tolerance) in [("circles", 0.02), ("outermost", 0.05)] {
-        let nu = lattice_nu(method, 8.0);
+        let nu = lattice_nu(method);
         eprintln!("{method}: nu {nu:.4} (closed form {want:.4})");
         assert!(
             (nu - want).abs() < tolerance * want,
