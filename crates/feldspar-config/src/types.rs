@@ -464,8 +464,10 @@ pub struct NumericsConfig {
     /// (rotational inertia scaling, a quasi-static device like PFC's density scaling but on
     /// the rotations alone). Default 1: the disks' own inertia. The highest natural
     /// frequency of a bonded packing is a rotational one, so a factor of 2 lengthens the
-    /// critical step by about 1.37x and 4 by about 1.57x (then the translations set it);
-    /// README, loading-rate convergence.
+    /// critical step by about 1.37x and 4 by about 1.57x (then the translations set it). The
+    /// statics do not change, but where a result still depends on the loading rate the factor
+    /// acts like a faster rate (the paper-resolution UCS at 0.01 m/s: +4 % at 2); README,
+    /// loading-rate convergence.
     pub rotational_inertia_scale: f64,
     /// Verlet-list skin as a fraction of `rmin`, > 0. Default 0.5.
     pub skin: f64,
