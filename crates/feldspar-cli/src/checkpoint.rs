@@ -20,8 +20,9 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// Version of the checkpoint layout; a file of another version is refused with a clear message.
 /// 3: the specimen parameters and the configuration hold the packing relaxation. 4: the test
 /// holds its lateral-strain method and measurement circles. 5: the engine settings and the
-/// configuration hold the time-step method.
-pub const FORMAT: u32 = 5;
+/// configuration hold the time-step method. 6: the test parameters and the configuration hold
+/// the rotational inertia scale.
+pub const FORMAT: u32 = 6;
 
 const MAGIC: &[u8; 8] = b"FLDCKPT1";
 

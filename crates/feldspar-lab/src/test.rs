@@ -195,7 +195,9 @@ pub struct TestParams {
     pub lateral_strain: LateralStrain,
     /// Rotational inertia scaling: [`LabTest::new`] multiplies every disk's moment of inertia
     /// by this factor (>= 1; 1 = the disks' own m R^2 / 2), which lengthens the critical time
-    /// step where the rotations set it (`numerics.rotational_inertia_scale`).
+    /// step where the rotations set it (`numerics.rotational_inertia_scale`). The statics do
+    /// not depend on it, but a result that still depends on the loading rate moves as if the
+    /// rate were higher (README, loading-rate convergence).
     #[serde(default = "one")]
     pub inertia_scale: f64,
 }
@@ -347,7 +349,8 @@ pub struct LabTest {
 }
 
 impl LabTest {
-    /// Set up a test on a specimen (adds the platens).
+    /// Set up a test on a specimen: scales the disks' moments of inertia by
+    /// [`TestParams::inertia_scale`] and adds the platens.
     pub fn new(mut specimen: Specimen, params: TestParams) -> Result<LabTest, LabError> {
         let e = &mut specimen.engine;
         if params.inertia_scale != 1.0 {
