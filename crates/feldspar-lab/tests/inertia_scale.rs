@@ -8,8 +8,9 @@ mod common;
 
 use feldspar_lab::{specimen_params, test_params, LabTest};
 
-/// (E, nu, time step, steps, first disk's inertia) of the small lattice UCS test.
-fn lattice_test(scale: f64) -> (f64, f64, f64, u64, f64) {
+/// (E, nu, time step, steps) of the small lattice UCS test; checks on the way that the scale
+/// reached the test and multiplied the disks' moments of inertia.
+fn lattice_test(scale: f64) -> (f64, f64, f64, u64) {
     let c = common::small_lattice(&[format!("numerics.rotational_inertia_scale={scale}")]);
     let spec = feldspar_specimen::build(&specimen_params(&c)).unwrap();
     let own = spec.engine.particles.inertia[0];
@@ -24,14 +25,13 @@ fn lattice_test(scale: f64) -> (f64, f64, f64, u64, f64) {
         r.poisson_ratio.unwrap(),
         e.dt,
         e.step,
-        own,
     )
 }
 
 #[test]
 fn scaled_rotational_inertia_keeps_the_elastic_response_in_fewer_steps() {
-    let (e1, nu1, dt1, steps1, _) = lattice_test(1.0);
-    let (e4, nu4, dt4, steps4, _) = lattice_test(4.0);
+    let (e1, nu1, dt1, steps1) = lattice_test(1.0);
+    let (e4, nu4, dt4, steps4) = lattice_test(4.0);
     eprintln!("scale 1: E {e1:.4e} nu {nu1:.4} dt {dt1:.4e} steps {steps1}");
     eprintln!("scale 4: E {e4:.4e} nu {nu4:.4} dt {dt4:.4e} steps {steps4}");
     assert!((e4 / e1 - 1.0).abs() < 0.01, "E {e4} against {e1}");
