@@ -192,7 +192,8 @@ parallel-bonded: about 55,560 particles), sets up a UCS test (platens at 0.01 m/
 seconds, contact-steps per second, threads, the vector instructions the step runs with
 (avx512, avx2 or plain, chosen for the processor; the results are the same with each), the
 engine's state hash at the end (the same for any --threads), the setup time, the engine's
-memory (bytes per particle, bond and linear contact) and the state streamed per second: the engine state's bytes times steps per second.
+memory (bytes per particle, bond and linear contact) and the state streamed per second: the
+engine state's bytes times steps per second.
 Every step reads the whole state at least once, so that figure is a floor on the step's memory
 traffic; compare it with the machine's STREAM bandwidth to see how memory-bound the step is.
 
