@@ -337,9 +337,9 @@ struct BenchArgs {
     repeat: u32,
     /// Print one JSON object (particles, contacts, bonds, steps, seconds,
     /// contact_steps_per_second, repeat, best_contact_steps_per_second,
-    /// window_contact_steps_per_second, threads, vector_isa, state_hash, setup_seconds, engine_bytes,
-    /// bytes_per_particle, bytes_per_bond, bytes_per_linear_contact, state_gb_per_second)
-    /// instead of a table.
+    /// window_contact_steps_per_second, threads, vector_isa, state_hash, setup_seconds,
+    /// engine_bytes, bytes_per_particle, bytes_per_bond, bytes_per_linear_contact,
+    /// state_gb_per_second) instead of a table.
     #[arg(long)]
     json: bool,
     /// About this many particles (rmin scaled; default: rmin 0.1 mm, about 55,560).

@@ -213,10 +213,10 @@ impl PairLanes {
     }
 
     /// Copy the kinematics of a whole block, lane `l` from the ends `ends(l)`. With `AVX2`
-    /// (only inside the vector versions of the chunk functions, `_avx2` and `_avx512`) four particles at a time are
-    /// loaded whole and transposed in registers, so that the law's vector loads read whole
-    /// vector stores: eight-byte stores read back by one 32-byte load would stall store
-    /// forwarding, as they did in the motion pass.
+    /// (only inside the vector versions of the chunk functions, `_avx2` and `_avx512`) four
+    /// particles at a time are loaded whole and transposed in registers, so that the law's vector
+    /// loads read whole vector stores: eight-byte stores read back by one 32-byte load would stall
+    /// store forwarding, as they did in the motion pass.
     #[inline(always)]
     fn set_block<const AVX2: bool>(&mut self, kin: &[Kin], ends: impl Fn(usize) -> (u32, u32)) {
         #[cfg(target_arch = "x86_64")]
@@ -402,7 +402,8 @@ struct LaneSlots {
 
 impl LaneSlots {
     /// Write every lane's slot to `outs[l]` (`outs` is the block's `LANES` slots); with `AVX2`
-    /// (only inside the `_avx2` and `_avx512` functions) four at a time through a transpose in registers.
+    /// (only inside the `_avx2` and `_avx512` functions) four at a time through a transpose in
+    /// registers.
     #[inline(always)]
     fn store_block<const AVX2: bool>(&self, outs: &mut [Slot]) {
         let outs = &mut outs[..LANES];
@@ -630,8 +631,8 @@ struct BondLanes {
 
 impl BondLanes {
     /// The states before the step of the block's bonds `states` (`LANES` of them); with
-    /// `AVX2` (only inside the `_avx2` and `_avx512` functions) the four forces of four bonds at a time
-    /// through a transpose in registers.
+    /// `AVX2` (only inside the `_avx2` and `_avx512` functions) the four forces of four bonds at a
+    /// time through a transpose in registers.
     #[inline(always)]
     fn set_states<const AVX2: bool>(&mut self, states: &[BondState]) {
         let states = &states[..LANES];
@@ -1161,8 +1162,8 @@ avx2_dispatch! {
 
 /// Resultant force and moment on one particle from the slots of its incidence list `inc`
 /// (slot index << 1 | end), summed in list order: end 2 (bit set) receives +f and t2, end 1
-/// receives -f and t1. With `AVX2` (only inside the `_avx2` and `_avx512` functions) each slot is one
-/// aligned four-wide load, its end's moment is moved into the third entry and the force's sign
+/// receives -f and t1. With `AVX2` (only inside the `_avx2` and `_avx512` functions) each slot is
+/// one aligned four-wide load, its end's moment is moved into the third entry and the force's sign
 /// flipped in registers, and the row is added with one four-wide addition; the entries are
 /// summed in the same order, so the sums are bit for bit the scalar ones.
 #[inline(always)]

@@ -4,15 +4,16 @@
 //! segments, and four contact models as Itasca's PFC defines them (see
 //! `shared/reference/pfc-models.md`):
 //!
-//! * [`contact::linear`]: linear contact with the deformability method, no tension, Coulomb friction;
+//! * [`contact::linear`]: linear contact with the deformability method, no tension, Coulomb
+//!   friction;
 //! * [`contact::pbond`]: linear parallel bond (linear part plus a cemented patch carrying force and
 //!   bending moment, tensile then Mohr-Coulomb shear failure);
 //! * [`contact::sjoint`]: smooth joint (planar interface with a fixed joint normal, bonded or
 //!   frictional with dilation, gap-based normal law);
 //! * [`contact::wall`]: particle-wall linear contact.
 //!
-//! The engine ([`Engine`]) keeps every piece of state in flat vectors of plain structs so that it can
-//! be stepped fast and saved exactly (serde). One step is, in this fixed order:
+//! The engine ([`Engine`]) keeps every piece of state in flat vectors of plain structs so that it
+//! can be stepped fast and saved exactly (serde). One step is, in this fixed order:
 //!
 //! 1. **motion**: per particle, gather the contact forces of the last force pass in a fixed order,
 //!    apply local damping, update velocity and position (velocity Verlet / leapfrog);

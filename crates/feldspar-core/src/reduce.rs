@@ -48,10 +48,10 @@ where
 /// waking them for the next pass costs tens of microseconds on a virtual machine, as much as a
 /// whole pass of a small specimen. So each other worker first takes a *keep-awake* task that
 /// runs whatever work the pool offers (`rayon::yield_now`) until `f` returns, or until it has
-/// found nothing to do for [`KEEP_AWAKE_IDLE`] and [`KEEP_AWAKE_IDLE_POLLS`] polls (so that callers on several threads, whose
-/// tasks may nest, always make progress). `f` waits up to that long for the tasks to start on
-/// their own workers, so that the thread running `f` does not pick one up itself. Scheduling
-/// only: results do not change.
+/// found nothing to do for [`KEEP_AWAKE_IDLE`] and [`KEEP_AWAKE_IDLE_POLLS`] polls (so that
+/// callers on several threads, whose tasks may nest, always make progress). `f` waits up to that
+/// long for the tasks to start on their own workers, so that the thread running `f` does not pick
+/// one up itself. Scheduling only: results do not change.
 pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     if rayon::current_thread_index().is_some() {
         return f();

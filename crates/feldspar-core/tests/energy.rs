@@ -76,9 +76,9 @@ fn undamped_run(safety: f64, steps: usize) -> (f64, f64) {
 /// the energy, with the velocities synchronised with the positions, stays within 1.5e-3 of its
 /// initial value (measured 7.0e-4) and shows no secular drift (mean of the last tenth versus
 /// the first tenth within 2e-4, measured 6.7e-5). The engine's own snapshot (kinetic energy of
-/// the half-step velocities) would deviate by 2.4e-2, a first-order artefact of the staggering. Doubling dt multiplies the deviation by about 4
-/// (asserted in [3, 5.5]): it is the integrator's O(dt^2) error, not a modelling leak, which
-/// would not scale so.
+/// the half-step velocities) would deviate by 2.4e-2, a first-order artefact of the staggering.
+/// Doubling dt multiplies the deviation by about 4 (asserted in [3, 5.5]): it is the integrator's
+/// O(dt^2) error, not a modelling leak, which would not scale so.
 #[test]
 fn undamped_bonded_assembly_conserves_energy() {
     let (dev_fine, drift_fine) = undamped_run(0.1, 20_000);

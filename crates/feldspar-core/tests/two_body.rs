@@ -774,8 +774,9 @@ fn sjoint_oblique_centre_line() {
 
 /// Smooth-joint tensile failure: bonded, pulled along its normal, F_n = -k_n A u; it breaks at
 /// the first step with F_n <= -sj_ten A (whether PFC uses <= or < is unconfirmed; the
-/// threshold is kept away from a step boundary so either reading gives the same step) (one event: tension, smooth joint, at the contact
-/// point, crack normal n_j, energy F^2/(2 k_n A)), after which the open joint carries nothing.
+/// threshold is kept away from a step boundary so either reading gives the same step) (one event:
+/// tension, smooth joint, at the contact point, crack normal n_j, energy F^2/(2 k_n A)), after
+/// which the open joint carries nothing.
 #[test]
 fn sjoint_tension_failure() {
     let mut jm = joint_material();

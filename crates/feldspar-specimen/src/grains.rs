@@ -807,7 +807,8 @@ impl GrainStructure {
         }
     }
 
-    /// Grain whose polygon contains p (for points inside the domain; for points slightly outside, the nearest grain by power distance). O(1) average via a grid.
+    /// Grain whose polygon contains p (for points inside the domain; for points slightly outside,
+    /// the nearest grain by power distance). O(1) average via a grid.
     ///
     /// Exactly: the grain of smallest power distance to `p` (lowest id on ties), found by a ring
     /// search of the site grid with a proven stopping bound, so it is right for any finite point.
@@ -841,7 +842,8 @@ impl GrainStructure {
         best_i
     }
 
-    /// Unit normal of the boundary between grains a and b, oriented from a to b: unit(site_b - site_a).
+    /// Unit normal of the boundary between grains a and b, oriented from a to b:
+    /// unit(site_b - site_a).
     ///
     /// Returns `[0, 0]` for an id out of range or coincident sites.
     pub fn boundary_normal(&self, a: usize, b: usize) -> [f64; 2] {
@@ -1133,7 +1135,8 @@ fn assign_minerals(grains: &mut [Grain], targets: &[MineralTarget], rng: &mut Ch
     }
 }
 
-/// Grain-size series of the Alashan study (mean diameters A 1.0, B 1.2, C 2.0, D 2.8, E 4.0 mm; A most uniform, E widest spread).
+/// Grain-size series of the Alashan study (mean diameters A 1.0, B 1.2, C 2.0, D 2.8, E 4.0 mm; A
+/// most uniform, E widest spread).
 ///
 /// The study gives only the mean diameters and the order of spread. **Our reading**: diameters
 /// uniform in A [0.6, 1.4] mm, B [0.7, 1.7] mm, C [1.2, 2.8] mm, D [1.6, 4.0] mm,
