@@ -465,9 +465,9 @@ pub struct NumericsConfig {
     /// the rotations alone). Default 1: the disks' own inertia. The highest natural
     /// frequency of a bonded packing is a rotational one, so a factor of 2 lengthens the
     /// critical step by about 1.37x and 4 by about 1.57x (then the translations set it). The
-    /// statics do not change, but where a result still depends on the loading rate the factor
-    /// acts like a faster rate (the paper-resolution UCS at 0.01 m/s: +4 % at 2); README,
-    /// loading-rate convergence.
+    /// statics do not change, but the slower rotational response moves the dynamic results as a
+    /// faster rate would (the paper-resolution UCS at 0.01 m/s: +4 % at 2, where 0.0025-0.01 m/s
+    /// spread by 1.5 %); README, loading-rate convergence.
     pub rotational_inertia_scale: f64,
     /// Verlet-list skin as a fraction of `rmin`, > 0. Default 0.5.
     pub skin: f64,

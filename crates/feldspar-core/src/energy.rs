@@ -14,8 +14,8 @@ pub struct EnergyLedger {
     pub kinetic: f64,
     /// Strain energy in linear springs, bonds and joints (snapshot).
     pub strain: f64,
-    /// Work done on the particles by the walls (accumulated): sum over walls of -F_wall . v_wall
-    /// dt.
+    /// Work done on the particles by the walls (accumulated): the sum over the walls of
+    /// -F_wall . v_wall dt.
     pub boundary_work: f64,
     /// Energy dissipated by Coulomb slip (accumulated): mean shear force times slip increment.
     pub friction: f64,

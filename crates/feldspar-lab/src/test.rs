@@ -196,8 +196,8 @@ pub struct TestParams {
     /// Rotational inertia scaling: [`LabTest::new`] multiplies every disk's moment of inertia
     /// by this factor (>= 1; 1 = the disks' own m R^2 / 2), which lengthens the critical time
     /// step where the rotations set it (`numerics.rotational_inertia_scale`). The statics do
-    /// not depend on it, but a result that still depends on the loading rate moves as if the
-    /// rate were higher (README, loading-rate convergence).
+    /// not depend on it, but the slower rotational response moves the dynamic results as a
+    /// higher loading rate would (README, loading-rate convergence).
     #[serde(default = "one")]
     pub inertia_scale: f64,
 }

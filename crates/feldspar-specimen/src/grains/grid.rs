@@ -59,8 +59,8 @@ impl BinGrid {
         grid
     }
 
-    /// Re-bins `points` into the same bins (counting sort, stable: indices stay increasing per
-    /// bin).
+    /// Re-bins `points` into the same bins (a stable counting sort: the indices stay increasing
+    /// within each bin).
     pub(crate) fn fill(&mut self, points: &[[f64; 2]]) {
         let nb = self.nx * self.ny;
         self.start.clear();
