@@ -21,8 +21,9 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// 3: the specimen parameters and the configuration hold the packing relaxation. 4: the test
 /// holds its lateral-strain method and measurement circles. 5: the engine settings and the
 /// configuration hold the time-step method. 6: the test parameters and the configuration hold
-/// the rotational inertia scale.
-pub const FORMAT: u32 = 6;
+/// the rotational inertia scale. 7: the test parameters and the configuration hold the adaptive
+/// ramp as a strain or a step count, the test the time at which the slow-down began.
+pub const FORMAT: u32 = 7;
 
 const MAGIC: &[u8; 8] = b"FLDCKPT1";
 

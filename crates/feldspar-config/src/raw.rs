@@ -303,6 +303,7 @@ pub(crate) struct RawTest {
     pub modulus_method: Option<ModulusMethod>,
     pub adaptive_rate: Option<bool>,
     pub adaptive_ramp_steps: Option<Number>,
+    pub adaptive_ramp_strain: Option<Number>,
     pub lateral_strain: Option<LateralStrainMethod>,
 }
 

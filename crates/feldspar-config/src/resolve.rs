@@ -7,10 +7,10 @@ use std::path::PathBuf;
 use crate::error::{ErrorKind, Fault};
 use crate::raw::{Number, RawConfig, RawMineral, RawRadiusBins, RawSmoothJoint};
 use crate::types::{
-    Config, GrainsConfig, LateralStrainMethod, LoadingRate, MineralConfig, ModulusMethod,
-    NumericsConfig, OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution, Shape,
-    SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind, TimestepMethod,
-    MATERIALS,
+    AdaptiveRamp, Config, GrainsConfig, LateralStrainMethod, LoadingRate, MineralConfig,
+    ModulusMethod, NumericsConfig, OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution,
+    Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind,
+    TimestepMethod, MATERIALS,
 };
 
 /// One mineral of a preset, in the units of the study's Table 1.
@@ -471,11 +471,32 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         // both tests: within 1.3 % of a 4x slower constant rate in the convergence study, in
         // 23 % (UCS) and 70 % (Brazilian) of the steps of the set rate held constant
         adaptive_rate: t.adaptive_rate.unwrap_or(true),
-        adaptive_ramp_steps: match t.adaptive_ramp_steps {
-            None if kind == TestKind::Bts => 5_000,
-            None => 20_000,
-            Some(q) if q.0 >= 0.0 && q.0.fract() == 0.0 && q.0 <= 1e12 => q.0 as u64,
-            Some(q) => {
+        adaptive_ramp: match (t.adaptive_ramp_strain, t.adaptive_ramp_steps) {
+            (Some(_), Some(_)) => {
+                return Err(Fault::new(
+                    ErrorKind::Conflict,
+                    "test.adaptive_ramp_steps",
+                    "give either test.adaptive_ramp_strain (the ramp as axial strain) or \
+                     test.adaptive_ramp_steps, not both",
+                ))
+            }
+            // the quick specimens' 20,000 (UCS) and 5,000 (BTS) steps at the eigenvalue step
+            (None, None) if kind == TestKind::Bts => AdaptiveRamp::Strain(2e-4),
+            (None, None) => AdaptiveRamp::Strain(8e-4),
+            (Some(q), None) if q.0.is_finite() && (0.0..=1.0).contains(&q.0) => {
+                AdaptiveRamp::Strain(q.0)
+            }
+            (Some(q), None) => {
+                return Err(Fault::new(
+                    ErrorKind::OutOfRange,
+                    "test.adaptive_ramp_strain",
+                    format!("{} is out of range: must be an axial strain, 0 to 1", q.0),
+                ))
+            }
+            (None, Some(q)) if q.0 >= 0.0 && q.0.fract() == 0.0 && q.0 <= 1e12 => {
+                AdaptiveRamp::Steps(q.0 as u64)
+            }
+            (None, Some(q)) => {
                 return Err(Fault::new(
                     ErrorKind::OutOfRange,
                     "test.adaptive_ramp_steps",

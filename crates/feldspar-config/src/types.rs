@@ -382,6 +382,21 @@ pub enum ModulusMethod {
     LinearFit,
 }
 
+/// Length of the adaptive schedule's slow-down ramp, over which the platen speed falls
+/// linearly in time from 4x the loading rate to the loading rate.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum AdaptiveRamp {
+    /// `test.adaptive_ramp_strain`: the axial strain over which the platens slow down, >= 0
+    /// (0: at once). A physical length, the same for any time step, resolution or inertia
+    /// scale. Default 8e-4 for UCS and 2e-4 for the Brazilian test (whose first cracks come
+    /// close to its peak): the 20,000 and 5,000 steps of the quick specimens at the
+    /// eigenvalue step, the defaults before 2026-12-17 (README, loading-rate convergence).
+    Strain(f64),
+    /// `test.adaptive_ramp_steps`: the ramp in steps, a whole number >= 0. Its physical
+    /// length changes with the time step (resolution, safety factor, time-step method).
+    Steps(u64),
+}
+
 /// How the lateral strain of a UCS test is measured (`test.lateral_strain`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(
@@ -437,13 +452,12 @@ pub struct TestConfig {
     /// How Young's modulus is measured. Default `Secant50`.
     pub modulus_method: ModulusMethod,
     /// Whether the platens move 4x faster until the first crack and then slow down to the
-    /// loading rate over a ramp of [`TestConfig::adaptive_ramp_steps`]. Default true (README,
+    /// loading rate over the ramp [`TestConfig::adaptive_ramp`]. Default true (README,
     /// loading-rate convergence).
     pub adaptive_rate: bool,
-    /// Steps of the adaptive schedule's slow-down ramp, a whole number >= 0 (0: slow down at
-    /// once). Default 20,000 for UCS and 5,000 for the Brazilian test, whose first cracks come
-    /// close to its peak: with the longer ramp its BTS came out 9 % low.
-    pub adaptive_ramp_steps: u64,
+    /// Length of the adaptive schedule's slow-down ramp: `test.adaptive_ramp_strain` (the
+    /// default) or `test.adaptive_ramp_steps`.
+    pub adaptive_ramp: AdaptiveRamp,
     /// How the lateral strain (and so Poisson's ratio) is measured. Default `Circles`: three
     /// measurement circles on the specimen's axis, as fistPkg measures it; `Outermost` reads
     /// the outermost particle of each horizontal band (Feldspar's way before 2026-12-16).

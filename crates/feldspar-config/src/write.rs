@@ -3,7 +3,7 @@
 
 use std::fmt::Write as _;
 
-use crate::types::{variant_name as name, Config, LoadingRate};
+use crate::types::{variant_name as name, AdaptiveRamp, Config, LoadingRate};
 
 /// A float as TOML: the shortest text that reads back as the same `f64`.
 fn num(x: f64) -> String {
@@ -195,11 +195,18 @@ impl Config {
             "circles | outermost",
         );
         w.b("adaptive_rate", t.adaptive_rate, "");
-        w.f(
-            "adaptive_ramp_steps",
-            t.adaptive_ramp_steps as f64,
-            "steps of the slow-down ramp",
-        );
+        match t.adaptive_ramp {
+            AdaptiveRamp::Strain(e) => w.f(
+                "adaptive_ramp_strain",
+                e,
+                "axial strain of the slow-down ramp",
+            ),
+            AdaptiveRamp::Steps(n) => w.f(
+                "adaptive_ramp_steps",
+                n as f64,
+                "steps of the slow-down ramp",
+            ),
+        }
 
         let n = &self.numerics;
         w.header("numerics");

@@ -1,6 +1,6 @@
 //! Error messages: one line, file, key, allowed values, line and column.
 
-use feldspar_config::{default_config, parse_str, ConfigError, ErrorKind, Location};
+use feldspar_config::{default_config, parse_str, AdaptiveRamp, ConfigError, ErrorKind, Location};
 
 fn err(text: &str) -> ConfigError {
     parse_str(text, "jobs/x.toml", &[]).unwrap_err()
@@ -94,7 +94,26 @@ fn ramp_steps_must_be_a_whole_number() {
     );
     let ok =
         feldspar_config::parse_str("[test]\nadaptive_ramp_steps = 0\n", "x.toml", &[]).unwrap();
-    assert_eq!(ok.test.adaptive_ramp_steps, 0);
+    assert_eq!(ok.test.adaptive_ramp, AdaptiveRamp::Steps(0));
+}
+
+#[test]
+fn ramp_strain_is_a_strain_and_excludes_ramp_steps() {
+    let e = err("[test]\nadaptive_ramp_strain = 1.5\n");
+    assert_eq!(
+        e.to_string(),
+        "jobs/x.toml: key test.adaptive_ramp_strain: 1.5 is out of range: must be an axial strain, 0 to 1 (line 2, column 24)"
+    );
+    let e = err("[test]\nadaptive_ramp_strain = 1e-3\nadaptive_ramp_steps = 100\n");
+    assert_eq!(e.kind(), Some(ErrorKind::Conflict));
+    assert!(
+        e.to_string()
+            .contains("give either test.adaptive_ramp_strain"),
+        "{e}"
+    );
+    let ok =
+        feldspar_config::parse_str("[test]\nadaptive_ramp_strain = 1e-3\n", "x.toml", &[]).unwrap();
+    assert_eq!(ok.test.adaptive_ramp, AdaptiveRamp::Strain(1e-3));
 }
 
 #[test]

@@ -1,7 +1,8 @@
 //! The built-in examples and the default configuration.
 
 use feldspar_config::{
-    default_config, examples, parse_str, GrainPreset, LoadingRate, Resolution, Shape, TestKind,
+    default_config, examples, parse_str, AdaptiveRamp, GrainPreset, LoadingRate, Resolution, Shape,
+    TestKind,
 };
 
 fn example(name: &str) -> &'static str {
@@ -80,6 +81,9 @@ fn default_config_is_the_study() {
     let b = feldspar_config::parse_str("", "<bts>", &["test.kind=bts".to_string()]).unwrap();
     assert_eq!(b.test.loading_rate, LoadingRate::PlatenVelocity(0.01));
     assert!(b.test.adaptive_rate);
+    // the ramps: the quick specimens' 20,000 and 5,000 steps, as axial strain
+    assert_eq!(c.test.adaptive_ramp, AdaptiveRamp::Strain(8e-4));
+    assert_eq!(b.test.adaptive_ramp, AdaptiveRamp::Strain(2e-4));
 }
 
 #[test]

@@ -154,7 +154,7 @@ fn written_form_spells_out_every_value() {
         "platen_fric = ",
         "modulus_method = ",
         "adaptive_rate = ",
-        "adaptive_ramp_steps = ",
+        "adaptive_ramp_strain = ",
         "[numerics]",
         "damping = ",
         "timestep_safety = ",

@@ -1,6 +1,6 @@
 //! From a job configuration ([`feldspar_config::Config`]) to specimen and test parameters.
 
-use crate::test::{LateralStrain, ModulusMethod, TestKind, TestParams};
+use crate::test::{LateralStrain, ModulusMethod, SlowdownRamp, TestKind, TestParams};
 use feldspar_config as cfg;
 use feldspar_core::{BondMaterial, LinearMaterial, Settings, TimestepMethod};
 use feldspar_specimen::genesis::{PackingRelaxation, RadiusBin, RadiusDistribution};
@@ -150,7 +150,10 @@ pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
         record_every: 200,
         // adaptive loading: 4x faster until the first crack, then a ramp down to the set rate
         fast_factor: if t.adaptive_rate { 4.0 } else { 1.0 },
-        ramp_steps: t.adaptive_ramp_steps,
+        ramp: match t.adaptive_ramp {
+            cfg::AdaptiveRamp::Strain(e) => SlowdownRamp::Strain(e),
+            cfg::AdaptiveRamp::Steps(n) => SlowdownRamp::Steps(n),
+        },
         lateral_strain: match t.lateral_strain {
             cfg::LateralStrainMethod::Circles => LateralStrain::Circles,
             cfg::LateralStrainMethod::Outermost => LateralStrain::Outermost,

@@ -16,6 +16,6 @@ pub mod test;
 pub use cracks::{Crack, CrackCounts, CrackLocation, CrackMode};
 pub use job::{specimen_params, test_params};
 pub use test::{
-    CurvePoint, LabError, LabTest, LateralStrain, MeasurementCircle, ModulusMethod, Phase, Status,
-    TestKind, TestParams, TestResult,
+    CurvePoint, LabError, LabTest, LateralStrain, MeasurementCircle, ModulusMethod, Phase,
+    SlowdownRamp, Status, TestKind, TestParams, TestResult,
 };

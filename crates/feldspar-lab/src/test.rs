@@ -184,13 +184,12 @@ pub struct TestParams {
     /// Record a curve point every this many steps.
     pub record_every: u64,
     /// Adaptive loading: the platens move `fast_factor` times faster until the first crack,
-    /// then slow down linearly over `ramp_steps` steps to the set velocity and stay there.
-    /// 1 = constant rate.
+    /// then slow down linearly in time over the [`TestParams::ramp`] to the set velocity and
+    /// stay there. 1 = constant rate.
     #[serde(default = "one")]
     pub fast_factor: f64,
-    /// Steps of the slow-down ramp.
-    #[serde(default)]
-    pub ramp_steps: u64,
+    /// Length of the slow-down ramp.
+    pub ramp: SlowdownRamp,
     /// How the lateral strain is measured (UCS).
     pub lateral_strain: LateralStrain,
     /// Rotational inertia scaling: [`LabTest::new`] multiplies every disk's moment of inertia
@@ -204,6 +203,21 @@ pub struct TestParams {
 
 fn one() -> f64 {
     1.0
+}
+
+/// Length of the adaptive schedule's slow-down ramp ([`TestParams::ramp`]). Over the ramp the
+/// platen speed falls linearly in time from `fast_factor` v to v.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum SlowdownRamp {
+    /// The platens close by this axial strain (of the platen spacing at first contact, h0)
+    /// while they slow down. Each platen moves (v_fast + v) T / 2 in a ramp of duration T, so
+    /// T = strain h0 / (v_fast + v): a physical length, the same for any time step, resolution
+    /// or inertia scale.
+    Strain(f64),
+    /// Over this many steps. Its physical length is the step count times the time step, so it
+    /// changes with the resolution, the time-step method and the safety factor (README,
+    /// loading-rate convergence).
+    Steps(u64),
 }
 
 /// Test phase.
@@ -346,6 +360,9 @@ pub struct LabTest {
     /// Step at which the slow-down began (adaptive loading), if it has.
     #[serde(default)]
     pub slowdown_step: Option<u64>,
+    /// Time (s) at which the slow-down began (adaptive loading), if it has.
+    #[serde(default)]
+    pub slowdown_time: Option<f64>,
 }
 
 impl LabTest {
@@ -457,6 +474,7 @@ impl LabTest {
             circles: Vec::new(),
             stop_reason: String::new(),
             slowdown_step: None,
+            slowdown_time: None,
         };
         t.set_platen_speed(params.platen_velocity * params.fast_factor.max(1.0));
         t.lateral_w0 = t.lateral_width();
@@ -501,14 +519,24 @@ impl LabTest {
             return;
         }
         let step = self.specimen.engine.step;
+        let time = self.specimen.engine.time;
         if self.slowdown_step.is_none() && !self.cracks.is_empty() {
             self.slowdown_step = Some(step);
+            self.slowdown_time = Some(time);
         }
-        if let Some(s0) = self.slowdown_step {
-            let f = if p.ramp_steps == 0 {
-                1.0
-            } else {
-                ((step - s0) as f64 / p.ramp_steps as f64).min(1.0)
+        if let (Some(s0), Some(t0)) = (self.slowdown_step, self.slowdown_time) {
+            let f = match p.ramp {
+                SlowdownRamp::Steps(0) => 1.0,
+                SlowdownRamp::Steps(n) => ((step - s0) as f64 / n as f64).min(1.0),
+                SlowdownRamp::Strain(e) => {
+                    // T = e h0 / (v_fast + v), per-platen speeds
+                    let duration = e * self.h0 / (p.platen_velocity * (p.fast_factor + 1.0));
+                    if duration > 0.0 {
+                        ((time - t0) / duration).min(1.0)
+                    } else {
+                        1.0
+                    }
+                }
             };
             let factor = p.fast_factor + (1.0 - p.fast_factor) * f;
             self.set_platen_speed(p.platen_velocity * factor);

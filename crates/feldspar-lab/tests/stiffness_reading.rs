@@ -46,7 +46,7 @@ fn modulus(grains: bool, reading: StiffnessReading) -> f64 {
         modulus_method: ModulusMethod::LinearFit,
         record_every: 50,
         fast_factor: 1.0,
-        ramp_steps: 0,
+        ramp: feldspar_lab::SlowdownRamp::Steps(0),
         inertia_scale: 1.0,
         lateral_strain: LateralStrain::Circles,
     };
