@@ -81,8 +81,8 @@ fn default_config_is_the_study() {
     let b = feldspar_config::parse_str("", "<bts>", &["test.kind=bts".to_string()]).unwrap();
     assert_eq!(b.test.loading_rate, LoadingRate::PlatenVelocity(0.01));
     assert!(b.test.adaptive_rate);
-    // the ramps: the quick specimens' 20,000 and 5,000 steps, as axial strain
-    assert_eq!(c.test.adaptive_ramp, AdaptiveRamp::Strain(8e-4));
+    // the ramps as axial strain
+    assert_eq!(c.test.adaptive_ramp, AdaptiveRamp::Strain(5e-4));
     assert_eq!(b.test.adaptive_ramp, AdaptiveRamp::Strain(2e-4));
 }
 
