@@ -271,7 +271,9 @@ struct RunArgs {
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Override a key of the job file, e.g. --set specimen.resolution=paper (repeatable; the
-    /// value is TOML, or a string: --set test.loading_rate="5 mm/s").
+    /// value is TOML, or a string: --set test.loading_rate="5 mm/s"; test.strain_rate replaces
+    /// the file's test.loading_rate, test.adaptive_ramp_steps its test.adaptive_ramp_strain, and
+    /// the other way round).
     #[arg(long = "set", value_name = "KEY=VALUE", conflicts_with = "resume")]
     set: Vec<String>,
     /// The seed of every random draw (the same as --set seed=N).

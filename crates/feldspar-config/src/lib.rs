@@ -9,7 +9,10 @@
 //!   the study's micro-parameters; any key in the file overrides the preset value.
 //!   `material = "none"` means every mineral property must be given.
 //! * `--set dotted.key=value` overrides are applied to the document before it is read, so they
-//!   may change anything, including `material` and `specimen.shape`.
+//!   may change anything, including `material` and `specimen.shape`. An override of one of two
+//!   keys that exclude each other (`test.loading_rate` / `test.strain_rate`,
+//!   `test.adaptive_ramp_strain` / `test.adaptive_ramp_steps`) replaces the other where the
+//!   file gives it.
 //! * Every error is one line naming the file, the dotted key, what is allowed and the line and
 //!   column (or the override): see [`ConfigError`].
 //!

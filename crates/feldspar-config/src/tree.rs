@@ -169,6 +169,14 @@ fn is_bare_key(s: &str) -> bool {
             .all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-')
 }
 
+/// Keys that exclude each other. An override of one removes the other where the job file gives
+/// it, so that `--set test.strain_rate=...` works on a file that sets `test.loading_rate`; two
+/// overrides that give both are still a conflict.
+const ALTERNATIVES: &[(&str, &str)] = &[
+    ("test.loading_rate", "test.strain_rate"),
+    ("test.adaptive_ramp_strain", "test.adaptive_ramp_steps"),
+];
+
 /// Applies one `dotted.key=value` override to the document.
 pub(crate) fn apply_override(root: &mut Node, text: &str, origin: &str) -> Result<(), ConfigError> {
     let bad = |message: String| ConfigError::BadOverride {
@@ -242,6 +250,16 @@ pub(crate) fn apply_override(root: &mut Node, text: &str, origin: &str) -> Resul
     match entries.iter_mut().find(|e| e.key == *last) {
         Some(e) => *e = entry,
         None => entries.push(entry),
+    }
+    let full = segments.join(".");
+    for &(a, b) in ALTERNATIVES {
+        let other = match full.as_str() {
+            k if k == a => b,
+            k if k == b => a,
+            _ => continue,
+        };
+        let other_last = other.rsplit('.').next().unwrap_or(other);
+        entries.retain(|e| e.key != other_last || matches!(e.key_at, At::Override(_)));
     }
     Ok(())
 }

@@ -117,6 +117,28 @@ fn ramp_strain_is_a_strain_and_excludes_ramp_steps() {
 }
 
 #[test]
+fn an_override_of_one_alternative_replaces_the_other_from_the_file() {
+    let file = "[test]\nadaptive_ramp_strain = 1e-3\nloading_rate = 0.01\n";
+    let sets = [
+        "test.adaptive_ramp_steps=700".to_string(),
+        "test.strain_rate=0.5".to_string(),
+    ];
+    let c = parse_str(file, "x.toml", &sets).unwrap();
+    assert_eq!(c.test.adaptive_ramp, AdaptiveRamp::Steps(700));
+    assert_eq!(
+        c.test.loading_rate,
+        feldspar_config::LoadingRate::StrainRate(0.5)
+    );
+    // two overrides that give both are still a conflict
+    let sets = [
+        "test.adaptive_ramp_steps=700".to_string(),
+        "test.adaptive_ramp_strain=1e-4".to_string(),
+    ];
+    let e = parse_str("", "x.toml", &sets).unwrap_err();
+    assert_eq!(e.kind(), Some(ErrorKind::Conflict));
+}
+
+#[test]
 fn missing_values_point_at_the_table() {
     let text =
         "material = \"none\"\n[grains]\nenabled = false\n\n[minerals.quartz]\nfraction = 1\n";
