@@ -375,6 +375,7 @@ fn specimen_only(
         resolution: outputs::resolution_name(config.specimen.resolution).into(),
         rmin_mm: config.specimen.rmin * 1e3,
         shape: format!("{:?}", config.specimen.shape).to_lowercase(),
+        schedule: None,
     };
     outputs::write_summary(out, &summary)?;
     Ok(summary)

@@ -117,7 +117,11 @@ Files written in the output folder (default ./feldspar-out/<job file stem>):
   summary.json          the results: test, peak_stress_mpa, strain_at_peak, youngs_modulus_gpa
                         and poisson_ratio (UCS), tensile_strength_mpa (BTS), cracks by type,
                         particles, contacts, steps, wall_seconds, seed, threads, version,
-                        stop_reason, platen_velocity, resolution. Written last: a folder with
+                        stop_reason, platen_velocity, resolution, and with the adaptive
+                        schedule: where it slowed down (slowdown_step, slowdown_stress_mpa),
+                        reached the loading rate (loading_rate_step, ..._stress_mpa), and the
+                        platen speed over the rate where E and nu were read
+                        (moduli_read_speed; 1 = at the rate). Written last: a folder with
                         summary.json holds a finished run.
   config.toml           the configuration as run, every value spelled out
   specimen.json         the specimen report (particles, porosity, grains, minerals, contacts)
@@ -488,6 +492,25 @@ fn run_table(s: &outputs::Summary, out: &Path) -> String {
     );
     if !s.stop_reason.is_empty() {
         t += &format!("  stopped           {}\n", s.stop_reason);
+    }
+    if let Some(sc) = s.schedule {
+        t += &format!(
+            "  schedule          4x the rate until the first crack ({:.1} MPa, step {}), {}\n",
+            sc.slowdown_stress_mpa,
+            sc.slowdown_step,
+            match (sc.loading_rate_step, sc.loading_rate_stress_mpa) {
+                (Some(step), Some(mpa)) =>
+                    format!("the loading rate from {mpa:.1} MPa (step {step})"),
+                _ => "still slowing down at the end".to_string(),
+            }
+        );
+        if let Some(f) = sc.moduli_read_speed.filter(|&f| f > 1.0) {
+            t += &format!(
+                "  note              E and nu were read at {f:.2}x the loading rate, before the \
+                 platens had slowed to it,\n                    so they carry its rate effect \
+                 (nu reads low); a shorter test.adaptive_ramp_strain reads them at the rate\n"
+            );
+        }
     }
     t += &format!("Results in {}\n", out.display());
     t

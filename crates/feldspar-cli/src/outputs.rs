@@ -74,6 +74,25 @@ pub struct Summary {
     pub rmin_mm: f64,
     /// Specimen shape ("rectangle", "disk", "lattice").
     pub shape: String,
+    /// Where the adaptive schedule changed speed; absent at a constant rate.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub schedule: Option<ScheduleSummary>,
+}
+
+/// Where the adaptive schedule changed speed ([`Summary::schedule`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ScheduleSummary {
+    /// Step of the first crack, where the platens began to slow down.
+    pub slowdown_step: u64,
+    /// Axial stress there, MPa.
+    pub slowdown_stress_mpa: f64,
+    /// Step where the platens reached the loading rate (null: the test ended in the ramp).
+    pub loading_rate_step: Option<u64>,
+    /// Axial stress there, MPa.
+    pub loading_rate_stress_mpa: Option<f64>,
+    /// UCS: the platen speed over the loading rate where E and nu were read (1: at the rate;
+    /// above 1 they carry the fast phase's rate effect).
+    pub moduli_read_speed: Option<f64>,
 }
 
 /// Name of a resolution preset.
@@ -412,11 +431,18 @@ pub fn summary(lab: &LabTest, info: &RunInfo) -> Summary {
         seed: c.seed,
         threads: info.threads,
         version: env!("CARGO_PKG_VERSION").to_string(),
-        stop_reason: r.stop_reason,
+        stop_reason: r.stop_reason.clone(),
         platen_velocity: c.platen_velocity(),
         resolution: resolution_name(c.specimen.resolution).to_string(),
         rmin_mm: c.specimen.rmin * 1e3,
         shape: shape_name(c.specimen.shape).to_string(),
+        schedule: r.schedule.map(|s| ScheduleSummary {
+            slowdown_step: s.slowdown_step,
+            slowdown_stress_mpa: s.slowdown_stress / 1e6,
+            loading_rate_step: s.rate_reached.map(|(step, _)| step),
+            loading_rate_stress_mpa: s.rate_reached.map(|(_, stress)| stress / 1e6),
+            moduli_read_speed: r.modulus_read_speed,
+        }),
     }
 }
 

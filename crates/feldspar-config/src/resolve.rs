@@ -483,7 +483,7 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
             // UCS: the ramp ends before E and nu are read at half the peak (README, loading-rate
             // convergence); BTS: the quick disk's 5,000 steps at the eigenvalue step
             (None, None) if kind == TestKind::Bts => AdaptiveRamp::Strain(2e-4),
-            (None, None) => AdaptiveRamp::Strain(5e-4),
+            (None, None) => AdaptiveRamp::Strain(4e-4),
             (Some(q), None) if q.0.is_finite() && (0.0..=1.0).contains(&q.0) => {
                 AdaptiveRamp::Strain(q.0)
             }

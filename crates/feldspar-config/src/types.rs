@@ -388,12 +388,13 @@ pub enum ModulusMethod {
 pub enum AdaptiveRamp {
     /// `test.adaptive_ramp_strain`: the axial strain over which the platens slow down, >= 0
     /// (0: at once). A physical length, the same for any time step, resolution or inertia
-    /// scale. Default 5e-4 for UCS: the first crack comes at about 0.2 of the peak and E and
-    /// nu are read at 0.5 of it, about 5e-4 of strain later, so the platens reach the loading
-    /// rate before the reading (a longer ramp read nu 2.3 % low, README, loading-rate
-    /// convergence). Default 2e-4 for the Brazilian test, whose first cracks come close to its
-    /// peak: the quick disk's 5,000 steps at the eigenvalue step, the default before
-    /// 2026-12-17.
+    /// scale. Default 4e-4 for UCS: the first crack comes at about 0.2 of the peak and E and
+    /// nu are read at 0.5 of it, 4.9-5.3e-4 of strain later on the quick and paper Alashan
+    /// specimens, so the platens reach the loading rate before the reading (an 8e-4 ramp read
+    /// nu 2.3 % low; README, loading-rate convergence). `summary.json` gives the platen speed
+    /// where E and nu were read (`schedule.moduli_read_speed`). Default 2e-4 for the Brazilian
+    /// test, whose first cracks come close to its peak: the quick disk's 5,000 steps at the
+    /// eigenvalue step, the default before 2026-12-17.
     Strain(f64),
     /// `test.adaptive_ramp_steps`: the ramp in steps, a whole number >= 0. Its physical
     /// length changes with the time step (resolution, safety factor, time-step method).

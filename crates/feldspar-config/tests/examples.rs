@@ -82,7 +82,7 @@ fn default_config_is_the_study() {
     assert_eq!(b.test.loading_rate, LoadingRate::PlatenVelocity(0.01));
     assert!(b.test.adaptive_rate);
     // the ramps as axial strain
-    assert_eq!(c.test.adaptive_ramp, AdaptiveRamp::Strain(5e-4));
+    assert_eq!(c.test.adaptive_ramp, AdaptiveRamp::Strain(4e-4));
     assert_eq!(b.test.adaptive_ramp, AdaptiveRamp::Strain(2e-4));
 }
 

@@ -3,7 +3,7 @@
 //! Prints one markdown row per platen velocity (m/s): constant rate, or with a trailing `a` the
 //! adaptive schedule (4x faster until the first crack, then a ramp down to the rate).
 //! `RATEaRAMP` sets the ramp's length in steps (`test.adaptive_ramp_steps`; without it the
-//! default ramp, `test.adaptive_ramp_strain`: 5e-4 of strain for UCS, 2e-4 for BTS):
+//! default ramp, `test.adaptive_ramp_strain`: 4e-4 of strain for UCS, 2e-4 for BTS):
 //! `0.01a2000`.
 //! `paper` after the test kind uses the paper-resolution specimen (rmin 0.1 mm):
 //! `... -- ucs paper 0.08a 0.04a`; `local` packs the specimen with local damping instead of

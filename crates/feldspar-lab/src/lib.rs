@@ -17,5 +17,5 @@ pub use cracks::{Crack, CrackCounts, CrackLocation, CrackMode};
 pub use job::{specimen_params, test_params};
 pub use test::{
     CurvePoint, LabError, LabTest, LateralStrain, MeasurementCircle, ModulusMethod, Phase,
-    SlowdownRamp, Status, TestKind, TestParams, TestResult,
+    Schedule, SlowdownRamp, Status, TestKind, TestParams, TestResult,
 };

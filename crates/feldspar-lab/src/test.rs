@@ -326,6 +326,29 @@ pub struct TestResult {
     pub steps: u64,
     /// Why it stopped.
     pub stop_reason: String,
+    /// Where the adaptive schedule changed speed (None at a constant rate, or before the
+    /// slow-down).
+    pub schedule: Option<Schedule>,
+    /// Step and axial stress (Pa) of the curve point where E and nu were read (UCS): the point
+    /// at half the peak for `secant50`, the last point of the fitted range otherwise.
+    pub modulus_read: Option<(u64, f64)>,
+    /// Platen speed over the loading rate at that point ([`LabTest::speed_factor_at`]): 1 when
+    /// E and nu were read at the loading rate; above 1 they were read in the fast phase or the
+    /// ramp and carry its rate effect (a lagging lateral strain reads nu low; README,
+    /// loading-rate convergence).
+    pub modulus_read_speed: Option<f64>,
+}
+
+/// Where the adaptive schedule changed speed ([`TestResult::schedule`]).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Schedule {
+    /// Step where the platens began to slow down (the first crack).
+    pub slowdown_step: u64,
+    /// Axial stress (Pa) at that step.
+    pub slowdown_stress: f64,
+    /// Step and axial stress (Pa) where the platens reached the loading rate; None if the test
+    /// ended inside the ramp.
+    pub rate_reached: Option<(u64, f64)>,
 }
 
 /// A UCS or Brazilian test in progress (serialisable: a checkpoint is this struct).
@@ -363,6 +386,13 @@ pub struct LabTest {
     /// Time (s) at which the slow-down began (adaptive loading), if it has.
     #[serde(default)]
     pub slowdown_time: Option<f64>,
+    /// Axial stress (Pa) at which the slow-down began, if it has.
+    #[serde(default)]
+    pub slowdown_stress: Option<f64>,
+    /// Step and axial stress (Pa) at which the platens reached the loading rate after the
+    /// slow-down, if they have.
+    #[serde(default)]
+    pub rate_reached: Option<(u64, f64)>,
 }
 
 impl LabTest {
@@ -475,6 +505,8 @@ impl LabTest {
             stop_reason: String::new(),
             slowdown_step: None,
             slowdown_time: None,
+            slowdown_stress: None,
+            rate_reached: None,
         };
         t.set_platen_speed(params.platen_velocity * params.fast_factor.max(1.0));
         t.lateral_w0 = t.lateral_width();
@@ -523,24 +555,51 @@ impl LabTest {
         if self.slowdown_step.is_none() && !self.cracks.is_empty() {
             self.slowdown_step = Some(step);
             self.slowdown_time = Some(time);
+            self.slowdown_stress = Some(self.axial_stress());
         }
-        if let (Some(s0), Some(t0)) = (self.slowdown_step, self.slowdown_time) {
-            let f = match p.ramp {
-                SlowdownRamp::Steps(0) => 1.0,
-                SlowdownRamp::Steps(n) => ((step - s0) as f64 / n as f64).min(1.0),
-                SlowdownRamp::Strain(e) => {
-                    // T = e h0 / (v_fast + v), per-platen speeds
-                    let duration = e * self.h0 / (p.platen_velocity * (p.fast_factor + 1.0));
-                    if duration > 0.0 {
-                        ((time - t0) / duration).min(1.0)
-                    } else {
-                        1.0
-                    }
-                }
-            };
+        if self.slowdown_step.is_some() {
+            let f = self.ramp_progress(step, time);
             let factor = p.fast_factor + (1.0 - p.fast_factor) * f;
             self.set_platen_speed(p.platen_velocity * factor);
+            if f >= 1.0 && self.rate_reached.is_none() {
+                self.rate_reached = Some((step, self.axial_stress()));
+            }
         }
+    }
+
+    /// Progress of the slow-down ramp at `step` and `time`, 0 (the fast speed) to 1 (the
+    /// loading rate); 0 before the slow-down began.
+    fn ramp_progress(&self, step: u64, time: f64) -> f64 {
+        let p = &self.params;
+        let (Some(s0), Some(t0)) = (self.slowdown_step, self.slowdown_time) else {
+            return 0.0;
+        };
+        if step < s0 {
+            return 0.0;
+        }
+        match p.ramp {
+            SlowdownRamp::Steps(0) => 1.0,
+            SlowdownRamp::Steps(n) => ((step - s0) as f64 / n as f64).min(1.0),
+            SlowdownRamp::Strain(e) => {
+                // T = e h0 / (v_fast + v), per-platen speeds
+                let duration = e * self.h0 / (p.platen_velocity * (p.fast_factor + 1.0));
+                if duration > 0.0 {
+                    ((time - t0) / duration).min(1.0)
+                } else {
+                    1.0
+                }
+            }
+        }
+    }
+
+    /// Platen speed over the loading rate at a recorded curve point: 1 at a constant rate or
+    /// after the ramp, `fast_factor` before the slow-down.
+    pub fn speed_factor_at(&self, c: &CurvePoint) -> f64 {
+        let fast = self.params.fast_factor;
+        if fast <= 1.0 {
+            return 1.0;
+        }
+        fast + (1.0 - fast) * self.ramp_progress(c.step, c.time)
     }
 
     fn lateral_width(&self) -> f64 {
@@ -758,6 +817,16 @@ impl LabTest {
 
     /// Results from the recorded curve.
     pub fn result(&self) -> TestResult {
+        let read = (self.params.kind == TestKind::Ucs)
+            .then(|| {
+                modulus_reading_point(
+                    &self.curve,
+                    self.peak,
+                    self.peak_strain,
+                    self.params.modulus_method,
+                )
+            })
+            .flatten();
         let (e_mod, nu) = if self.params.kind == TestKind::Ucs {
             let (e, n) = modulus(
                 &self.curve,
@@ -780,12 +849,40 @@ impl LabTest {
             crack_counts: CrackCounts::of(&self.cracks),
             steps: self.specimen.engine.step,
             stop_reason: self.stop_reason.clone(),
+            schedule: self.slowdown_step.map(|step| Schedule {
+                slowdown_step: step,
+                slowdown_stress: self.slowdown_stress.unwrap_or(0.0),
+                rate_reached: self.rate_reached,
+            }),
+            modulus_read: read.map(|c| (c.step, c.axial_stress)),
+            modulus_read_speed: read.map(|c| self.speed_factor_at(c)),
         }
     }
 }
 
 fn p_rmax(r: &[f64]) -> f64 {
     r.iter().cloned().fold(0.0, f64::max)
+}
+
+/// The last curve point that [`modulus`] reads: the first pre-peak point at or above half the
+/// peak for `secant50`, the last pre-peak point of the fitted range (0.4-0.6 or 0.1-0.5 of the
+/// peak) otherwise.
+pub fn modulus_reading_point(
+    curve: &[CurvePoint],
+    peak: f64,
+    peak_strain: f64,
+    method: ModulusMethod,
+) -> Option<&CurvePoint> {
+    let mut pre = curve.iter().filter(|c| c.axial_strain <= peak_strain);
+    let in_range = |lo: f64, hi: f64| {
+        let mut pre = curve.iter().filter(|c| c.axial_strain <= peak_strain);
+        pre.rfind(|c| c.axial_stress >= lo * peak && c.axial_stress <= hi * peak)
+    };
+    match method {
+        ModulusMethod::Secant50 => pre.find(|c| c.axial_stress >= 0.5 * peak),
+        ModulusMethod::Tangent50 => in_range(0.4, 0.6),
+        ModulusMethod::LinearFit => in_range(0.1, 0.5),
+    }
 }
 
 /// Young's modulus and Poisson's ratio from the pre-peak branch of the curve.

@@ -10,9 +10,10 @@ mod common;
 
 use feldspar_lab::{specimen_params, test_params, LabTest, Phase, SlowdownRamp};
 
-/// (platen closure during the ramp / h0, steps of the ramp, time step) for the small lattice
-/// with the adaptive schedule, `ramp` and the time-step safety factor `safety`.
-fn ramp_closure(ramp: &str, safety: f64) -> (f64, u64, f64) {
+/// The small lattice with the adaptive schedule, `ramp` and the time-step safety factor
+/// `safety`, seated, with the slow-down started by hand at the start of loading (what the
+/// first crack would do).
+fn slowing_lattice(ramp: &str, safety: f64) -> LabTest {
     let c = common::small_lattice(&[
         "test.adaptive_rate=true".to_string(),
         ramp.to_string(),
@@ -27,9 +28,17 @@ fn ramp_closure(ramp: &str, safety: f64) -> (f64, u64, f64) {
         t.advance(1).unwrap();
     }
     assert_eq!(t.platen_speed(), 4.0 * v, "fast until the slow-down");
-    // what the first crack would do
     t.slowdown_step = Some(t.specimen.engine.step);
     t.slowdown_time = Some(t.specimen.engine.time);
+    t.slowdown_stress = Some(t.axial_stress());
+    t
+}
+
+/// (platen closure during the ramp / h0, steps of the ramp, time step, the test left where the
+/// platens reached the loading rate) for [`slowing_lattice`].
+fn ramp_test(ramp: &str, safety: f64) -> (f64, u64, f64, LabTest) {
+    let mut t = slowing_lattice(ramp, safety);
+    let v = t.params.platen_velocity;
     let s0 = t.spacing();
     let step0 = t.specimen.engine.step;
     let mut last = t.platen_speed();
@@ -45,6 +54,7 @@ fn ramp_closure(ramp: &str, safety: f64) -> (f64, u64, f64) {
         (s0 - t.spacing()) / t.h0,
         t.specimen.engine.step - step0,
         t.specimen.engine.dt,
+        t,
     )
 }
 
@@ -52,8 +62,25 @@ fn ramp_closure(ramp: &str, safety: f64) -> (f64, u64, f64) {
 fn a_strain_ramp_closes_the_platens_by_its_strain_at_any_time_step() {
     let strain = 1e-4;
     let key = format!("test.adaptive_ramp_strain={strain}");
-    let (c8, n8, dt8) = ramp_closure(&key, 0.8);
-    let (c4, n4, dt4) = ramp_closure(&key, 0.4);
+    let (c8, n8, dt8, mut t) = ramp_test(&key, 0.8);
+    // the result says where the schedule changed and at what speed E and nu were read: the
+    // lattice's linear fit reads up to half the final stress, about 2e-4 of strain, after the
+    // ramp; the slow-down point itself is in the fast phase
+    let reached = t.rate_reached.expect("the loading rate was reached");
+    assert_eq!(reached.0, t.specimen.engine.step);
+    let slowdown = t.slowdown_step.unwrap();
+    let r = t.run(10_000, |_| {}).unwrap();
+    let s = r.schedule.expect("a schedule");
+    assert_eq!((s.slowdown_step, s.rate_reached), (slowdown, Some(reached)));
+    assert_eq!(r.modulus_read_speed, Some(1.0));
+    let before = t
+        .curve
+        .iter()
+        .filter(|c| c.step <= slowdown)
+        .last()
+        .unwrap();
+    assert_eq!(t.speed_factor_at(before), 4.0);
+    let (c4, n4, dt4, _) = ramp_test(&key, 0.4);
     eprintln!("safety 0.8: closure {c8:.5e} in {n8} steps of {dt8:.3e} s");
     eprintln!("safety 0.4: closure {c4:.5e} in {n4} steps of {dt4:.3e} s");
     assert!((dt8 / dt4 - 2.0).abs() < 1e-9, "{dt8} against {dt4}");
@@ -72,8 +99,18 @@ fn a_strain_ramp_closes_the_platens_by_its_strain_at_any_time_step() {
 }
 
 #[test]
+fn moduli_read_inside_the_ramp_report_the_speed_there() {
+    // a ramp of 1e-3 from the start of loading still runs at the test's end (4e-4)
+    let mut t = slowing_lattice("test.adaptive_ramp_strain=1e-3", 0.8);
+    let r = t.run(10_000, |_| {}).unwrap();
+    assert_eq!(r.schedule.unwrap().rate_reached, None);
+    let f = r.modulus_read_speed.unwrap();
+    assert!(f > 1.0 && f < 4.0, "speed factor {f}");
+}
+
+#[test]
 fn a_step_ramp_lasts_its_steps_and_closes_the_platens_by_its_duration() {
-    let (closure, steps, dt) = ramp_closure("test.adaptive_ramp_steps=2000", 0.8);
+    let (closure, steps, dt, _) = ramp_test("test.adaptive_ramp_steps=2000", 0.8);
     assert_eq!(steps, 2000);
     // the closure of a linear ramp: (4 v + v) N dt over h0, so it follows the time step
     let c = common::small_lattice(&["test.adaptive_ramp_steps=2000".to_string()]);
