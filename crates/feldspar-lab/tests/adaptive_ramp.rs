@@ -73,12 +73,7 @@ fn a_strain_ramp_closes_the_platens_by_its_strain_at_any_time_step() {
     let s = r.schedule.expect("a schedule");
     assert_eq!((s.slowdown_step, s.rate_reached), (slowdown, Some(reached)));
     assert_eq!(r.modulus_read_speed, Some(1.0));
-    let before = t
-        .curve
-        .iter()
-        .filter(|c| c.step <= slowdown)
-        .last()
-        .unwrap();
+    let before = t.curve.iter().rfind(|c| c.step <= slowdown).unwrap();
     assert_eq!(t.speed_factor_at(before), 4.0);
     let (c4, n4, dt4, _) = ramp_test(&key, 0.4);
     eprintln!("safety 0.8: closure {c8:.5e} in {n8} steps of {dt8:.3e} s");
