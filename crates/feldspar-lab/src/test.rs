@@ -873,13 +873,12 @@ pub fn modulus_reading_point(
     peak_strain: f64,
     method: ModulusMethod,
 ) -> Option<&CurvePoint> {
-    let mut pre = curve.iter().filter(|c| c.axial_strain <= peak_strain);
+    let pre = || curve.iter().filter(move |c| c.axial_strain <= peak_strain);
     let in_range = |lo: f64, hi: f64| {
-        let mut pre = curve.iter().filter(|c| c.axial_strain <= peak_strain);
-        pre.rfind(|c| c.axial_stress >= lo * peak && c.axial_stress <= hi * peak)
+        pre().rfind(|c| c.axial_stress >= lo * peak && c.axial_stress <= hi * peak)
     };
     match method {
-        ModulusMethod::Secant50 => pre.find(|c| c.axial_stress >= 0.5 * peak),
+        ModulusMethod::Secant50 => pre().find(|c| c.axial_stress >= 0.5 * peak),
         ModulusMethod::Tangent50 => in_range(0.4, 0.6),
         ModulusMethod::LinearFit => in_range(0.1, 0.5),
     }
@@ -920,16 +919,13 @@ pub fn modulus(
         (e, nu)
     };
     match method {
-        ModulusMethod::Secant50 => {
-            let p = pre.iter().find(|c| c.axial_stress >= 0.5 * peak);
-            match p {
-                Some(c) if c.axial_strain > 0.0 => (
-                    Some(c.axial_stress / c.axial_strain),
-                    (c.local_axial_strain > 0.0).then(|| c.lateral_strain / c.local_axial_strain),
-                ),
-                _ => (None, None),
-            }
-        }
+        ModulusMethod::Secant50 => match modulus_reading_point(curve, peak, peak_strain, method) {
+            Some(c) if c.axial_strain > 0.0 => (
+                Some(c.axial_stress / c.axial_strain),
+                (c.local_axial_strain > 0.0).then(|| c.lateral_strain / c.local_axial_strain),
+            ),
+            _ => (None, None),
+        },
         ModulusMethod::Tangent50 => fit(0.4, 0.6),
         ModulusMethod::LinearFit => fit(0.1, 0.5),
     }
