@@ -382,6 +382,29 @@ fn resume_after_a_stop_gives_the_same_results() {
     let o = feldspar(d.path(), &["run", "--resume", "part"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("finished"), "{}", text(&o.stderr));
+    // a stop inside the slow-down ramp: the checkpoint carries where and when it began
+    let full = summary_numbers(&d.join("full"));
+    let (a, b) = (
+        full["schedule"]["slowdown_step"].as_u64().unwrap(),
+        full["schedule"]["loading_rate_step"].as_u64().unwrap(),
+    );
+    assert!(b > a + 10, "ramp from step {a} to {b}");
+    let mid = ((a + b) / 2).to_string();
+    let o = feldspar(
+        d.path(),
+        &[
+            "run",
+            job,
+            "--out",
+            "ramp",
+            "--stop-after-steps",
+            &mid,
+            "--quiet",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(130), "{}", text(&o.stderr));
+    assert_ok(&feldspar(d.path(), &["run", "--resume", "ramp", "--quiet"]));
+    assert_same_results(&d.join("full"), &d.join("ramp"));
 }
 
 fn wait_for(path: &Path, child: &mut Child, limit: Duration) -> bool {
