@@ -153,6 +153,7 @@ Examples:
   feldspar example alashan-ucs > ucs.toml && feldspar run ucs.toml
   feldspar run ucs.toml --set specimen.resolution=paper --set test.stop_fraction=0.7 --out paper
   feldspar run bts.toml --seed 3 --threads 2 --progress json
+  feldspar run ucs.toml --set test.stop_fraction=0.95   # UCS, E, nu only: stop at 95 % post-peak
   feldspar run --resume feldspar-out/ucs";
 
 const SPECIMEN_ABOUT: &str = "\
