@@ -120,8 +120,8 @@ Files written in the output folder (default ./feldspar-out/<job file stem>):
                         stop_reason, platen_velocity, resolution, and with the adaptive
                         schedule: where it slowed down (slowdown_step, slowdown_stress_mpa),
                         reached the loading rate (loading_rate_step, ..._stress_mpa), and the
-                        platen speed over the rate where E and nu were read
-                        (moduli_read_speed; 1 = at the rate). Written last: a folder with
+                        stress and the platen speed over the rate where E and nu were read
+                        (moduli_read_stress_mpa, moduli_read_speed; 1 = at the rate). Written last: a folder with
                         summary.json holds a finished run.
   config.toml           the configuration as run, every value spelled out
   specimen.json         the specimen report (particles, porosity, grains, minerals, contacts)
@@ -507,9 +507,11 @@ fn run_table(s: &outputs::Summary, out: &Path) -> String {
         );
         if let Some(f) = sc.moduli_read_speed.filter(|&f| f > 1.0) {
             t += &format!(
-                "  note              E and nu were read at {f:.2}x the loading rate, before the \
-                 platens had slowed to it,\n                    so they carry its rate effect \
-                 (nu reads low); a shorter test.adaptive_ramp_strain reads them at the rate\n"
+                "  note              E and nu were read at {:.1} MPa at {f:.2}x the loading rate, \
+                 before the platens had slowed to it,\n                    so they carry its \
+                 rate effect (nu reads low); a shorter test.adaptive_ramp_strain reads them at \
+                 the rate\n",
+                sc.moduli_read_stress_mpa.unwrap_or(f64::NAN)
             );
         }
     }

@@ -90,6 +90,8 @@ pub struct ScheduleSummary {
     pub loading_rate_step: Option<u64>,
     /// Axial stress there, MPa.
     pub loading_rate_stress_mpa: Option<f64>,
+    /// UCS: the axial stress where E and nu were read, MPa.
+    pub moduli_read_stress_mpa: Option<f64>,
     /// UCS: the platen speed over the loading rate where E and nu were read (1: at the rate;
     /// above 1 they carry the fast phase's rate effect).
     pub moduli_read_speed: Option<f64>,
@@ -441,6 +443,7 @@ pub fn summary(lab: &LabTest, info: &RunInfo) -> Summary {
             slowdown_stress_mpa: s.slowdown_stress / 1e6,
             loading_rate_step: s.rate_reached.map(|(step, _)| step),
             loading_rate_stress_mpa: s.rate_reached.map(|(_, stress)| stress / 1e6),
+            moduli_read_stress_mpa: r.modulus_read.map(|(_, stress)| stress / 1e6),
             moduli_read_speed: r.modulus_read_speed,
         }),
     }
