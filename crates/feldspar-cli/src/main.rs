@@ -121,8 +121,8 @@ Files written in the output folder (default ./feldspar-out/<job file stem>):
                         schedule: where it slowed down (slowdown_step, slowdown_stress_mpa),
                         reached the loading rate (loading_rate_step, ..._stress_mpa), and the
                         stress and the platen speed over the rate where E and nu were read
-                        (moduli_read_stress_mpa, moduli_read_speed; 1 = at the rate). Written last: a folder with
-                        summary.json holds a finished run.
+                        (moduli_read_stress_mpa, moduli_read_speed; 1 = at the rate). Written
+                        last: a folder with summary.json holds a finished run.
   config.toml           the configuration as run, every value spelled out
   specimen.json         the specimen report (particles, porosity, grains, minerals, contacts)
   curve.csv             time, step, axial_strain, lateral_strain, axial_stress_mpa, cracks and
@@ -505,14 +505,15 @@ fn run_table(s: &outputs::Summary, out: &Path) -> String {
                 _ => "still slowing down at the end".to_string(),
             }
         );
-        if let Some(f) = sc.moduli_read_speed.filter(|&f| f > 1.0) {
-            t += &format!(
-                "  note              E and nu were read at {:.1} MPa at {f:.2}x the loading rate, \
-                 before the platens had slowed to it,\n                    so they carry its \
-                 rate effect (nu reads low); a shorter test.adaptive_ramp_strain reads them at \
-                 the rate\n",
-                sc.moduli_read_stress_mpa.unwrap_or(f64::NAN)
-            );
+        if let (Some(mpa), Some(f)) = (sc.moduli_read_stress_mpa, sc.moduli_read_speed) {
+            if f > 1.0 {
+                t += &format!(
+                    "  note              E and nu were read at {mpa:.1} MPa at {f:.2}x the loading \
+                     rate, before the platens had slowed to it,\n                    so they \
+                     carry its rate effect (nu reads low); a shorter test.adaptive_ramp_strain \
+                     reads them at the rate\n"
+                );
+            }
         }
     }
     t += &format!("Results in {}\n", out.display());
