@@ -22,8 +22,10 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// holds its lateral-strain method and measurement circles. 5: the engine settings and the
 /// configuration hold the time-step method. 6: the test parameters and the configuration hold
 /// the rotational inertia scale. 7: the test parameters and the configuration hold the adaptive
-/// ramp as a strain or a step count, the test the time at which the slow-down began.
-pub const FORMAT: u32 = 7;
+/// ramp as a strain or a step count, the test the time at which the slow-down began. 8: the
+/// engine settings and the configuration hold the active skin, the engine its sleeping linear
+/// candidates.
+pub const FORMAT: u32 = 8;
 
 const MAGIC: &[u8; 8] = b"FLDCKPT1";
 

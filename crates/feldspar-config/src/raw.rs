@@ -315,6 +315,7 @@ pub(crate) struct RawNumerics {
     pub timestep_method: Option<TimestepMethod>,
     pub rotational_inertia_scale: Option<Number>,
     pub skin: Option<Number>,
+    pub active_skin: Option<Number>,
     pub energy: Option<bool>,
 }
 

@@ -306,6 +306,7 @@ impl Config {
             R::Closed(1.0, 100.0),
         )?;
         check("numerics.skin", n.skin, "", R::Positive)?;
+        check("numerics.active_skin", n.active_skin, "", R::Positive)?;
 
         check(
             "output.checkpoint_interval",

@@ -227,6 +227,11 @@ impl Config {
             "disks' moments of inertia x this in tests, [1, 100]",
         );
         w.f("skin", n.skin, "Verlet skin, fraction of rmin");
+        w.f(
+            "active_skin",
+            n.active_skin,
+            "open candidates farther than this sleep (exact), fraction of rmin",
+        );
         w.b("energy", n.energy, "track energy terms");
 
         let o = &self.output;

@@ -160,6 +160,7 @@ fn written_form_spells_out_every_value() {
         "timestep_safety = ",
         "rotational_inertia_scale = ",
         "skin = ",
+        "active_skin = ",
         "energy = ",
         "[output]",
         "png = ",

@@ -33,6 +33,10 @@ pub struct Settings {
     /// Verlet skin (m): pairs closer than R_i + R_j + skin are tracked; the search is redone when
     /// a particle has moved more than half of it.
     pub skin: f64,
+    /// Inner skin (m) of the two-level list of linear contacts, or `None` to compute every
+    /// candidate within [`Settings::skin`] in every step; a value >= `skin` computes all as
+    /// well. See [`Engine::sleeping_linear`].
+    pub active_skin: Option<f64>,
     /// Time step to use instead of the automatic one (s).
     pub fixed_dt: Option<f64>,
     /// Largest allowed overlap as a fraction of the smaller radius before the run is stopped.
@@ -48,6 +52,7 @@ impl Default for Settings {
             timestep_safety: 0.8,
             timestep_method: TimestepMethod::Pfc,
             skin: 5e-5,
+            active_skin: None,
             fixed_dt: None,
             max_overlap_ratio: 0.5,
             track_energy: true,
@@ -153,6 +158,9 @@ pub(crate) struct ChunkAcc {
     pub(crate) dissipated: f64,
     pub(crate) broken: f64,
     pub(crate) max_val: f64,
+    /// Motion pass: the largest squared displacement since the last refresh of the computed
+    /// linear contacts.
+    pub(crate) max_near: f64,
     pub(crate) flag: bool,
 }
 
@@ -190,7 +198,9 @@ pub struct Engine {
     pub joints: Vec<JointProps>,
     /// State of each smooth-joint contact.
     pub joint_state: Vec<JointState>,
-    /// Unbonded linear contacts and candidate pairs within the skin, sorted by (i, j).
+    /// Unbonded linear contacts and candidate pairs within the skin: the sleeping candidates
+    /// first ([`Engine::sleeping_linear`] of them), then the computed ones, each run sorted by
+    /// (i, j).
     pub linear: Vec<LinearContact>,
     /// Particle-wall contacts and candidates, sorted by (wall, particle).
     pub wall_contacts: Vec<WallContact>,
@@ -212,6 +222,13 @@ pub struct Engine {
     #[serde(default)]
     force_chunks: usize,
     events: Vec<BondBreak>,
+    /// Sleeping linear candidates at the front of [`Engine::linear`].
+    linear_far: usize,
+    /// Positions at the last refresh of the sleeping candidates.
+    near_ref: Vec<[f64; 2]>,
+    /// Smallest gap less reference gap of a sleeping candidate at `near_ref` (m); `f64::MAX`
+    /// when none sleeps (finite, so that every serde format round-trips it).
+    far_gap: f64,
     #[serde(skip)]
     inc_start: Vec<u32>,
     #[serde(skip)]
@@ -254,6 +271,9 @@ impl Engine {
             needs_rebuild: true,
             force_chunks: 0,
             events: Vec::new(),
+            linear_far: 0,
+            near_ref: Vec::new(),
+            far_gap: f64::MAX,
             inc_start: Vec::new(),
             inc: Vec::new(),
             acc: Vec::new(),
@@ -382,6 +402,7 @@ impl Engine {
         self.joints.clear();
         self.joint_state.clear();
         self.linear.clear();
+        self.linear_far = 0;
         self.wall_contacts.clear();
         self.needs_rebuild = true;
     }
@@ -463,7 +484,7 @@ impl Engine {
     /// is bit-identical to that of [`Engine::step`].
     pub fn step_deferred(&mut self) -> Result<(), EngineError> {
         self.prepare()?;
-        let max_disp = self.motion_pass()?;
+        let (max_disp, max_near) = self.motion_pass()?;
         let dt = self.dt;
         let track = self.settings.track_energy;
         let mut wall_move: f64 = 0.0;
@@ -482,6 +503,14 @@ impl Engine {
         let skin = self.settings.skin;
         if 2.0 * max_disp > skin || max_disp + wall_move > skin {
             self.rebuild()?;
+        } else if self.linear_far > 0 {
+            // unless no sleeping candidate can touch in this step (also when a loaded file
+            // holds a reference of the wrong length, or a NaN), refresh the two runs
+            let asleep = self.near_ref.len() == self.particles.len()
+                && 2.0 * max_near + 1e-6 * skin < self.far_gap;
+            if !asleep {
+                self.refresh_linear();
+            }
         }
         self.force_pass(dt, true);
         if track {
@@ -547,14 +576,17 @@ impl Engine {
 
     /// Motion pass: sum the contact forces on each particle in incidence order (its resultant,
     /// stored in [`Particles::force`] and [`Particles::torque`]), damp, integrate. Returns the
-    /// largest displacement since the last neighbour search.
-    fn motion_pass(&mut self) -> Result<f64, EngineError> {
+    /// largest displacement since the last neighbour search and since the last refresh of the
+    /// sleeping linear candidates (0 when none sleeps).
+    fn motion_pass(&mut self) -> Result<(f64, f64), EngineError> {
         let dt = self.dt;
         let alpha = self.settings.damping;
         let nchunk = step_chunks(self.particles.len());
         self.acc
             .resize(self.acc.len().max(nchunk), ChunkAcc::default());
         let x_ref = &self.x_ref;
+        let sleeping = self.linear_far > 0 && self.near_ref.len() == self.particles.len();
+        let x_near = sleeping.then_some(&self.near_ref[..]);
         let p = &mut self.particles;
         let acc = &mut self.acc[..nchunk];
         self.kin.resize(p.len(), Kin::default());
@@ -580,6 +612,7 @@ impl Engine {
             fixity,
             radius,
             x_ref,
+            x_near,
             dt,
             alpha,
         };
@@ -601,11 +634,13 @@ impl Engine {
         });
         let acc = &self.acc[..nchunk];
         let mut max_d2: f64 = 0.0;
+        let mut max_near: f64 = 0.0;
         for a in acc.iter() {
             if self.settings.track_energy {
                 self.energy.damping += a.dissipated;
             }
             max_d2 = max_d2.max(a.max_val);
+            max_near = max_near.max(a.max_near);
         }
         if acc.iter().any(|a| a.flag) {
             let p = &self.particles;
@@ -624,7 +659,7 @@ impl Engine {
                 time: self.time,
             });
         }
-        Ok(max_d2.sqrt())
+        Ok((max_d2.sqrt(), max_near.sqrt()))
     }
 
     /// Force pass: every contact writes its slot; bond failures become events. The relative
@@ -632,12 +667,15 @@ impl Engine {
     ///
     /// `kin_fresh`: the motion pass has just written [`Kin`] (otherwise it is refreshed here).
     fn force_pass(&mut self, dt: f64, kin_fresh: bool) {
-        let (nb, nj, nl, nw) = (
+        // the sleeping linear candidates (the front of the store) are not computed
+        let far = self.linear_far.min(self.linear.len());
+        let (nb, nj, nl_all, nw) = (
             self.bonds.len(),
             self.joints.len(),
             self.linear.len(),
             self.wall_contacts.len(),
         );
+        let nl = nl_all - far;
         let (cb, cj, cl, cw) = (
             step_chunks(nb),
             step_chunks(nj),
@@ -652,7 +690,7 @@ impl Engine {
         if self.acc.len() < total {
             self.acc.resize(total, ChunkAcc::default());
         }
-        self.slots.resize(nb + nj + nl + nw, Slot::default());
+        self.slots.resize(nb + nj + nl_all + nw, Slot::default());
         if self.break_energy.len() < nb + nj {
             self.break_energy.resize(nb + nj, 0.0);
         }
@@ -663,7 +701,8 @@ impl Engine {
         let (acc_l, acc_w) = rest.split_at_mut(cl);
         let (s_b, rest) = self.slots.split_at_mut(nb);
         let (s_j, rest) = rest.split_at_mut(nj);
-        let (s_l, s_w) = rest.split_at_mut(nl);
+        let (s_l, s_w) = rest.split_at_mut(nl_all);
+        let s_l = &mut s_l[far..];
         let kin = &self.kin;
         let classes = &self.bond_classes;
         let limit = self.settings.max_overlap_ratio;
@@ -686,7 +725,7 @@ impl Engine {
         let brk_b = Chunks::new(brk_b, STEP_CHUNK);
         let (acc_j, state_j, out_j) = chunked(acc_j, &mut self.joint_state[..], s_j);
         let brk_j = Chunks::new(brk_j, STEP_CHUNK);
-        let (acc_l, state_l, out_l) = chunked(acc_l, &mut self.linear[..], s_l);
+        let (acc_l, state_l, out_l) = chunked(acc_l, &mut self.linear[far..], s_l);
         let (acc_w, state_w, out_w) = chunked(acc_w, &mut self.wall_contacts[..], s_w);
         let part = |c: usize, n: usize| chunk_range(c, STEP_CHUNK, n);
         team_chunks(
@@ -759,7 +798,11 @@ impl Engine {
         for w in &mut self.walls {
             w.force = [0.0; 2];
         }
-        for (c, s) in self.wall_contacts.iter().zip(&self.slots[nb + nj + nl..]) {
+        for (c, s) in self
+            .wall_contacts
+            .iter()
+            .zip(&self.slots[nb + nj + nl_all..])
+        {
             let w = &mut self.walls[c.wall as usize];
             let f = s.f();
             w.force[0] -= f[0];
@@ -1035,7 +1078,6 @@ impl Engine {
             w.moved = 0.0;
         }
         self.x_ref.clone_from(&self.particles.x);
-        self.build_incidence();
         if let Some(dt) = self.settings.fixed_dt {
             self.dt = dt;
         } else {
@@ -1048,8 +1090,102 @@ impl Engine {
             };
             self.dt = critical * self.settings.timestep_safety;
         }
+        // after the time step, which sums over the linear contacts in (i, j) order
+        self.partition_linear();
+        self.build_incidence();
         self.needs_rebuild = false;
         Ok(())
+    }
+
+    /// Linear candidates that the force pass skips at present (the front of [`Engine::linear`]).
+    ///
+    /// **The two-level contact list.** The neighbour search tracks every unbonded pair closer
+    /// than R_i + R_j + `skin` and runs again once a particle has moved skin/2, so that no pair
+    /// outside the list can touch in between. Most of those candidates are open, and a test moves
+    /// its particles little, so the search runs rarely and the open pairs cost a force
+    /// evaluation in every step for nothing (on the paper-resolution specimen 31,336 of 150,154
+    /// contacts at skin = 0.5 rmin). With [`Settings::active_skin`] = t the list is split at
+    /// each search and each refresh: a candidate whose gap less its reference gap, m = g - g_r,
+    /// is at least t, and which carries no force (F_n = F_s = 0), *sleeps*; the others are
+    /// computed. Its gap can shrink by at most |u_i| + |u_j| <= 2 D, with D the largest
+    /// displacement of any particle since the refresh (the motion pass measures it), and the
+    /// linear law gives it no force while m > 0 (an inactive contact carries none and forgets
+    /// its shear force, `contact/linear.rs`). So while 2 D < min m over the sleepers its force
+    /// and state would be exactly zero, and skipping it changes nothing; before 2 D reaches that
+    /// minimum the two runs are merged and split again at the current positions
+    /// ([`Engine::refresh_linear`]).
+    ///
+    /// The result is exact: the computed run keeps the (i, j) order, so every particle sums the
+    /// same non-zero forces in the same order (a sleeper's zero adds nothing, and an
+    /// accumulator that starts at +0 never turns into -0), and the time step still counts every
+    /// candidate, so the trajectories are bit-identical to computing all of them
+    /// (`tests/sleeping.rs`). Only the energy ledger's last bits move, because the linear
+    /// contacts' friction sums are grouped by chunks of the computed run.
+    pub fn sleeping_linear(&self) -> usize {
+        self.linear_far.min(self.linear.len())
+    }
+
+    /// The linear contacts in (i, j) order whatever sleeps: the two runs of [`Engine::linear`]
+    /// merged. The time step sums over them in this order, so that it does not depend on the
+    /// split.
+    pub fn linear_in_order(&self) -> impl Iterator<Item = &LinearContact> + '_ {
+        let (mut a, mut b) = self.linear.split_at(self.sleeping_linear());
+        std::iter::from_fn(move || {
+            let take_a = match (a.first(), b.first()) {
+                (Some(x), Some(y)) => (x.i, x.j) < (y.i, y.j),
+                (Some(_), None) => true,
+                (None, Some(_)) => false,
+                (None, None) => return None,
+            };
+            let run = if take_a { &mut a } else { &mut b };
+            let (first, rest) = run.split_first()?;
+            *run = rest;
+            Some(first)
+        })
+    }
+
+    /// Split [`Engine::linear`], given in (i, j) order, into the sleeping candidates (front) and
+    /// the computed contacts (back), each in (i, j) order, at the current positions (see
+    /// [`Engine::sleeping_linear`]). Does not rebuild the incidence lists.
+    fn partition_linear(&mut self) {
+        let t = match self.settings.active_skin {
+            Some(t) if t < self.settings.skin => t,
+            _ => {
+                self.linear_far = 0;
+                self.far_gap = f64::MAX;
+                self.near_ref.clear();
+                return;
+            }
+        };
+        let p = &self.particles;
+        let mut far = Vec::with_capacity(self.linear.len());
+        let mut near = Vec::with_capacity(self.linear.len());
+        let mut far_gap = f64::MAX;
+        for c in self.linear.drain(..) {
+            let (i, j) = (c.i as usize, c.j as usize);
+            let m = norm(sub(p.x[j], p.x[i])) - p.r[i] - p.r[j] - c.rgap;
+            if c.fn_ == 0.0 && c.fs == 0.0 && m >= t {
+                far_gap = far_gap.min(m);
+                far.push(c);
+            } else {
+                near.push(c);
+            }
+        }
+        self.linear_far = far.len();
+        far.append(&mut near);
+        self.linear = far;
+        self.far_gap = far_gap;
+        self.near_ref.clone_from(&p.x);
+    }
+
+    /// Merge the two runs of [`Engine::linear`] back into (i, j) order, split them again at the
+    /// current positions and rebuild the incidence lists: the refresh of the two-level list
+    /// ([`Engine::sleeping_linear`]), far cheaper than a neighbour search (no grid, no time step).
+    fn refresh_linear(&mut self) {
+        let merged: Vec<LinearContact> = self.linear_in_order().copied().collect();
+        self.linear = merged;
+        self.partition_linear();
+        self.build_incidence();
     }
 
     /// Incidence lists: for each particle the slots that act on it, in slot order.
@@ -1057,7 +1193,13 @@ impl Engine {
         let n = self.particles.len();
         let mut start = vec![0u32; n + 1];
         let ends = self.contact_ends();
-        for &(a, b) in &ends {
+        // the slots of the sleeping linear candidates act on nobody (zero forces)
+        let far_start = self.bonds.len() + self.joints.len();
+        let far = far_start..far_start + self.linear_far.min(self.linear.len());
+        for (s, &(a, b)) in ends.iter().enumerate() {
+            if far.contains(&s) {
+                continue;
+            }
             if a != u32::MAX {
                 start[a as usize + 1] += 1;
             }
@@ -1069,6 +1211,9 @@ impl Engine {
         let mut fill = start.clone();
         let mut inc = vec![0u32; start[n] as usize];
         for (s, &(a, b)) in ends.iter().enumerate() {
+            if far.contains(&s) {
+                continue;
+            }
             if a != u32::MAX {
                 inc[fill[a as usize] as usize] = (s as u32) << 1;
                 fill[a as usize] += 1;
@@ -1079,6 +1224,7 @@ impl Engine {
         self.inc_start = start;
         self.inc = inc;
         self.slots.resize(self.contact_count(), Slot::default());
+        self.slots[far].fill(Slot::default());
     }
 
     /// (end 1, end 2) of every slot in slot order; end 1 of a wall contact is `u32::MAX`.
@@ -1114,7 +1260,7 @@ impl Engine {
             add(jt.i as usize, jt.kn_a, jt.ks_a, 0.0);
             add(jt.j as usize, jt.kn_a, jt.ks_a, 0.0);
         }
-        for c in &self.linear {
+        for c in self.linear_in_order() {
             add(c.i as usize, c.kn, c.ks, 0.0);
             add(c.j as usize, c.kn, c.ks, 0.0);
         }

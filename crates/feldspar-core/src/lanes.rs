@@ -485,6 +485,7 @@ impl LaneAcc {
                 .iter()
                 .copied()
                 .fold(f64::NEG_INFINITY, f64::max),
+            max_near: 0.0,
             flag: self.flag,
         }
     }
@@ -1049,6 +1050,9 @@ pub(crate) struct MotionInput<'a> {
     pub(crate) fixity: &'a [u8],
     pub(crate) radius: &'a [f64],
     pub(crate) x_ref: &'a [[f64; 2]],
+    /// Positions at the last refresh of the computed linear contacts
+    /// ([`crate::Engine::sleeping_linear`]); `None` when none sleeps.
+    pub(crate) x_near: Option<&'a [[f64; 2]]>,
     pub(crate) dt: f64,
     pub(crate) alpha: f64,
 }
@@ -1057,7 +1061,9 @@ avx2_dispatch! {
     /// One chunk of the motion pass: particles `first..first + x.len()` (at most [`STEP_CHUNK`]),
     /// whose positions, velocities, spins, resultants and packed kinematics are the slices given.
     /// Returns the chunk's damping work (`dissipated`), largest squared displacement since the last
-    /// neighbour search (`max_val`) and whether a value became non-finite (`flag`).
+    /// neighbour search (`max_val`) and since the last refresh of the computed linear contacts
+    /// (`max_near`, 0 without [`MotionInput::x_near`]), and whether a value became non-finite
+    /// (`flag`).
     ///
     /// The resultants are summed first (in incidence order, [`resultant`]), then all the chunk's
     /// particles are integrated in one loop with selects in place of branches, so that it compiles
@@ -1127,6 +1133,15 @@ avx2_dispatch! {
         for k in 0..n {
             bad |= !d2s[k].is_finite() | !w[k].is_finite();
         }
+        let mut max_near: f64 = 0.0;
+        if let Some(x_near) = c.x_near {
+            let x_near = &x_near[first..first + n];
+            for k in 0..n {
+                let dx = x[k][0] - x_near[k][0];
+                let dy = x[k][1] - x_near[k][1];
+                max_near = max_near.max(dx * dx + dy * dy);
+            }
+        }
         // the force pass reads the new kinematics from here
         // (field by field: building a whole `Kin` first went through the stack, and reading
         // it back as one 32-byte load stalled on the two 16-byte stores before it)
@@ -1154,6 +1169,7 @@ avx2_dispatch! {
             dissipated: (damp[0] + damp[1]) + (damp[2] + damp[3]),
             broken: 0.0,
             max_val: max_d2[0].max(max_d2[1]).max(max_d2[2].max(max_d2[3])),
+            max_near,
             flag: bad,
         }
     }
@@ -1679,6 +1695,7 @@ mod tests {
                 dissipated: ((p[0] + p[1]) + (p[2] + p[3])) + ((p[4] + p[5]) + (p[6] + p[7])),
                 broken: 0.0,
                 max_val: worst,
+                max_near: 0.0,
                 flag: false,
             };
             assert_eq!(acc_bits(&a), acc_bits(&acc));
@@ -1765,6 +1782,7 @@ mod tests {
             fixity: &fixity,
             radius: &radius,
             x_ref: &x_ref,
+            x_near: None,
             dt,
             alpha,
         };

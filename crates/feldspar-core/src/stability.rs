@@ -186,7 +186,7 @@ impl Engine {
             let (n, d1, d2) = centre_line(jt.i, jt.j);
             Ends::pair(jt.i, jt.j, n, d1, d2).add(u, out, jt.nj, jt.kn_a, jt.ks_a, 0.0);
         }
-        for c in &self.linear {
+        for c in self.linear_in_order() {
             let (n, d1, d2) = centre_line(c.i, c.j);
             Ends::pair(c.i, c.j, n, d1, d2).add(u, out, n, c.kn, c.ks, 0.0);
         }

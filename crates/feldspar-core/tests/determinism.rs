@@ -6,59 +6,6 @@ mod common;
 use common::*;
 use feldspar_core::*;
 
-const R: f64 = 1e-3;
-
-/// A random bonded assembly big enough that every parallel loop has several chunks (2500
-/// particles, ~7000 bonds, so more than one 2048-item chunk per contact list and per particle
-/// pass): jittered disks of varied size, weak parallel bonds, a band of bonded smooth joints,
-/// friction, random velocities, local damping and a moving top wall, so that bonds break
-/// (events), contacts form and neighbour searches happen within 500 steps.
-fn assembly() -> Engine {
-    let mut e = Engine::new(Settings::default());
-    let m = e.add_material(material(1e9, 2.0, 0.5));
-    for (x, r) in random_assembly(42, 50, 50, R, 0.1, 0.05) {
-        e.add_particle(x, r, m);
-    }
-    let bm = BondMaterial {
-        pb_emod: 1e9,
-        pb_kratio: 2.0,
-        pb_ten: 2e6,
-        pb_coh: 4e6,
-        pb_fa: 30.0,
-        pb_rmul: 1.0,
-        pb_mcf: 1.0,
-    };
-    let jm = JointMaterial {
-        sj_kn: 4e11,
-        sj_ks: 1.5e11,
-        sj_fric: 0.5,
-        sj_da: 5.0,
-        sj_ten: 1e6,
-        sj_coh: 2e6,
-        sj_fa: 25.0,
-        sj_rmul: 1.0,
-        bonded: true,
-    };
-    let mid = 0.5 * e.particles.x.iter().map(|x| x[0]).fold(0.0, f64::max);
-    for (i, j) in near_pairs(&e, 0.1 * R) {
-        let (a, b) = (e.particles.x[i][0], e.particles.x[j][0]);
-        if (a - mid) * (b - mid) < 0.0 {
-            e.add_joint(i, j, [1.0, 0.2], &jm, 0.0);
-        } else {
-            e.add_bond(i, j, &bm);
-        }
-    }
-    let top = e.particles.x.iter().map(|x| x[1]).fold(0.0, f64::max) + R;
-    let mut w = Wall::new([0.2, top], [-0.1, top], 1e9);
-    w.velocity = [0.0, -0.5];
-    w.fric = 0.3;
-    e.add_wall(w);
-    e.add_wall(Wall::new([-0.1, -R], [0.2, -R], 1e9));
-    random_velocities(&mut e, 5, 0.5);
-    assert!(e.bonds.len() > 2 * 2048 && e.particles.len() > 2048 && !e.joints.is_empty());
-    e
-}
-
 fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -102,7 +49,7 @@ fn run_deferred(e: Engine, threads: usize, steps: u64) -> (Engine, Vec<BondBreak
 /// events in the same order.
 #[test]
 fn same_state_for_any_thread_count() {
-    let e0 = assembly();
+    let e0 = breaking_assembly();
     let (a, ev_a) = run(e0.clone(), 1, 500);
     assert!(ev_a.len() > 5, "bonds broke ({})", ev_a.len());
     assert!(a.rebuilds > 2, "neighbour searches happened");
@@ -118,7 +65,7 @@ fn same_state_for_any_thread_count() {
 /// neighbour search: its Lanczos sums are serial, so the step and the states agree bit for bit.
 #[test]
 fn same_state_for_any_thread_count_with_the_eigenvalue_step() {
-    let mut e0 = assembly();
+    let mut e0 = breaking_assembly();
     e0.settings.timestep_method = TimestepMethod::Eigenvalue;
     e0.invalidate();
     let (a, _) = run(e0.clone(), 1, 300);
@@ -137,7 +84,7 @@ fn same_state_for_any_thread_count_with_the_eigenvalue_step() {
 /// parsing exact.)
 #[test]
 fn json_round_trip_resumes_identically() {
-    let e0 = assembly();
+    let e0 = breaking_assembly();
     let (straight, ev_straight) = run(e0.clone(), 2, 500);
     let (half, mut ev) = run(e0, 2, 250);
     let text = serde_json::to_string(&half).unwrap();
@@ -158,7 +105,7 @@ fn json_round_trip_resumes_identically() {
 /// the particle resultants are bit-identical too; `cycle` leaves them synced by itself.
 #[test]
 fn deferred_stepping_matches_step() {
-    let e0 = assembly();
+    let e0 = breaking_assembly();
     let (a, ev_a) = run(e0.clone(), 2, 500);
     let (half, mut ev_b) = run_deferred(e0.clone(), 2, 250);
     let text = serde_json::to_string(&half).unwrap();
@@ -181,4 +128,94 @@ fn deferred_stepping_matches_step() {
     assert_eq!(a.state_hash(), c.state_hash());
     assert_eq!(a.particles.force, c.particles.force);
     assert_eq!(a.particles.torque, c.particles.torque);
+}
+
+/// Positions, velocities and spins, bit for bit.
+fn motion_bits(e: &Engine) -> Vec<u64> {
+    let p = &e.particles;
+    (0..p.len())
+        .flat_map(|i| [p.x[i][0], p.x[i][1], p.v[i][0], p.v[i][1], p.w[i]])
+        .map(f64::to_bits)
+        .collect()
+}
+
+/// The two-level contact list (`Engine::sleeping_linear`) is exact. With a skin of 0.2 R and an
+/// active skin of 0.02 R most open candidates sleep and the two runs are refreshed as the
+/// particles move; after 500 steps with the eigenvalue time step the positions, velocities and
+/// spins, the wall forces, the bond failures, the neighbour searches and the time step are bit
+/// for bit those of computing every candidate, and so are both time-step estimates on the split
+/// list (they sum over the linear contacts in (i, j) order); the same on 2 threads, and a JSON
+/// round trip in the middle resumes identically (energies too). The energy ledger differs from
+/// computing every candidate only in its last bits.
+#[test]
+fn sleeping_candidates_change_no_trajectory() {
+    let mut all = breaking_assembly();
+    all.settings.skin = 0.2e-3;
+    all.settings.timestep_method = TimestepMethod::Eigenvalue;
+    all.invalidate();
+    let mut sleep = all.clone();
+    sleep.settings.active_skin = Some(0.02e-3);
+    let (a, ev_a) = run(all, 1, 500);
+    // step by step, counting the refreshes (the sleepers change without a neighbour search)
+    let (b, ev_b, most, refreshes) = in_pool(1, move || {
+        let mut e = sleep;
+        e.prepare().unwrap();
+        let (mut events, mut most, mut refreshes) = (Vec::new(), 0, 0);
+        let mut last = (e.rebuilds, e.sleeping_linear());
+        for _ in 0..500 {
+            e.step().unwrap();
+            events.extend(e.take_events());
+            let now = (e.rebuilds, e.sleeping_linear());
+            if now.0 == last.0 && now.1 != last.1 {
+                refreshes += 1;
+            }
+            most = most.max(now.1);
+            last = now;
+        }
+        (e, events, most, refreshes)
+    });
+    assert!(
+        most > b.linear.len() / 2,
+        "most open candidates slept ({most} of {})",
+        b.linear.len()
+    );
+    assert!(refreshes >= 2, "the runs were refreshed ({refreshes})");
+    assert!(a.rebuilds > 2, "neighbour searches happened");
+    assert!(ev_a.len() > 5, "bonds broke ({})", ev_a.len());
+    let (ma, mb) = (motion_bits(&a), motion_bits(&b));
+    let differ = ma.iter().zip(&mb).filter(|(x, y)| x != y).count();
+    assert_eq!(differ, 0, "{differ} of {} motion values differ", ma.len());
+    let wall_forces = |e: &Engine| e.walls.iter().map(|w| w.force).collect::<Vec<_>>();
+    assert_eq!(wall_forces(&a), wall_forces(&b));
+    assert!(
+        wall_forces(&a).iter().any(|f| f[1] != 0.0),
+        "a wall is loaded"
+    );
+    assert_eq!(ev_a, ev_b);
+    assert_eq!((a.rebuilds, a.dt.to_bits()), (b.rebuilds, b.dt.to_bits()));
+    // the time-step estimates sum over the linear contacts in (i, j) order, split or not
+    assert!(b.sleeping_linear() > 0);
+    let steps = |e: &Engine| {
+        let pfc = e.critical_timestep().unwrap().to_bits();
+        (pfc, e.max_frequency_squared().to_bits())
+    };
+    assert_eq!(steps(&a), steps(&b));
+    let (ea, eb) = (a.energy(), b.energy());
+    assert!((ea.friction - eb.friction).abs() <= 1e-12 * ea.friction.abs());
+    // threads and a round trip
+    let mut e0 = breaking_assembly();
+    e0.settings.skin = 0.2e-3;
+    e0.settings.timestep_method = TimestepMethod::Eigenvalue;
+    e0.settings.active_skin = Some(0.02e-3);
+    e0.invalidate();
+    let (c, _) = run(e0.clone(), 2, 500);
+    assert_eq!(b.state_hash(), c.state_hash());
+    assert_eq!(b.energy(), c.energy());
+    let (half, _) = run(e0, 2, 250);
+    let text = serde_json::to_string(&half).unwrap();
+    let mut back: Engine = serde_json::from_str(&text).unwrap();
+    back.restore_caches();
+    let (resumed, _) = run(back, 2, 250);
+    assert_eq!(b.state_hash(), resumed.state_hash());
+    assert_eq!(b.energy(), resumed.energy());
 }

@@ -100,6 +100,7 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
                 cfg::TimestepMethod::Pfc => TimestepMethod::Pfc,
             },
             skin: c.numerics.skin * rmin,
+            active_skin: Some(c.numerics.active_skin * rmin),
             fixed_dt: None,
             max_overlap_ratio: 0.5,
             track_energy: c.numerics.energy,

@@ -330,6 +330,7 @@ fn pack_rectangle_here(pp: &PackingParams) -> Result<(Engine, PackingReport), Ge
         timestep_safety: 0.8,
         timestep_method: TimestepMethod::Pfc,
         skin: pp.skin_ratio * pp.rmin,
+        active_skin: None,
         fixed_dt: None,
         max_overlap_ratio: 0.5,
         track_energy: false,

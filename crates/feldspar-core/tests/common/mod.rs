@@ -211,3 +211,55 @@ pub fn random_velocities_mapped(
         p.w[i] -= om;
     }
 }
+
+/// A random bonded assembly big enough that every parallel loop has several chunks (2500
+/// particles, ~7000 bonds, so more than one 2048-item chunk per contact list and per particle
+/// pass): jittered disks of varied size, weak parallel bonds, a band of bonded smooth joints,
+/// friction, random velocities, local damping and a moving top wall, so that bonds break
+/// (events), contacts form and neighbour searches happen within 500 steps.
+pub fn breaking_assembly() -> Engine {
+    const R: f64 = 1e-3;
+    let mut e = Engine::new(Settings::default());
+    let m = e.add_material(material(1e9, 2.0, 0.5));
+    for (x, r) in random_assembly(42, 50, 50, R, 0.1, 0.05) {
+        e.add_particle(x, r, m);
+    }
+    let bm = BondMaterial {
+        pb_emod: 1e9,
+        pb_kratio: 2.0,
+        pb_ten: 2e6,
+        pb_coh: 4e6,
+        pb_fa: 30.0,
+        pb_rmul: 1.0,
+        pb_mcf: 1.0,
+    };
+    let jm = JointMaterial {
+        sj_kn: 4e11,
+        sj_ks: 1.5e11,
+        sj_fric: 0.5,
+        sj_da: 5.0,
+        sj_ten: 1e6,
+        sj_coh: 2e6,
+        sj_fa: 25.0,
+        sj_rmul: 1.0,
+        bonded: true,
+    };
+    let mid = 0.5 * e.particles.x.iter().map(|x| x[0]).fold(0.0, f64::max);
+    for (i, j) in near_pairs(&e, 0.1 * R) {
+        let (a, b) = (e.particles.x[i][0], e.particles.x[j][0]);
+        if (a - mid) * (b - mid) < 0.0 {
+            e.add_joint(i, j, [1.0, 0.2], &jm, 0.0);
+        } else {
+            e.add_bond(i, j, &bm);
+        }
+    }
+    let top = e.particles.x.iter().map(|x| x[1]).fold(0.0, f64::max) + R;
+    let mut w = Wall::new([0.2, top], [-0.1, top], 1e9);
+    w.velocity = [0.0, -0.5];
+    w.fric = 0.3;
+    e.add_wall(w);
+    e.add_wall(Wall::new([-0.1, -R], [0.2, -R], 1e9));
+    random_velocities(&mut e, 5, 0.5);
+    assert!(e.bonds.len() > 2 * 2048 && e.particles.len() > 2048 && !e.joints.is_empty());
+    e
+}
