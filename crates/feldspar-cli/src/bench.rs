@@ -101,38 +101,50 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
         Ok(())
     };
     let (warmup, steps) = (o.warmup, o.steps);
-    let windows = feldspar_core::reduce::on_pool(|| -> Result<Vec<f64>, CliError> {
+    // each window: (seconds, contact-steps computed); the sleeping open candidates
+    // (`Engine::sleeping_linear`) are listed but not computed, so they do not count
+    let windows = feldspar_core::reduce::on_pool(|| -> Result<Vec<(f64, f64)>, CliError> {
         for _ in 0..warmup {
             step(e)?;
         }
         let mut windows = Vec::new();
         for _ in 0..o.repeat.max(1) {
+            let mut computed = 0u64;
             let t = Instant::now();
             for _ in 0..steps {
                 step(e)?;
+                computed += (e.contact_count() - e.sleeping_linear()) as u64;
             }
-            windows.push(t.elapsed().as_secs_f64());
+            windows.push((t.elapsed().as_secs_f64(), computed as f64));
         }
         Ok(windows)
     })?;
-    // the median window (the mean of the two middle ones for an even count) and the best
-    let mut sorted = windows.clone();
+    // the median window by contact-steps per second (the mean of the two middle ones for an
+    // even count) and the best
+    let window_cps: Vec<f64> = windows.iter().map(|&(s, c)| c / s.max(1e-12)).collect();
+    let mut sorted = window_cps.clone();
     sorted.sort_by(f64::total_cmp);
     let m = sorted.len() / 2;
-    let seconds = if sorted.len() % 2 == 1 {
+    let cps = if sorted.len() % 2 == 1 {
         sorted[m]
     } else {
         0.5 * (sorted[m - 1] + sorted[m])
     };
-    let best_seconds = sorted[0];
+    let best_cps = sorted[sorted.len() - 1];
+    let mut secs: Vec<f64> = windows.iter().map(|w| w.0).collect();
+    secs.sort_by(f64::total_cmp);
+    let seconds = if secs.len() % 2 == 1 {
+        secs[m]
+    } else {
+        0.5 * (secs[m - 1] + secs[m])
+    };
+    let computed_contacts =
+        windows.iter().map(|w| w.1).sum::<f64>() / (windows.len() as u64 * steps).max(1) as f64;
     let particles = e.particles.len();
     let contacts = e.contact_count();
     let bonds = e.bonds.len();
     let threads = rayon::current_num_threads();
-    let rate = |s: f64| contacts as f64 * o.steps as f64 / s.max(1e-12);
-    let cps = rate(seconds);
     let steps_per_second = o.steps as f64 / seconds.max(1e-12);
-    let window_cps: Vec<f64> = windows.iter().map(|&s| rate(s)).collect();
     let hash = e.state_hash();
     let mem = e.memory_use();
     // every step reads the whole engine state at least once (and writes most of it), so
@@ -143,6 +155,7 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
         let v = json!({
             "particles": particles,
             "contacts": contacts,
+            "computed_contacts": computed_contacts,
             "bonds": bonds,
             "intact_bonds": e.intact_bonds(),
             "steps": o.steps,
@@ -151,7 +164,7 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             "steps_per_second": steps_per_second,
             "contact_steps_per_second": cps,
             "repeat": windows.len(),
-            "best_contact_steps_per_second": rate(best_seconds),
+            "best_contact_steps_per_second": best_cps,
             "window_contact_steps_per_second": window_cps,
             "threads": threads,
             "vector_isa": feldspar_core::vector_isa(),
@@ -170,7 +183,9 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
     } else {
         println!("feldspar bench {}", env!("CARGO_PKG_VERSION"));
         println!("  particles                 {particles}");
-        println!("  contacts                  {contacts} ({bonds} parallel bonds)");
+        println!(
+            "  contacts                  {contacts} ({bonds} parallel bonds; {computed_contacts:.0} computed per step, the others open candidates asleep)"
+        );
         println!("  threads                   {threads}");
         println!(
             "  vector instructions       {} (the lane kernels' version for this processor)",
@@ -195,7 +210,7 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
                 windows.len(),
                 o.steps,
                 list.join(", "),
-                rate(best_seconds)
+                best_cps
             );
         }
         let of = if windows.len() > 1 {

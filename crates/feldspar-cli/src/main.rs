@@ -194,7 +194,8 @@ Builds a standard bonded specimen (a 40 mm x 80 mm rectangle, rmin 0.1 mm, rmax/
 grains, one mineral with the quartz parameters of the Alashan preset, every contact
 parallel-bonded: about 55,560 particles), sets up a UCS test (platens at 0.01 m/s), runs
 --warmup steps and then times --steps steps. Reports particles, contacts, bonds, steps,
-seconds, contact-steps per second, threads, the vector instructions the step runs with
+seconds, contact-steps per second (the contacts the force pass computed: open candidates that
+sleep, `numerics.active_skin`, do not count), threads, the vector instructions the step runs with
 (avx512, avx2 or plain, chosen for the processor; the results are the same with each), the
 engine's state hash at the end (the same for any --threads), the setup time, the engine's
 memory (bytes per particle, bond and linear contact) and the state streamed per second: the
@@ -342,7 +343,7 @@ struct BenchArgs {
     /// that after warm-up + N x --steps steps.
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
     repeat: u32,
-    /// Print one JSON object (particles, contacts, bonds, steps, seconds,
+    /// Print one JSON object (particles, contacts, computed_contacts, bonds, steps, seconds,
     /// contact_steps_per_second, repeat, best_contact_steps_per_second,
     /// window_contact_steps_per_second, threads, vector_isa, state_hash, setup_seconds,
     /// engine_bytes, bytes_per_particle, bytes_per_bond, bytes_per_linear_contact,

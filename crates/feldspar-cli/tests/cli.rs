@@ -740,6 +740,7 @@ fn bench_is_thread_independent_and_caches_its_specimen() {
     for k in [
         "particles",
         "contacts",
+        "computed_contacts",
         "bonds",
         "steps",
         "seconds",
@@ -753,6 +754,12 @@ fn bench_is_thread_independent_and_caches_its_specimen() {
     ] {
         assert!(a.get(k).is_some(), "bench JSON lacks {k}: {a}");
     }
+    // contact-steps count the computed contacts: the sleeping open candidates do not
+    let (listed, computed) = (
+        a["contacts"].as_f64().unwrap(),
+        a["computed_contacts"].as_f64().unwrap(),
+    );
+    assert!(computed > 0.5 * listed && computed <= listed, "{a}");
     assert!(
         ["avx512", "avx2", "plain"].contains(&a["vector_isa"].as_str().unwrap()),
         "{}",

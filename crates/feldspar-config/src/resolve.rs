@@ -517,7 +517,7 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         timestep_method: n.timestep_method.unwrap_or(TimestepMethod::Eigenvalue),
         rotational_inertia_scale: n.rotational_inertia_scale.map_or(1.0, |q| q.0),
         skin: n.skin.map_or(0.5, |q| q.0),
-        active_skin: n.active_skin.map_or(0.1, |q| q.0),
+        active_skin: n.active_skin.map_or(0.05, |q| q.0),
         energy: n.energy.unwrap_or(true),
     };
 

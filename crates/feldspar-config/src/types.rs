@@ -490,14 +490,15 @@ pub struct NumericsConfig {
     /// Verlet-list skin as a fraction of `rmin`, > 0. Default 0.5.
     pub skin: f64,
     /// Inner skin of the two-level contact list as a fraction of `rmin`, > 0; a value >= `skin`
-    /// turns it off. Default 0.1.
+    /// turns it off. Default 0.05.
     ///
     /// Of the unbonded candidate pairs within `skin`, those that are open by at least this
     /// (and carry no force) sleep: the force pass skips them until the largest displacement
-    /// since the last refresh could have closed half the smallest such gap, when the list is
-    /// split again. The trajectories are bit-identical with any value (`feldspar_core`'s
-    /// `Engine::sleeping_linear`); it only saves work: on the paper-resolution UCS specimen
-    /// 0.1 leaves about 20,000 of its 31,336 open candidates asleep (README, Benchmarks).
+    /// since the last refresh could have closed the smallest such gap, when the list is split
+    /// again. The trajectories are bit-identical with any value (`feldspar_core`'s
+    /// `Engine::sleeping_linear`); it only saves work. On the paper-resolution UCS specimen
+    /// 0.05 leaves 23,814 of its 31,336 open candidates asleep at the start (0.1: 19,477), for
+    /// about 200 refreshes in the main job's UCS test (README, Benchmarks).
     pub active_skin: f64,
     /// Whether energy terms (strain, kinetic, damping, friction, bond) are tracked. Default true.
     pub energy: bool,

@@ -216,6 +216,8 @@ pub struct Engine {
     pub energy: EnergyLedger,
     /// Number of neighbour searches done.
     pub rebuilds: u64,
+    /// Number of refreshes of the sleeping linear candidates ([`Engine::sleeping_linear`]).
+    pub linear_refreshes: u64,
     slots: Vec<Slot>,
     x_ref: Vec<[f64; 2]>,
     needs_rebuild: bool,
@@ -266,6 +268,7 @@ impl Engine {
             dt: 0.0,
             energy: EnergyLedger::default(),
             rebuilds: 0,
+            linear_refreshes: 0,
             slots: Vec::new(),
             x_ref: Vec::new(),
             needs_rebuild: true,
@@ -1182,6 +1185,7 @@ impl Engine {
     /// current positions and rebuild the incidence lists: the refresh of the two-level list
     /// ([`Engine::sleeping_linear`]), far cheaper than a neighbour search (no grid, no time step).
     fn refresh_linear(&mut self) {
+        self.linear_refreshes += 1;
         let merged: Vec<LinearContact> = self.linear_in_order().copied().collect();
         self.linear = merged;
         self.partition_linear();

@@ -93,8 +93,10 @@ impl Engine {
         use crate::contact::*;
         use std::mem::size_of;
         let slot = size_of::<Slot>() + 2 * size_of::<u32>();
-        // x, v, w, r, mass, inertia, material, fixity, force, torque, x_ref, kin, inc_start
-        let per_particle = 16 + 16 + 8 + 8 + 8 + 8 + 2 + 1 + 16 + 8 + 16 + 48 + 4;
+        // x, v, w, r, mass, inertia, material, fixity, force, torque, x_ref, kin, inc_start,
+        // and the reference positions of the sleeping linear candidates when some sleep
+        let near_ref = if self.sleeping_linear() > 0 { 16 } else { 0 };
+        let per_particle = 16 + 16 + 8 + 8 + 8 + 8 + 2 + 1 + 16 + 8 + 16 + 48 + 4 + near_ref;
         // bonds and joints also hold a break-energy scratch entry (written only on failure)
         let scratch = size_of::<f64>();
         let per_bond = size_of::<BondProps>() + size_of::<BondState>() + slot + scratch;

@@ -37,6 +37,17 @@ fn main() {
     };
     let c = feldspar_config::default_config();
     let mut lt = feldspar_lab::LabTest::new(s, feldspar_lab::test_params(&c).unwrap()).unwrap();
+    // SKIN=f: Verlet skin f rmin; ACTIVE=f: active skin f rmin, or "off"
+    if let Ok(f) = std::env::var("SKIN") {
+        let e = &mut lt.specimen.engine;
+        e.settings.skin = f.parse::<f64>().unwrap() * rmin * 1e-3;
+        e.invalidate();
+    }
+    if let Ok(f) = std::env::var("ACTIVE") {
+        let e = &mut lt.specimen.engine;
+        e.settings.active_skin = f.parse::<f64>().ok().map(|f| f * rmin * 1e-3);
+        e.invalidate();
+    }
     lt.advance(200).unwrap();
     let e = &mut lt.specimen.engine;
     let vmax = e
@@ -60,7 +71,7 @@ fn main() {
     let secs = t.elapsed().as_secs_f64();
     let n = e.contact_count();
     println!(
-        "particles {} contacts {} (bonds {} joints {} linear {} walls {}) steps {steps} threads {threads} {:.3}s  {:.3e} contact-steps/s rebuilds {} hash {:016x}",
-        e.particles.len(), n, e.bonds.len(), e.joints.len(), e.linear.len(), e.wall_contacts.len(), secs, n as f64 * steps as f64 / secs, e.rebuilds, e.state_hash()
+        "particles {} contacts {} (bonds {} joints {} linear {} of them asleep {} walls {}) steps {steps} threads {threads} {:.3}s {:.1} steps/s {:.3e} contact-steps/s rebuilds {} hash {:016x}",
+        e.particles.len(), n, e.bonds.len(), e.joints.len(), e.linear.len(), e.sleeping_linear(), e.wall_contacts.len(), secs, steps as f64 / secs, n as f64 * steps as f64 / secs, e.rebuilds, e.state_hash()
     );
 }

@@ -25,9 +25,13 @@ fn main() {
         })
         .unwrap();
     println!(
-        "test {:.1}s contacts {} {:?}",
+        "test {:.1}s contacts {} neighbour searches {} refreshes {} asleep {} dt {:.4e} {:?}",
         t.elapsed().as_secs_f64(),
         lt.specimen.engine.contact_count(),
+        lt.specimen.engine.rebuilds,
+        lt.specimen.engine.linear_refreshes,
+        lt.specimen.engine.sleeping_linear(),
+        lt.specimen.engine.dt,
         r
     );
 }
