@@ -34,8 +34,8 @@ pub struct Settings {
     /// a particle has moved more than half of it.
     pub skin: f64,
     /// Inner skin (m) of the two-level list of linear contacts, or `None` to compute every
-    /// candidate within [`Settings::skin`] in every step; a value >= `skin` computes all as
-    /// well. See [`Engine::sleeping_linear`].
+    /// candidate within [`Settings::skin`] in every step; a value >= `skin`, or not > 0,
+    /// computes all as well. See [`Engine::sleeping_linear`].
     pub active_skin: Option<f64>,
     /// Time step to use instead of the automatic one (s).
     pub fixed_dt: Option<f64>,
@@ -1106,8 +1106,8 @@ impl Engine {
     /// than R_i + R_j + `skin` and runs again once a particle has moved skin/2, so that no pair
     /// outside the list can touch in between. Most of those candidates are open, and a test moves
     /// its particles little, so the search runs rarely and the open pairs cost a force
-    /// evaluation in every step for nothing (on the paper-resolution specimen 31,336 of 150,154
-    /// contacts at skin = 0.5 rmin). With [`Settings::active_skin`] = t the list is split at
+    /// evaluation in every step for nothing (on the paper-resolution UCS specimen 31,336 of
+    /// 150,457 contacts at skin = 0.5 rmin). With [`Settings::active_skin`] = t the list is split at
     /// each search and each refresh: a candidate whose gap less its reference gap, m = g - g_r,
     /// is at least t, and which carries no force (F_n = F_s = 0), *sleeps*; the others are
     /// computed. Its gap can shrink by at most |u_i| + |u_j| <= 2 D, with D the largest
@@ -1116,13 +1116,13 @@ impl Engine {
     /// its shear force, `contact/linear.rs`). So while 2 D < min m over the sleepers its force
     /// and state would be exactly zero, and skipping it changes nothing; before 2 D reaches that
     /// minimum the two runs are merged and split again at the current positions
-    /// ([`Engine::refresh_linear`]).
+    /// (`Engine::refresh_linear`).
     ///
     /// The result is exact: the computed run keeps the (i, j) order, so every particle sums the
     /// same non-zero forces in the same order (a sleeper's zero adds nothing, and an
     /// accumulator that starts at +0 never turns into -0), and the time step still counts every
     /// candidate, so the trajectories are bit-identical to computing all of them
-    /// (`tests/sleeping.rs`). Only the energy ledger's last bits move, because the linear
+    /// (`sleeping_candidates_change_no_trajectory` in `tests/determinism.rs`). Only the energy ledger's last bits move, because the linear
     /// contacts' friction sums are grouped by chunks of the computed run.
     pub fn sleeping_linear(&self) -> usize {
         self.linear_far.min(self.linear.len())
@@ -1152,7 +1152,8 @@ impl Engine {
     /// [`Engine::sleeping_linear`]). Does not rebuild the incidence lists.
     fn partition_linear(&mut self) {
         let t = match self.settings.active_skin {
-            Some(t) if t < self.settings.skin => t,
+            // t > 0: a new candidate that already overlaps has no force yet, and must not sleep
+            Some(t) if t > 0.0 && t < self.settings.skin => t,
             _ => {
                 self.linear_far = 0;
                 self.far_gap = f64::MAX;
