@@ -1057,7 +1057,9 @@ impl Engine {
                 });
             }
         }
+        // one run in (i, j) order until the split below
         self.linear = linear;
+        self.linear_far = 0;
         // 4. wall candidates
         let mut old = std::mem::take(&mut self.wall_contacts);
         old.sort_unstable_by_key(|c| (c.wall, c.p));
