@@ -774,28 +774,30 @@ fn bond_lanes(pair: &PairLanes, b: &mut BondLanes, dt: f64, limit: f64, out: &mu
         b.lin_fn[l] = fn1;
         b.lin_fs[l] = fs1;
         b.friction[l] = diss;
-        // bond
+        // bond; a broken bond keeps its zeroed bond state and passes the linear force alone,
+        // as the scalar law does (selects, not additions of zero, so the bits are the same)
+        let bonded = b.bonded[l];
         let (tx, ty) = (-ny, nx);
         let dtheta = (pair.w2[l] - pair.w1[l]) * dt;
-        let pb_fn = b.pb_fn[l] - kbn_a * ddn;
-        let pb_fs = b.pb_fs[l] - kbs_a * dds;
-        let pb_m = b.pb_m[l] - kbn_i * dtheta;
+        let pb_fn = pick(bonded, b.pb_fn[l] - kbn_a * ddn, b.pb_fn[l]);
+        let pb_fs = pick(bonded, b.pb_fs[l] - kbs_a * dds, b.pb_fs[l]);
+        let pb_m = pick(bonded, b.pb_m[l] - kbn_i * dtheta, b.pb_m[l]);
         let sigma = -pb_fn * inv_area;
         let sigma_max = sigma + bend * pb_m.abs();
         let tau = pb_fs.abs() * inv_area;
         let ten = b.pb_ten[l];
         let tau_c = b.pb_coh[l] - sigma.min(ten) * b.tan_fa[l];
-        out.scalar[l] = !b.bonded[l] | (sigma_max >= ten) | (tau >= tau_c);
+        out.scalar[l] = bonded & ((sigma_max >= ten) | (tau >= tau_c));
         b.pb_fn[l] = pb_fn;
         b.pb_fs[l] = pb_fs;
         b.pb_m[l] = pb_m;
         let f = [
-            lin_f[0] + (pb_fn * nx + pb_fs * tx),
-            lin_f[1] + (pb_fn * ny + pb_fs * ty),
+            pick(bonded, lin_f[0] + (pb_fn * nx + pb_fs * tx), lin_f[0]),
+            pick(bonded, lin_f[1] + (pb_fn * ny + pb_fs * ty), lin_f[1]),
         ];
         out.f[0][l] = f[0];
         out.f[1][l] = f[1];
-        (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, pb_m);
+        (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, pick(bonded, pb_m, 0.0));
         b.health[l] = overlap - limit * rmin;
     }
 }
