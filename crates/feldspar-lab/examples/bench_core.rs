@@ -1,7 +1,9 @@
 //! Core throughput on a bonded single-mineral specimen, or with `grains` on the main job's
 //! grain-based specimen (four minerals, parallel bonds and smooth joints):
 //! `cargo run --release -p feldspar-lab --example bench_core -- RMIN_MM STEPS THREADS [grains]`
-//! (`0.4 10000 2 grains` is the main job's quick UCS specimen, 3,553 disks).
+//! (`0.4 10000 2 grains` is the main job's quick UCS specimen, 3,553 disks). The environment
+//! variables `SKIN=f` and `ACTIVE=f` set the Verlet skin and the active skin to f rmin
+//! (`ACTIVE=off`: every candidate computed), to compare steps per second on one specimen.
 fn main() {
     let a: Vec<String> = std::env::args().skip(1).collect();
     let rmin: f64 = a.first().map(|s| s.parse().unwrap()).unwrap_or(0.2);
