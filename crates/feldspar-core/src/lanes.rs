@@ -864,6 +864,8 @@ avx2_dispatch! {
         let mut gap = [0.0; LANES];
         let mut fs = [0.0; LANES];
         let mut fnorm = [0.0; LANES];
+        let mut slip = [false; LANES];
+        let mut diss = [0.0; LANES];
         // full blocks in lanes, then the short last block contact by contact
         let full = n - n % LANES;
         for start in (0..full).step_by(LANES) {
@@ -881,11 +883,14 @@ avx2_dispatch! {
                 jl.ten[l] = p.ten;
                 jl.coh[l] = p.coh;
                 jl.tan_fa[l] = p.tan_fa;
+                jl.fric[l] = p.fric;
+                jl.tan_da[l] = p.tan_da;
                 jl.bonded[l] = st.status == BondStatus::Bonded;
                 jl.gap[l] = st.gap;
                 jl.fs[l] = st.fs;
             }
-            // the bonded law without failure; everything else is left to the scalar law
+            // the bonded law without failure, and the unbonded (frictional) law with selects in
+            // the order of `joint_step_at`; a joint that fails in this step goes to the scalar law
             for l in 0..LANES {
                 let g = pair.geometry(l);
                 let [vrx, vry] = g.vrel;
@@ -897,10 +902,26 @@ avx2_dispatch! {
                 let trial = jl.fs[l] - jl.ks_a[l] * dds;
                 let f_n = -jl.kn_a[l] * g1;
                 let area = 2.0 * jl.radius[l];
+                let bonded = jl.bonded[l];
                 let fails = (f_n <= -jl.ten[l] * area)
                     | (trial.abs() >= (jl.coh[l] + f_n / area * jl.tan_fa[l]) * area);
-                out.scalar[l] = !jl.bonded[l] | fails;
-                gap[l] = g1;
+                out.scalar[l] = bonded & fails;
+                // unbonded: open (no force), or Coulomb slip with dilation
+                let open = g1 >= 0.0;
+                let limit = jl.fric[l] * f_n;
+                let slides = !bonded & !open & (trial.abs() > limit);
+                let du = pick(
+                    jl.ks_a[l] > 0.0,
+                    (trial.abs() - limit) / jl.ks_a[l],
+                    0.0,
+                );
+                let g_slid = g1 - du * jl.tan_da[l];
+                let shut = !bonded & open;
+                let f_n = pick(shut, 0.0, pick(slides, -jl.kn_a[l] * g_slid, f_n));
+                let trial = pick(shut, 0.0, pick(slides, limit.copysign(trial), trial));
+                diss[l] = pick(slides, 0.5 * (jl.fs[l].abs() + limit) * du, 0.0);
+                slip[l] = slides;
+                gap[l] = pick(slides, g_slid, g1);
                 fs[l] = trial;
                 fnorm[l] = f_n;
                 let f = [f_n * njx + trial * tx, f_n * njy + trial * ty];
@@ -922,12 +943,15 @@ avx2_dispatch! {
                 st.gap = gap[l];
                 st.fn_ = fnorm[l];
                 st.fs = fs[l];
-                st.slip = false;
+                st.slip = slip[l];
                 if !whole {
                     outs[q] = out.slot(l).into();
                 }
                 // an intact joint dissipates nothing and releases nothing: its parts gain +0
-                // exactly, so they are left alone
+                // exactly, so they are left alone; an unbonded one adds its slip work
+                if !jl.bonded[l] {
+                    r.add(q, diss[l], 0.0, f64::NEG_INFINITY);
+                }
             }
         }
         for q in full..n {
@@ -947,6 +971,8 @@ struct JointLanes {
     ten: [f64; LANES],
     coh: [f64; LANES],
     tan_fa: [f64; LANES],
+    fric: [f64; LANES],
+    tan_da: [f64; LANES],
     bonded: [bool; LANES],
     gap: [f64; LANES],
     fs: [f64; LANES],
