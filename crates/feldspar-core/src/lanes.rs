@@ -21,10 +21,11 @@
 //! does not depend on the instruction set ([`LaneAcc`]: contact q of a chunk into part
 //! q mod [`LANES`]; the motion pass four parts wide, [`MOTION_SUMS`]). The
 //! rare cases go through the scalar law for that contact, from its state before the step: a
-//! bond or joint that fails in this step, an unbonded joint, and the short block at the end of
-//! a chunk. A broken bond, which stays in the bond list until the next neighbour search, stays
-//! in the lanes: selects keep its bond state and pass its linear force alone, as the scalar law
-//! does. The tests check the equality bit by bit, and the engine's state hash
+//! bond or joint that fails in this step, and the short block at the end of a chunk. A broken
+//! bond, which stays in the bond list until the next neighbour search, stays in the lanes:
+//! selects keep its bond state and pass its linear force alone, as the scalar law does. So
+//! does an unbonded smooth joint (joints stay in their list for good): open, or sliding by
+//! Coulomb's law with dilation, in the scalar law's order of operations. The tests check the equality bit by bit, and the engine's state hash
 //! is unchanged by this module.
 
 // A lane loop indexes several arrays by the lane number: that is the point of the layout.
