@@ -1104,28 +1104,28 @@ impl Engine {
 
     /// Linear candidates that the force pass skips at present (the front of [`Engine::linear`]).
     ///
-    /// **The two-level contact list.** The neighbour search tracks every unbonded pair closer
-    /// than R_i + R_j + `skin` and runs again once a particle has moved skin/2, so that no pair
-    /// outside the list can touch in between. Most of those candidates are open, and a test moves
-    /// its particles little, so the search runs rarely and the open pairs cost a force
-    /// evaluation in every step for nothing (on the paper-resolution UCS specimen 31,336 of
-    /// 150,457 contacts at skin = 0.5 rmin). With [`Settings::active_skin`] = t the list is split at
-    /// each search and each refresh: a candidate whose gap less its reference gap, m = g - g_r,
-    /// is at least t, and which carries no force (F_n = F_s = 0), *sleeps*; the others are
-    /// computed. Its gap can shrink by at most |u_i| + |u_j| <= 2 D, with D the largest
-    /// displacement of any particle since the refresh (the motion pass measures it), and the
-    /// linear law gives it no force while m > 0 (an inactive contact carries none and forgets
-    /// its shear force, `contact/linear.rs`). So while 2 D < min m over the sleepers its force
-    /// and state would be exactly zero, and skipping it changes nothing; before 2 D reaches that
-    /// minimum the two runs are merged and split again at the current positions
-    /// (`Engine::refresh_linear`).
+    /// **The two-level contact list.** The neighbour search tracks every unbonded pair closer than
+    /// R_i + R_j + `skin` and runs again once a particle has moved skin/2, so that no pair outside
+    /// the list can touch in between. Most of those candidates are open, and a test moves its
+    /// particles little, so the search runs rarely and the open pairs cost a force evaluation in
+    /// every step for nothing (on the paper-resolution UCS specimen 31,336 of 150,457 contacts at
+    /// skin = 0.5 rmin). With [`Settings::active_skin`] = t the list is split at each search and
+    /// each refresh: a candidate whose gap less its reference gap, m = g - g_r, is at least t, and
+    /// which carries no force (F_n = F_s = 0), *sleeps*; the others are computed. Its gap can
+    /// shrink by at most |u_i| + |u_j| <= 2 D, with D the largest displacement of any particle
+    /// since the refresh (the motion pass measures it), and the linear law gives it no force while
+    /// m > 0 (an inactive contact carries none and forgets its shear force, `contact/linear.rs`).
+    /// So while 2 D < min m over the sleepers its force and state would be exactly zero, and
+    /// skipping it changes nothing; before 2 D reaches that minimum the two runs are merged and
+    /// split again at the current positions (`Engine::refresh_linear`).
     ///
     /// The result is exact: the computed run keeps the (i, j) order, so every particle sums the
-    /// same non-zero forces in the same order (a sleeper's zero adds nothing, and an
-    /// accumulator that starts at +0 never turns into -0), and the time step still counts every
-    /// candidate, so the trajectories are bit-identical to computing all of them
-    /// (`sleeping_candidates_change_no_trajectory` in `tests/determinism.rs`). Only the energy ledger's last bits move, because the linear
-    /// contacts' friction sums are grouped by chunks of the computed run.
+    /// same non-zero forces in the same order (a sleeper's zero adds nothing, and an accumulator
+    /// that starts at +0 never turns into -0), and the time step still counts every candidate, so
+    /// the trajectories are bit-identical to computing all of them
+    /// (`sleeping_candidates_change_no_trajectory` in `tests/determinism.rs`). Only the energy
+    /// ledger's last bits move, because the linear contacts' friction sums are grouped by chunks of
+    /// the computed run.
     pub fn sleeping_linear(&self) -> usize {
         self.linear_far.min(self.linear.len())
     }

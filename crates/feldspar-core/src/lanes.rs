@@ -16,17 +16,17 @@
 //!
 //! Results are bit-identical to the scalar laws, on any processor: every lane performs the same
 //! IEEE-754 operations in the same order as the scalar law (additions, products, divisions and
-//! square roots are correctly rounded in vector registers as in scalar ones, and Rust never
-//! fuses a product and a sum on its own), and the chunk's sums are made in a fixed order that
-//! does not depend on the instruction set ([`LaneAcc`]: contact q of a chunk into part
-//! q mod [`LANES`]; the motion pass four parts wide, [`MOTION_SUMS`]). The
-//! rare cases go through the scalar law for that contact, from its state before the step: a
-//! bond or joint that fails in this step, and the short block at the end of a chunk. A broken
-//! bond, which stays in the bond list until the next neighbour search, stays in the lanes:
-//! selects keep its bond state and pass its linear force alone, as the scalar law does. So
-//! does an unbonded smooth joint (joints stay in their list for good): open, or sliding by
-//! Coulomb's law with dilation, in the scalar law's order of operations. The tests check the equality bit by bit, and the engine's state hash
-//! is unchanged by this module.
+//! square roots are correctly rounded in vector registers as in scalar ones, and Rust never fuses a
+//! product and a sum on its own), and the chunk's sums are made in a fixed order that does not
+//! depend on the instruction set ([`LaneAcc`]: contact q of a chunk into part q mod [`LANES`]; the
+//! motion pass four parts wide, [`MOTION_SUMS`]). The rare cases go through the scalar law for that
+//! contact, from its state before the step: a bond or joint that fails in this step, and the short
+//! block at the end of a chunk. A broken bond, which stays in the bond list until the next
+//! neighbour search, stays in the lanes: selects keep its bond state and pass its linear force
+//! alone, as the scalar law does. So does an unbonded smooth joint (joints stay in their list for
+//! good): open, or sliding by Coulomb's law with dilation, in the scalar law's order of operations.
+//! The tests check the equality bit by bit, and the engine's state hash is unchanged by this
+//! module.
 
 // A lane loop indexes several arrays by the lane number: that is the point of the layout.
 #![allow(clippy::needless_range_loop)]
