@@ -1,6 +1,8 @@
 //! The engine: state, building API and the step (order in the crate docs).
 
-use crate::contact::pbond::{contact_energy, BondClass, BondCoeffs, BondMaterial};
+use crate::contact::pbond::{
+    contact_energy, radius_reciprocal, BondClass, BondCoeffs, BondMaterial,
+};
 use crate::contact::sjoint::{joint_energy, JointMaterial};
 use crate::contact::{
     BondProps, BondState, BondStatus, JointProps, JointState, LinearContact, LinearMaterial, Pair,
@@ -348,6 +350,7 @@ impl Engine {
             j: b as u32,
             class,
             rgap,
+            q: radius_reciprocal(p.r[i], p.r[j]),
         });
         self.bond_state.push(BondState::default());
         self.needs_rebuild = true;
@@ -358,7 +361,7 @@ impl Engine {
     pub fn bond_coeffs(&self, k: usize) -> BondCoeffs {
         let b = &self.bonds[k];
         let r = &self.particles.r;
-        self.bond_classes[b.class as usize].coeffs(b.rgap, r[b.i as usize], r[b.j as usize])
+        self.bond_classes[b.class as usize].coeffs(b.rgap, b.q, r[b.i as usize], r[b.j as usize])
     }
 
     /// Install a smooth joint between `i` and `j` with joint normal `normal` (it is flipped to

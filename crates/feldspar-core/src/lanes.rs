@@ -541,6 +541,7 @@ avx2_dispatch! {
             bl.set_states::<AVX2>(&states[start..start + LANES]);
             for l in 0..LANES {
                 bl.rgap[l] = block[l].rgap;
+                bl.q[l] = block[l].q;
             }
             bond_lanes(&pair, &mut bl, dt, limit, &mut out);
             // the common block: no lane fails, so the states and slots go back whole
@@ -591,7 +592,7 @@ fn scalar_bond(
     let pr = &props[q];
     let k = kin_pair(kin, pr.i, pr.j);
     let g = k.geometry();
-    let c = classes[pr.class as usize].coeffs(pr.rgap, k.r1, k.r2);
+    let c = classes[pr.class as usize].coeffs(pr.rgap, pr.q, k.r1, k.r2);
     let st = &mut states[q];
     let (slot, loss) = bond_step_at(&c, st, &k, &g, dt);
     outs[q] = slot.into();
@@ -608,6 +609,7 @@ fn scalar_bond(
 #[derive(Default)]
 struct BondLanes {
     rgap: [f64; LANES],
+    q: [f64; LANES],
     emod: [f64; LANES],
     ks_per_kn: [f64; LANES],
     fric: [f64; LANES],
@@ -749,7 +751,7 @@ fn bond_lanes(pair: &PairLanes, b: &mut BondLanes, dt: f64, limit: f64, out: &mu
         // coefficients
         let rmin = r1.min(r2);
         let sum = r1 + r2;
-        let q = 1.0 / (sum * rmin);
+        let q = b.q[l];
         let inv_sum = q * rmin;
         let kn = 2.0 * rmin * b.emod[l] * inv_sum;
         let ks = kn * b.ks_per_kn[l];
@@ -1432,6 +1434,7 @@ mod tests {
                     (b / 32) % 3
                 } as u32,
                 rgap,
+                q: crate::contact::pbond::radius_reciprocal(a.r, c.r),
             });
             let scale = [1e3, 1e5, 1e7][(b / 3) % 3];
             states.push(BondState {

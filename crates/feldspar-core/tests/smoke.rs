@@ -83,5 +83,5 @@ fn bonds_of_one_material_share_a_class_and_keep_their_constants() {
     assert!(close(c.inv_area, 1.0 / (2.0 * rbar)));
     assert!(close(c.bend, rbar / (2.0 / 3.0 * rbar.powi(3))));
     assert!(close(c.tan_fa, 30f64.to_radians().tan()) && c.ten == 1e6 && c.coh == 2e6);
-    assert_eq!(std::mem::size_of::<BondProps>(), 24);
+    assert_eq!(std::mem::size_of::<BondProps>(), 32);
 }

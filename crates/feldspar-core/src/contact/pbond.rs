@@ -38,10 +38,14 @@ pub enum BondStatus {
     BrokenShear = 2,
 }
 
-/// Per-contact properties of a parallel-bonded contact as stored (24 bytes): the two ends, the
-/// [`BondClass`] it belongs to and the reference gap. Everything else is derived per step from
-/// the class and the two radii by [`BondClass::coeffs`]: streaming 24 instead of 120 bytes per
-/// bond costs two divisions and a few products. (Radii do not change after bonding.)
+/// Per-contact properties of a parallel-bonded contact as stored (32 bytes): the two ends, the
+/// [`BondClass`] it belongs to, the reference gap and the radii's reciprocal product q.
+/// Everything else is derived per step from the class, the two radii and q by
+/// [`BondClass::coeffs`]: streaming 32 instead of 120 bytes per bond costs a few products.
+/// (Radii do not change after bonding.) q is stored rather than divided out in every step
+/// because the vector divider is the bond kernel's busiest unit: the law still divides three
+/// times per bond (1 / |d|, the activation fraction and the slip), and most blocks of eight
+/// bonds need all three (README, Benchmarks).
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct BondProps {
     /// End 1.
@@ -52,6 +56,17 @@ pub struct BondProps {
     pub class: u32,
     /// Reference gap of the linear part g_r (m); the initial overlap at bonding.
     pub rgap: f64,
+    /// The radii's reciprocal product q = 1 / ((R_1 + R_2) min(R_1, R_2))
+    /// ([`radius_reciprocal`]), stored at bonding: the one division of [`BondClass::coeffs`]
+    /// that depends on nothing that changes.
+    pub q: f64,
+}
+
+/// q = 1 / ((R_1 + R_2) min(R_1, R_2)), from which [`BondClass::coeffs`] derives 1 / (R_1 + R_2)
+/// = q min(R_1, R_2) and 1 / R_bar = q (R_1 + R_2) / lambda by products.
+#[inline(always)]
+pub fn radius_reciprocal(r1: f64, r2: f64) -> f64 {
+    1.0 / ((r1 + r2) * r1.min(r2))
 }
 
 /// Constants shared by every bond made of one bond material between one pair of linear
@@ -134,15 +149,14 @@ impl BondClass {
     /// (R_1 + R_2), k_bar_s = k_bar_n / kappa_bar* (pfc-models.md section 2), and the linear
     /// part by the deformability method.
     ///
-    /// One division per bond: q = 1 / ((R_1 + R_2) min(R)) gives both 1 / (R_1 + R_2) =
-    /// q min(R) and 1 / R_bar = q (R_1 + R_2) / lambda; the stiffness ratios are precomputed
-    /// reciprocals.
+    /// No division: the bond's stored q = 1 / ((R_1 + R_2) min(R)) ([`radius_reciprocal`])
+    /// gives both 1 / (R_1 + R_2) = q min(R) and 1 / R_bar = q (R_1 + R_2) / lambda; the
+    /// stiffness ratios are precomputed reciprocals.
     #[inline(always)]
-    pub fn coeffs(&self, rgap: f64, r1: f64, r2: f64) -> BondCoeffs {
+    pub fn coeffs(&self, rgap: f64, q: f64, r1: f64, r2: f64) -> BondCoeffs {
         let m = &self.bond;
         let rmin = r1.min(r2);
         let sum = r1 + r2;
-        let q = 1.0 / (sum * rmin);
         let inv_sum = q * rmin;
         let kn = 2.0 * rmin * self.emod * inv_sum;
         let ks = kn * self.ks_per_kn;
