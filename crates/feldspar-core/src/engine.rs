@@ -11,7 +11,10 @@ use crate::contact::{
 use crate::energy::EnergyLedger;
 use crate::events::{BondBreak, BondModel, FailureMode};
 use crate::grid::candidate_pairs;
-use crate::lanes::{bond_chunk, joint_chunk, linear_chunk, motion_chunk, resultant, MotionInput};
+use crate::lanes::{
+    bond_chunk, joint_chunk, linear_chunk, motion_chunk, resultant, MotionInput,
+    FIXED_TRIP_MIN_PARTICLES,
+};
 use crate::math::*;
 use crate::particles::{Particles, FIX_TRANSLATION};
 use crate::reduce::{det_sum, CHUNK};
@@ -619,6 +622,7 @@ impl Engine {
             radius,
             x_ref,
             x_near,
+            fixed_trip: x_ref.len() >= FIXED_TRIP_MIN_PARTICLES,
             dt,
             alpha,
         };
@@ -1219,7 +1223,9 @@ impl Engine {
             start[i + 1] += start[i];
         }
         let mut fill = start.clone();
-        let mut inc = vec![0u32; start[n] as usize];
+        // FIXED_INC entries of padding past the last list: the motion pass reads that many
+        // for every particle (`lanes::resultant_fixed_avx`); slot 0 is then read and unused
+        let mut inc = vec![0u32; start[n] as usize + crate::lanes::FIXED_INC];
         for (s, &(a, b)) in ends.iter().enumerate() {
             if far.contains(&s) {
                 continue;

@@ -1086,6 +1086,10 @@ pub(crate) struct MotionInput<'a> {
     /// Positions at the last refresh of the computed linear contacts
     /// ([`crate::Engine::sleeping_linear`]); `None` when none sleeps.
     pub(crate) x_near: Option<&'a [[f64; 2]]>,
+    /// Sum the resultants with a fixed trip count ([`resultant_fixed_avx`]) on the vector
+    /// paths; the engine sets it from [`FIXED_TRIP_MIN_PARTICLES`]. The sums are the same
+    /// either way.
+    pub(crate) fixed_trip: bool,
     pub(crate) dt: f64,
     pub(crate) alpha: f64,
 }
@@ -1121,11 +1125,27 @@ avx2_dispatch! {
         let (force, torque, kin) = (&mut force[..n], &mut torque[..n], &mut kin[..n]);
         // the chunk's incidence lists are one contiguous run, taken particle by particle
         let starts = &c.inc_start[first..=first + n];
-        let mut rest = &c.inc[starts[0] as usize..starts[n] as usize];
-        for (k, w) in starts.windows(2).enumerate() {
-            let (mine, tail) = rest.split_at((w[1] - w[0]) as usize);
-            (force[k], torque[k]) = resultant::<AVX2>(c.slots, mine);
-            rest = tail;
+        // the vector path reads FIXED_INC incidences for every particle, used or not
+        let fixed = AVX2
+            && c.fixed_trip
+            && !c.slots.is_empty()
+            && c.inc.len() >= starts[n] as usize + FIXED_INC;
+        if fixed {
+            #[cfg(target_arch = "x86_64")]
+            for (k, w) in starts.windows(2).enumerate() {
+                // SAFETY: AVX2 is true only after the processor was found to have it; `inc`
+                // holds FIXED_INC entries past every list (checked above), each a slot index.
+                (force[k], torque[k]) = unsafe {
+                    resultant_fixed_avx(c.slots, c.inc, w[0] as usize, (w[1] - w[0]) as usize)
+                };
+            }
+        } else {
+            let mut rest = &c.inc[starts[0] as usize..starts[n] as usize];
+            for (k, w) in starts.windows(2).enumerate() {
+                let (mine, tail) = rest.split_at((w[1] - w[0]) as usize);
+                (force[k], torque[k]) = resultant::<AVX2>(c.slots, mine);
+                rest = tail;
+            }
         }
         let mass = &c.mass[first..first + n];
         let inertia = &c.inertia[first..first + n];
@@ -1268,6 +1288,78 @@ unsafe fn resultant_avx(slots: &[Slot], inc: &[u32]) -> ([f64; 2], f64) {
     unsafe { _mm256_storeu_pd(out.as_mut_ptr(), acc) };
     ([out[0], out[1]], out[2])
 }
+
+/// Incidences that [`resultant_fixed_avx`] reads for every particle, used or not. Most
+/// particles of a dense bonded packing have 3 to 6 computed contacts (the study's bench
+/// specimen: 12 %, 38 %, 40 % and 9 %); 5 measured the same as 6 there.
+pub(crate) const FIXED_INC: usize = 6;
+
+/// Fewest particles for which the motion pass sums with a fixed trip count
+/// ([`resultant_fixed_avx`]). Measured on the development machine (README, Benchmarks), with
+/// the grain-based specimens of `bench_core` on 2 threads: the fixed count was 3 % faster at
+/// 14,204 and 56,722 particles, but 5 % slower at 7,253 and 6 % at 3,553, where the particle
+/// loop's exits are predicted well enough and the padded reads cost more than they save.
+pub(crate) const FIXED_TRIP_MIN_PARTICLES: usize = 12_000;
+
+/// [`resultant_avx`] over the `cnt` incidences `inc[s0..s0 + cnt]` with a fixed trip count: the
+/// first [`FIXED_INC`] entries are always read, and those past the list are masked to +0.0
+/// before they are added (the sum starts at +0.0 and so is never -0.0: adding +0.0 changes no
+/// bit); a longer list adds its rest afterwards, in order. No loop exit depends on the list's
+/// length, which varies from particle to particle (3 to 6 mostly) and would cost a mispredicted
+/// branch per particle.
+///
+/// # Safety
+/// The processor must have AVX; `inc` must hold at least `s0 + max(cnt, FIXED_INC)` entries,
+/// each a valid slot index (shifted, with its end bit), and `slots` must not be empty.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx")]
+#[inline]
+unsafe fn resultant_fixed_avx(
+    slots: &[Slot],
+    inc: &[u32],
+    s0: usize,
+    cnt: usize,
+) -> ([f64; 2], f64) {
+    use std::arch::x86_64::*;
+    let mut acc = _mm256_setzero_pd();
+    for m in 0..FIXED_INC {
+        // SAFETY: the caller guarantees the entry and its slot exist; the tables are four
+        // 8-byte values aligned to 32 bytes.
+        unsafe {
+            let e = *inc.get_unchecked(s0 + m);
+            let end2 = (e & 1) as usize;
+            let s = slots.get_unchecked((e >> 1) as usize);
+            let row = _mm256_load_pd(s.values.as_ptr());
+            let pick_t = _mm256_load_si256(RESULTANT_PICK_T.0[end2].as_ptr() as *const __m256i);
+            let sign = _mm256_load_pd(RESULTANT_SIGN.0[end2].as_ptr());
+            let keep = _mm256_load_pd(RESULTANT_KEEP.0[(m < cnt) as usize].as_ptr() as *const f64);
+            let term = _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t), sign);
+            acc = _mm256_add_pd(acc, _mm256_and_pd(term, keep));
+        }
+    }
+    if cnt > FIXED_INC {
+        for m in FIXED_INC..cnt {
+            // SAFETY: as above
+            unsafe {
+                let e = *inc.get_unchecked(s0 + m);
+                let end2 = (e & 1) as usize;
+                let s = slots.get_unchecked((e >> 1) as usize);
+                let row = _mm256_load_pd(s.values.as_ptr());
+                let pick_t = _mm256_load_si256(RESULTANT_PICK_T.0[end2].as_ptr() as *const __m256i);
+                let sign = _mm256_load_pd(RESULTANT_SIGN.0[end2].as_ptr());
+                acc = _mm256_add_pd(acc, _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t), sign));
+            }
+        }
+    }
+    let mut out = [0.0f64; 4];
+    // SAFETY: `out` holds four f64.
+    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), acc) };
+    ([out[0], out[1]], out[2])
+}
+
+/// The masks of [`resultant_fixed_avx`]: an entry past the list (index 0) is cleared to +0.0,
+/// one inside it (index 1) kept.
+static RESULTANT_KEEP: Aligned4<u64> = Aligned4([[0; 4], [u64::MAX; 4]]);
 
 /// Rows of four 8-byte values aligned to 32 bytes, for aligned vector loads.
 #[repr(C, align(32))]
@@ -1758,11 +1850,14 @@ mod tests {
     /// the engine docs), with free, translation-fixed, rotation-fixed and fixed particles.
     #[test]
     fn motion_lanes_match_particle_by_particle() {
-        // every compiled version of the kernel against the plain one
-        isa_cap::each(|_| motion_lanes_match_particle_by_particle_once());
+        // every compiled version of the kernel against the plain one, with both ways of
+        // summing the resultants
+        for fixed_trip in [false, true] {
+            isa_cap::each(|_| motion_lanes_match_particle_by_particle_once(fixed_trip));
+        }
     }
 
-    fn motion_lanes_match_particle_by_particle_once() {
+    fn motion_lanes_match_particle_by_particle_once(fixed_trip: bool) {
         let mut rng = Rng(0x0bad_cafe_f00d_beef);
         let np = 603;
         let ns = 2000;
@@ -1784,6 +1879,9 @@ mod tests {
             }
             inc_start.push(inc.len() as u32);
         }
+        // the padding the engine leaves for the vector path's fixed trip count (0 to 8
+        // incidences per particle: lists shorter and longer than FIXED_INC)
+        inc.extend([0; FIXED_INC]);
         let mass: Vec<f64> = (0..np).map(|_| 1e-3 * (1.0 + rng.next())).collect();
         let inertia: Vec<f64> = mass.iter().map(|m| 0.5 * m * 1e-6).collect();
         let fixity: Vec<u8> = (0..np).map(|p| (p % 4) as u8).collect();
@@ -1817,6 +1915,7 @@ mod tests {
             radius: &radius,
             x_ref: &x_ref,
             x_near: None,
+            fixed_trip,
             dt,
             alpha,
         };
