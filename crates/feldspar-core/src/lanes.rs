@@ -1086,7 +1086,7 @@ pub(crate) struct MotionInput<'a> {
     /// Positions at the last refresh of the computed linear contacts
     /// ([`crate::Engine::sleeping_linear`]); `None` when none sleeps.
     pub(crate) x_near: Option<&'a [[f64; 2]]>,
-    /// Sum the resultants with a fixed trip count ([`resultant_fixed_avx`]) on the vector
+    /// Sum the resultants with a fixed trip count ([`resultants_fixed_avx`]) on the vector
     /// paths; the engine sets it from [`FIXED_TRIP_MIN_PARTICLES`]. The sums are the same
     /// either way.
     pub(crate) fixed_trip: bool,
@@ -1131,14 +1131,12 @@ avx2_dispatch! {
             && !c.slots.is_empty()
             && c.inc.len() >= starts[n] as usize + FIXED_INC;
         if fixed {
+            // SAFETY: AVX2 is true only after the processor was found to have it; `inc` holds
+            // FIXED_INC entries past every list (checked above), each a slot index.
             #[cfg(target_arch = "x86_64")]
-            for (k, w) in starts.windows(2).enumerate() {
-                // SAFETY: AVX2 is true only after the processor was found to have it; `inc`
-                // holds FIXED_INC entries past every list (checked above), each a slot index.
-                (force[k], torque[k]) = unsafe {
-                    resultant_fixed_avx(c.slots, c.inc, w[0] as usize, (w[1] - w[0]) as usize)
-                };
-            }
+            unsafe {
+                resultants_fixed_avx(c.slots, c.inc, starts, force, torque)
+            };
         } else {
             let mut rest = &c.inc[starts[0] as usize..starts[n] as usize];
             for (k, w) in starts.windows(2).enumerate() {
@@ -1289,57 +1287,47 @@ unsafe fn resultant_avx(slots: &[Slot], inc: &[u32]) -> ([f64; 2], f64) {
     ([out[0], out[1]], out[2])
 }
 
-/// Incidences that [`resultant_fixed_avx`] reads for every particle, used or not. Most
+/// Incidences that [`resultants_fixed_avx`] reads for every particle, used or not. Most
 /// particles of a dense bonded packing have 3 to 6 computed contacts (the study's bench
 /// specimen: 12 %, 38 %, 40 % and 9 %); 5 measured the same as 6 there.
 pub(crate) const FIXED_INC: usize = 6;
 
 /// Fewest particles for which the motion pass sums with a fixed trip count
-/// ([`resultant_fixed_avx`]). Measured on the development machine (README, Benchmarks), with
+/// ([`resultants_fixed_avx`]). Measured on the development machine (README, Benchmarks), with
 /// the grain-based specimens of `bench_core` on 2 threads: the fixed count was 3 % faster at
 /// 14,204 and 56,722 particles, but 5 % slower at 7,253 and 6 % at 3,553, where the particle
 /// loop's exits are predicted well enough and the padded reads cost more than they save.
 pub(crate) const FIXED_TRIP_MIN_PARTICLES: usize = 12_000;
 
-/// [`resultant_avx`] over the `cnt` incidences `inc[s0..s0 + cnt]` with a fixed trip count: the
-/// first [`FIXED_INC`] entries are always read, and those past the list are masked to +0.0
-/// before they are added (the sum starts at +0.0 and so is never -0.0: adding +0.0 changes no
-/// bit); a longer list adds its rest afterwards, in order. No loop exit depends on the list's
-/// length, which varies from particle to particle (3 to 6 mostly) and would cost a mispredicted
-/// branch per particle.
+/// [`resultant_avx`] for each particle `k` of a chunk, over its incidences
+/// `inc[starts[k]..starts[k + 1]]`, with a fixed trip count: the first [`FIXED_INC`] entries
+/// are always read, and those past the list are masked to +0.0 before they are added (the sum
+/// starts at +0.0 and so is never -0.0: adding +0.0 changes no bit); a longer list adds its
+/// rest afterwards, in order. No loop exit depends on the list's length, which varies from
+/// particle to particle (3 to 6 mostly) and would cost a mispredicted branch per particle.
+/// The resultants go to `force[k]` and `torque[k]`.
 ///
 /// # Safety
-/// The processor must have AVX; `inc` must hold at least `s0 + max(cnt, FIXED_INC)` entries,
-/// each a valid slot index (shifted, with its end bit), and `slots` must not be empty.
+/// The processor must have AVX; `inc` must hold at least `starts[k] + max(n_k, FIXED_INC)`
+/// entries for every particle, each a valid slot index (shifted, with its end bit), and
+/// `slots` must not be empty.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 #[inline]
-unsafe fn resultant_fixed_avx(
+unsafe fn resultants_fixed_avx(
     slots: &[Slot],
     inc: &[u32],
-    s0: usize,
-    cnt: usize,
-) -> ([f64; 2], f64) {
+    starts: &[u32],
+    force: &mut [[f64; 2]],
+    torque: &mut [f64],
+) {
     use std::arch::x86_64::*;
-    let mut acc = _mm256_setzero_pd();
-    for m in 0..FIXED_INC {
-        // SAFETY: the caller guarantees the entry and its slot exist; the tables are four
-        // 8-byte values aligned to 32 bytes.
-        unsafe {
-            let e = *inc.get_unchecked(s0 + m);
-            let end2 = (e & 1) as usize;
-            let s = slots.get_unchecked((e >> 1) as usize);
-            let row = _mm256_load_pd(s.values.as_ptr());
-            let pick_t = _mm256_load_si256(RESULTANT_PICK_T.0[end2].as_ptr() as *const __m256i);
-            let sign = _mm256_load_pd(RESULTANT_SIGN.0[end2].as_ptr());
-            let keep = _mm256_load_pd(RESULTANT_KEEP.0[(m < cnt) as usize].as_ptr() as *const f64);
-            let term = _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t), sign);
-            acc = _mm256_add_pd(acc, _mm256_and_pd(term, keep));
-        }
-    }
-    if cnt > FIXED_INC {
-        for m in FIXED_INC..cnt {
-            // SAFETY: as above
+    for (k, w) in starts.windows(2).enumerate() {
+        let (s0, cnt) = (w[0] as usize, (w[1] - w[0]) as usize);
+        let mut acc = _mm256_setzero_pd();
+        for m in 0..FIXED_INC {
+            // SAFETY: the caller guarantees the entry and its slot exist; the tables are four
+            // 8-byte values aligned to 32 bytes.
             unsafe {
                 let e = *inc.get_unchecked(s0 + m);
                 let end2 = (e & 1) as usize;
@@ -1347,17 +1335,36 @@ unsafe fn resultant_fixed_avx(
                 let row = _mm256_load_pd(s.values.as_ptr());
                 let pick_t = _mm256_load_si256(RESULTANT_PICK_T.0[end2].as_ptr() as *const __m256i);
                 let sign = _mm256_load_pd(RESULTANT_SIGN.0[end2].as_ptr());
-                acc = _mm256_add_pd(acc, _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t), sign));
+                let keep =
+                    _mm256_load_pd(RESULTANT_KEEP.0[(m < cnt) as usize].as_ptr() as *const f64);
+                let term = _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t), sign);
+                acc = _mm256_add_pd(acc, _mm256_and_pd(term, keep));
             }
         }
+        if cnt > FIXED_INC {
+            for m in FIXED_INC..cnt {
+                // SAFETY: as above
+                unsafe {
+                    let e = *inc.get_unchecked(s0 + m);
+                    let end2 = (e & 1) as usize;
+                    let s = slots.get_unchecked((e >> 1) as usize);
+                    let row = _mm256_load_pd(s.values.as_ptr());
+                    let pick_t =
+                        _mm256_load_si256(RESULTANT_PICK_T.0[end2].as_ptr() as *const __m256i);
+                    let sign = _mm256_load_pd(RESULTANT_SIGN.0[end2].as_ptr());
+                    let term = _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t), sign);
+                    acc = _mm256_add_pd(acc, term);
+                }
+            }
+        }
+        let lo = _mm256_castpd256_pd128(acc);
+        // SAFETY: `force[k]` is two f64 (16 bytes, unaligned store)
+        unsafe { _mm_storeu_pd(force[k].as_mut_ptr(), lo) };
+        torque[k] = _mm_cvtsd_f64(_mm256_extractf128_pd(acc, 1));
     }
-    let mut out = [0.0f64; 4];
-    // SAFETY: `out` holds four f64.
-    unsafe { _mm256_storeu_pd(out.as_mut_ptr(), acc) };
-    ([out[0], out[1]], out[2])
 }
 
-/// The masks of [`resultant_fixed_avx`]: an entry past the list (index 0) is cleared to +0.0,
+/// The masks of [`resultants_fixed_avx`]: an entry past the list (index 0) is cleared to +0.0,
 /// one inside it (index 1) kept.
 static RESULTANT_KEEP: Aligned4<u64> = Aligned4([[0; 4], [u64::MAX; 4]]);
 
