@@ -515,11 +515,12 @@ avx2_dispatch! {
         let mut r = LaneAcc::fresh();
         let n = states.len();
         let mut pair = PairLanes::default();
-        let mut bl = BondLanes::default();
+        let mut cl = BondClassLanes::default();
         let mut out = LaneSlots::default();
         // full blocks in lanes, then the short last block contact by contact
         let full = n - n % LANES;
         for start in (0..full).step_by(LANES) {
+            let mut bl = BondLanes::default();
             let next = &props[start + LANES..(start + 2 * LANES).min(n)];
             prefetch_ends(kin, next.iter().map(|p| (p.i, p.j)));
             let block = &props[start..start + LANES];
@@ -527,15 +528,15 @@ avx2_dispatch! {
             if block.iter().all(|p| p.class == class) {
                 // one class (the common case inside a grain): broadcast its constants, unless
                 // the previous block already did
-                if bl.broadcast != Some(class) {
-                    bl.set_class_all(&classes[class as usize]);
-                    bl.broadcast = Some(class);
+                if cl.broadcast != Some(class) {
+                    cl.set_class_all(&classes[class as usize]);
+                    cl.broadcast = Some(class);
                 }
             } else {
                 for (l, pr) in block.iter().enumerate() {
-                    bl.set_class(l, &classes[pr.class as usize]);
+                    cl.set_class(l, &classes[pr.class as usize]);
                 }
-                bl.broadcast = None;
+                cl.broadcast = None;
             }
             pair.set_block::<AVX2>(kin, |l| (block[l].i, block[l].j));
             bl.set_states::<AVX2>(&states[start..start + LANES]);
@@ -543,7 +544,7 @@ avx2_dispatch! {
                 bl.rgap[l] = block[l].rgap;
                 bl.q[l] = block[l].q;
             }
-            bond_lanes(&pair, &mut bl, dt, limit, &mut out);
+            bond_lanes(&pair, &cl, &mut bl, dt, limit, &mut out);
             // the common block: no lane fails, so the states and slots go back whole
             if !out.scalar.contains(&true) {
                 bl.store_states::<AVX2>(&mut states[start..start + LANES]);
@@ -551,6 +552,9 @@ avx2_dispatch! {
                 r.add_block(&bl.friction, &bl.health);
                 continue;
             }
+            // (a copy, read lane by lane: `bl` itself is indexed by constants only, so that it
+            // stays in registers)
+            let done = BondLanes { ..bl };
             for l in 0..LANES {
                 let q = start + l;
                 if out.scalar[l] {
@@ -558,13 +562,13 @@ avx2_dispatch! {
                     continue;
                 }
                 let st = &mut states[q];
-                st.lin_fn = bl.lin_fn[l];
-                st.lin_fs = bl.lin_fs[l];
-                st.pb_fn = bl.pb_fn[l];
-                st.pb_fs = bl.pb_fs[l];
-                st.pb_m = bl.pb_m[l];
+                st.lin_fn = done.lin_fn[l];
+                st.lin_fs = done.lin_fs[l];
+                st.pb_fn = done.pb_fn[l];
+                st.pb_fs = done.pb_fs[l];
+                st.pb_m = done.pb_m[l];
                 outs[q] = out.slot(l).into();
-                r.add(q, bl.friction[l], 0.0, bl.health[l]);
+                r.add(q, done.friction[l], 0.0, done.health[l]);
             }
         }
         for q in full..n {
@@ -605,11 +609,10 @@ fn scalar_bond(
     r.add(q, loss.friction, loss.broken, health);
 }
 
-/// Class constants and states of a bond block, one entry per lane.
+/// Class constants of a bond block, one entry per lane; they outlive the block, so that a run
+/// of blocks of one class broadcasts them once.
 #[derive(Default)]
-struct BondLanes {
-    rgap: [f64; LANES],
-    q: [f64; LANES],
+struct BondClassLanes {
     emod: [f64; LANES],
     ks_per_kn: [f64; LANES],
     fric: [f64; LANES],
@@ -621,9 +624,20 @@ struct BondLanes {
     pb_coh: [f64; LANES],
     tan_fa: [f64; LANES],
     pb_mcf: [f64; LANES],
-    /// The class whose constants fill every lane (by [`BondLanes::set_class_all`]), if any,
-    /// so that a run of blocks of one class broadcasts them once.
+    /// The class whose constants fill every lane (by [`BondClassLanes::set_class_all`]), if
+    /// any.
     broadcast: Option<u32>,
+}
+
+/// Properties and states of one bond block, one entry per lane. It lives for one block only
+/// (a fresh value per block), so that the compiler keeps it in vector registers: as a value
+/// carried from block to block it stayed in memory, and each lane array written as two 32-byte
+/// halves by the transposes was read back by one 64-byte load that cannot be forwarded from
+/// two stores.
+#[derive(Default)]
+struct BondLanes {
+    rgap: [f64; LANES],
+    q: [f64; LANES],
     bonded: [bool; LANES],
     // state: before the step, then after it
     lin_fn: [f64; LANES],
@@ -703,7 +717,9 @@ impl BondLanes {
             st.pb_fs = self.pb_fs[l];
         }
     }
+}
 
+impl BondClassLanes {
     /// The constants of class `c` in lane `l`.
     #[inline(always)]
     fn set_class(&mut self, l: usize, c: &BondClass) {
@@ -743,7 +759,14 @@ impl BondLanes {
 /// arrays of `b` are updated in place. A lane whose bond is not intact or fails is only flagged
 /// (`out.scalar`); its other outputs are then meaningless.
 #[inline(always)]
-fn bond_lanes(pair: &PairLanes, b: &mut BondLanes, dt: f64, limit: f64, out: &mut LaneSlots) {
+fn bond_lanes(
+    pair: &PairLanes,
+    cl: &BondClassLanes,
+    b: &mut BondLanes,
+    dt: f64,
+    limit: f64,
+    out: &mut LaneSlots,
+) {
     for l in 0..LANES {
         let g = pair.geometry(l);
         let (r1, r2) = (pair.r1[l], pair.r2[l]);
@@ -753,23 +776,23 @@ fn bond_lanes(pair: &PairLanes, b: &mut BondLanes, dt: f64, limit: f64, out: &mu
         let sum = r1 + r2;
         let q = b.q[l];
         let inv_sum = q * rmin;
-        let kn = 2.0 * rmin * b.emod[l] * inv_sum;
-        let ks = kn * b.ks_per_kn[l];
-        let rbar = b.pb_rmul[l] * rmin;
+        let kn = 2.0 * rmin * cl.emod[l] * inv_sum;
+        let ks = kn * cl.ks_per_kn[l];
+        let rbar = cl.pb_rmul[l] * rmin;
         let area = 2.0 * rbar;
-        let kbar_n = b.pb_emod[l] * inv_sum;
+        let kbar_n = cl.pb_emod[l] * inv_sum;
         let kbn_a = kbar_n * area;
-        let inv_rbar = q * sum * b.inv_rmul[l];
-        let kbs_a = kbn_a * b.kbs_per_kbn[l];
+        let inv_rbar = q * sum * cl.inv_rmul[l];
+        let kbs_a = kbn_a * cl.kbs_per_kbn[l];
         let kbn_i = kbar_n * (2.0 / 3.0) * rbar * rbar * rbar;
         let inv_area = 0.5 * inv_rbar;
-        let bend = 1.5 * b.pb_mcf[l] * inv_rbar * inv_rbar;
+        let bend = 1.5 * cl.pb_mcf[l] * inv_rbar * inv_rbar;
         // linear part
         let (ddn, dds) = g.increments(dt);
         let (lin_f, fn1, fs1, diss, overlap) = linear_lane(
             kn,
             ks,
-            b.fric[l],
+            cl.fric[l],
             b.rgap[l],
             b.lin_fn[l],
             b.lin_fs[l],
@@ -790,8 +813,8 @@ fn bond_lanes(pair: &PairLanes, b: &mut BondLanes, dt: f64, limit: f64, out: &mu
         let sigma = -pb_fn * inv_area;
         let sigma_max = sigma + bend * pb_m.abs();
         let tau = pb_fs.abs() * inv_area;
-        let ten = b.pb_ten[l];
-        let tau_c = b.pb_coh[l] - sigma.min(ten) * b.tan_fa[l];
+        let ten = cl.pb_ten[l];
+        let tau_c = cl.pb_coh[l] - sigma.min(ten) * cl.tan_fa[l];
         out.scalar[l] = bonded & ((sigma_max >= ten) | (tau >= tau_c));
         b.pb_fn[l] = pb_fn;
         b.pb_fs[l] = pb_fs;
