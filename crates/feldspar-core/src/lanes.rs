@@ -1158,7 +1158,11 @@ avx2_dispatch! {
             // FIXED_INC entries past every list (checked above), each a slot index.
             #[cfg(target_arch = "x86_64")]
             unsafe {
-                resultants_fixed_avx(c.slots, c.inc, starts, force, torque)
+                if isa() == Isa::Avx512 {
+                    resultants_fixed_avx512(c.slots, c.inc, starts, force, torque)
+                } else {
+                    resultants_fixed_avx(c.slots, c.inc, starts, force, torque)
+                }
             };
         } else {
             let mut rest = &c.inc[starts[0] as usize..starts[n] as usize];
@@ -1386,6 +1390,70 @@ unsafe fn resultants_fixed_avx(
         torque[k] = _mm_cvtsd_f64(_mm256_extractf128_pd(acc, 1));
     }
 }
+
+/// [`resultants_fixed_avx`] with AVX-512 masks and a two-source permute: the row and its
+/// force-negated copy (-f, t_1, t_2) go through one permute that picks (f, t_2) for end 2 or
+/// (-f, t_1) for end 1, and a masked addition leaves the sum as it is for the entries past the
+/// list. Per incidence three loads (entry, slot, permute control) instead of five: the load
+/// ports are the loop's busiest units.
+///
+/// # Safety
+/// As [`resultants_fixed_avx`], and the processor must have AVX-512F and VL.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,avx2,avx512f,avx512vl")]
+#[inline]
+unsafe fn resultants_fixed_avx512(
+    slots: &[Slot],
+    inc: &[u32],
+    starts: &[u32],
+    force: &mut [[f64; 2]],
+    torque: &mut [f64],
+) {
+    use std::arch::x86_64::*;
+    // entries 0 and 1 of the row negated (the force of end 1), 2 and 3 kept
+    let neg = _mm256_set_pd(0.0, 0.0, -0.0, -0.0);
+    for (k, w) in starts.windows(2).enumerate() {
+        let (s0, cnt) = (w[0] as usize, (w[1] - w[0]) as usize);
+        let mut acc = _mm256_setzero_pd();
+        for m in 0..FIXED_INC {
+            // SAFETY: the caller guarantees the entry and its slot exist; the table rows are
+            // four 8-byte values aligned to 32 bytes.
+            unsafe {
+                let e = *inc.get_unchecked(s0 + m);
+                let end2 = (e & 1) as usize;
+                let s = slots.get_unchecked((e >> 1) as usize);
+                let row = _mm256_load_pd(s.values.as_ptr());
+                let idx = _mm256_load_si256(RESULTANT_PERMUTE2.0[end2].as_ptr() as *const __m256i);
+                let term = _mm256_permutex2var_pd(row, idx, _mm256_xor_pd(row, neg));
+                let keep: __mmask8 = if m < cnt { 0xF } else { 0 };
+                acc = _mm256_mask_add_pd(acc, keep, acc, term);
+            }
+        }
+        if cnt > FIXED_INC {
+            for m in FIXED_INC..cnt {
+                // SAFETY: as above
+                unsafe {
+                    let e = *inc.get_unchecked(s0 + m);
+                    let end2 = (e & 1) as usize;
+                    let s = slots.get_unchecked((e >> 1) as usize);
+                    let row = _mm256_load_pd(s.values.as_ptr());
+                    let idx =
+                        _mm256_load_si256(RESULTANT_PERMUTE2.0[end2].as_ptr() as *const __m256i);
+                    let term = _mm256_permutex2var_pd(row, idx, _mm256_xor_pd(row, neg));
+                    acc = _mm256_add_pd(acc, term);
+                }
+            }
+        }
+        let lo = _mm256_castpd256_pd128(acc);
+        // SAFETY: `force[k]` is two f64 (16 bytes, unaligned store)
+        unsafe { _mm_storeu_pd(force[k].as_mut_ptr(), lo) };
+        torque[k] = _mm_cvtsd_f64(_mm256_extractf128_pd(acc, 1));
+    }
+}
+
+/// The permute of [`resultants_fixed_avx512`] over (row, negated row), indices 0-3 and 4-7:
+/// end 1 takes (-f_x, -f_y, t_1), end 2 (f_x, f_y, t_2); the fourth entry is not used.
+static RESULTANT_PERMUTE2: Aligned4<i64> = Aligned4([[4, 5, 2, 2], [0, 1, 3, 3]]);
 
 /// The masks of [`resultants_fixed_avx`]: an entry past the list (index 0) is cleared to +0.0,
 /// one inside it (index 1) kept.
