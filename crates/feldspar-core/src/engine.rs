@@ -12,7 +12,7 @@ use crate::energy::EnergyLedger;
 use crate::events::{BondBreak, BondModel, FailureMode};
 use crate::grid::candidate_pairs;
 use crate::lanes::{
-    bond_chunk, joint_chunk, linear_chunk, motion_chunk, resultant, MotionInput,
+    bond_chunk, isa, joint_chunk, linear_chunk, motion_chunk, resultant, Isa, MotionInput,
     FIXED_TRIP_MIN_PARTICLES,
 };
 use crate::math::*;
@@ -622,7 +622,7 @@ impl Engine {
             radius,
             x_ref,
             x_near,
-            fixed_trip: x_ref.len() >= FIXED_TRIP_MIN_PARTICLES,
+            fixed_trip: isa() == Isa::Avx512 || x_ref.len() >= FIXED_TRIP_MIN_PARTICLES,
             dt,
             alpha,
         };

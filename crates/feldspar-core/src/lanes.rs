@@ -1110,8 +1110,8 @@ pub(crate) struct MotionInput<'a> {
     /// ([`crate::Engine::sleeping_linear`]); `None` when none sleeps.
     pub(crate) x_near: Option<&'a [[f64; 2]]>,
     /// Sum the resultants with a fixed trip count ([`resultants_fixed_avx`]) on the vector
-    /// paths; the engine sets it from [`FIXED_TRIP_MIN_PARTICLES`]. The sums are the same
-    /// either way.
+    /// paths; the engine sets it on AVX-512 and, for AVX2, from [`FIXED_TRIP_MIN_PARTICLES`].
+    /// The sums are the same either way.
     pub(crate) fixed_trip: bool,
     pub(crate) dt: f64,
     pub(crate) alpha: f64,
@@ -1319,11 +1319,14 @@ unsafe fn resultant_avx(slots: &[Slot], inc: &[u32]) -> ([f64; 2], f64) {
 /// specimen: 12 %, 38 %, 40 % and 9 %); 5 measured the same as 6 there.
 pub(crate) const FIXED_INC: usize = 6;
 
-/// Fewest particles for which the motion pass sums with a fixed trip count
-/// ([`resultants_fixed_avx`]). Measured on the development machine (README, Benchmarks), with
-/// the grain-based specimens of `bench_core` on 2 threads: the fixed count was 3 % faster at
-/// 14,204 and 56,722 particles, but 5 % slower at 7,253 and 6 % at 3,553, where the particle
-/// loop's exits are predicted well enough and the padded reads cost more than they save.
+/// Fewest particles for which the motion pass sums with a fixed trip count on the AVX2 path
+/// ([`resultants_fixed_avx`]; the AVX-512 path always does, [`resultants_fixed_avx512`]).
+/// Measured on the development machine (README, Benchmarks) with the grain-based specimens of
+/// `bench_core` on 2 threads, the AVX version (five loads per incidence) against the loop over
+/// the list: 3 % faster at 14,204 and 56,722 particles, but 5 % slower at 7,253 and 6 % at
+/// 3,553, where the loop's exits are predicted well enough and the padded reads cost more than
+/// they save. The AVX-512 version (three loads) was 3 % faster at 7,253 particles and as fast
+/// at 3,553 on 2 threads, 4-13 % faster on 1.
 pub(crate) const FIXED_TRIP_MIN_PARTICLES: usize = 12_000;
 
 /// [`resultant_avx`] for each particle `k` of a chunk, over its incidences
