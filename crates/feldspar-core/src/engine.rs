@@ -240,6 +240,9 @@ pub struct Engine {
     inc_start: Vec<u32>,
     #[serde(skip)]
     inc: Vec<u32>,
+    /// Number of slots when the incidence lists were built: every entry of `inc` is below it.
+    #[serde(skip)]
+    inc_slots: usize,
     #[serde(skip)]
     acc: Vec<ChunkAcc>,
     #[serde(skip)]
@@ -284,6 +287,7 @@ impl Engine {
             far_gap: f64::MAX,
             inc_start: Vec::new(),
             inc: Vec::new(),
+            inc_slots: 0,
             acc: Vec::new(),
             kin: Vec::new(),
             claims: Claims::default(),
@@ -622,6 +626,7 @@ impl Engine {
             radius,
             x_ref,
             x_near,
+            inc_slots: self.inc_slots,
             fixed_trip: isa() == Isa::Avx512 || x_ref.len() >= FIXED_TRIP_MIN_PARTICLES,
             dt,
             alpha,
@@ -1239,6 +1244,7 @@ impl Engine {
         }
         self.inc_start = start;
         self.inc = inc;
+        self.inc_slots = ends.len();
         self.slots.resize(self.contact_count(), Slot::default());
         self.slots[far].fill(Slot::default());
     }

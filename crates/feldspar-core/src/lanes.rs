@@ -1101,6 +1101,9 @@ pub(crate) struct MotionInput<'a> {
     pub(crate) slots: &'a [Slot],
     pub(crate) inc_start: &'a [u32],
     pub(crate) inc: &'a [u32],
+    /// Every entry of `inc` is a slot index below this (the slot count when the lists were
+    /// built); the fixed-trip sums read the slots unchecked only while `slots` holds as many.
+    pub(crate) inc_slots: usize,
     pub(crate) mass: &'a [f64],
     pub(crate) inertia: &'a [f64],
     pub(crate) fixity: &'a [u8],
@@ -1152,10 +1155,12 @@ avx2_dispatch! {
         let fixed = AVX2
             && c.fixed_trip
             && !c.slots.is_empty()
+            && c.slots.len() >= c.inc_slots
             && c.inc.len() >= starts[n] as usize + FIXED_INC;
         if fixed {
             // SAFETY: AVX2 is true only after the processor was found to have it; `inc` holds
-            // FIXED_INC entries past every list (checked above), each a slot index.
+            // FIXED_INC entries past every list and each entry is a slot index below
+            // `inc_slots` (the padding 0), so within `slots` (all checked above).
             #[cfg(target_arch = "x86_64")]
             unsafe {
                 if isa() == Isa::Avx512 {
@@ -2010,6 +2015,7 @@ mod tests {
             slots: &slots,
             inc_start: &inc_start,
             inc: &inc,
+            inc_slots: ns,
             mass: &mass,
             inertia: &inertia,
             fixity: &fixity,
