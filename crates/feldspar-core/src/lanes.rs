@@ -1334,18 +1334,53 @@ pub(crate) const FIXED_INC: usize = 6;
 /// at 3,553 on 2 threads, 4-13 % faster on 1.
 pub(crate) const FIXED_TRIP_MIN_PARTICLES: usize = 12_000;
 
-/// [`resultant_avx`] for each particle `k` of a chunk, over its incidences
-/// `inc[starts[k]..starts[k + 1]]`, with a fixed trip count: the first [`FIXED_INC`] entries
-/// are always read, and those past the list are masked to +0.0 before they are added (the sum
-/// starts at +0.0 and so is never -0.0: adding +0.0 changes no bit); a longer list adds its
-/// rest afterwards, in order. No loop exit depends on the list's length, which varies from
-/// particle to particle (3 to 6 mostly) and would cost a mispredicted branch per particle.
-/// The resultants go to `force[k]` and `torque[k]`.
+/// The loop shared by [`resultants_fixed_avx`] and [`resultants_fixed_avx512`]: for each
+/// particle `k` of a chunk, over its incidences `inc[starts[k]..starts[k + 1]]`, with a fixed
+/// trip count. The first [`FIXED_INC`] entries are always read, and `add(acc, e, used)` adds
+/// entry `e`'s row if `used` and leaves the sum as it is otherwise (bit for bit); a longer list
+/// adds its rest afterwards, in order. So no loop exit depends on the list's length, which
+/// varies from particle to particle (3 to 6 mostly) and would cost a mispredicted branch per
+/// particle. The resultants go to `force[k]` and `torque[k]`.
 ///
 /// # Safety
 /// The processor must have AVX; `inc` must hold at least `starts[k] + max(n_k, FIXED_INC)`
-/// entries for every particle, each a valid slot index (shifted, with its end bit), and
-/// `slots` must not be empty.
+/// entries for every particle.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn fixed_trip_sums(
+    inc: &[u32],
+    starts: &[u32],
+    force: &mut [[f64; 2]],
+    torque: &mut [f64],
+    add: impl Fn(std::arch::x86_64::__m256d, u32, bool) -> std::arch::x86_64::__m256d,
+) {
+    use std::arch::x86_64::*;
+    for (k, w) in starts.windows(2).enumerate() {
+        let (s0, cnt) = (w[0] as usize, (w[1] - w[0]) as usize);
+        // SAFETY: AVX is there (the caller); the entries exist (the caller)
+        unsafe {
+            let mut acc = _mm256_setzero_pd();
+            for m in 0..FIXED_INC {
+                acc = add(acc, *inc.get_unchecked(s0 + m), m < cnt);
+            }
+            if cnt > FIXED_INC {
+                for m in FIXED_INC..cnt {
+                    acc = add(acc, *inc.get_unchecked(s0 + m), true);
+                }
+            }
+            _mm_storeu_pd(force[k].as_mut_ptr(), _mm256_castpd256_pd128(acc));
+            torque[k] = _mm_cvtsd_f64(_mm256_extractf128_pd(acc, 1));
+        }
+    }
+}
+
+/// [`resultant_avx`] for each particle of a chunk with a fixed trip count
+/// ([`fixed_trip_sums`]): an entry past the list is masked to +0.0 before it is added (the sum
+/// starts at +0.0 and so is never -0.0: adding +0.0 changes no bit).
+///
+/// # Safety
+/// The processor must have AVX; `inc` as for [`fixed_trip_sums`], each entry a slot index
+/// (shifted, with its end bit) within `slots`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx")]
 #[inline]
@@ -1357,46 +1392,21 @@ unsafe fn resultants_fixed_avx(
     torque: &mut [f64],
 ) {
     use std::arch::x86_64::*;
-    for (k, w) in starts.windows(2).enumerate() {
-        let (s0, cnt) = (w[0] as usize, (w[1] - w[0]) as usize);
-        let mut acc = _mm256_setzero_pd();
-        for m in 0..FIXED_INC {
-            // SAFETY: the caller guarantees the entry and its slot exist; the tables are four
-            // 8-byte values aligned to 32 bytes.
-            unsafe {
-                let e = *inc.get_unchecked(s0 + m);
-                let end2 = (e & 1) as usize;
-                let s = slots.get_unchecked((e >> 1) as usize);
-                let row = _mm256_load_pd(s.values.as_ptr());
-                let pick_t = _mm256_load_si256(RESULTANT_PICK_T.0[end2].as_ptr() as *const __m256i);
-                let sign = _mm256_load_pd(RESULTANT_SIGN.0[end2].as_ptr());
-                let keep =
-                    _mm256_load_pd(RESULTANT_KEEP.0[(m < cnt) as usize].as_ptr() as *const f64);
-                let term = _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t), sign);
-                acc = _mm256_add_pd(acc, _mm256_and_pd(term, keep));
-            }
+    let add = |acc: __m256d, e: u32, used: bool| {
+        let end2 = (e & 1) as usize;
+        // SAFETY: the slot exists (the caller); the tables are four 8-byte values aligned to
+        // 32 bytes; AVX is there.
+        unsafe {
+            let row = _mm256_load_pd(slots.get_unchecked((e >> 1) as usize).values.as_ptr());
+            let pick_t = _mm256_load_si256(RESULTANT_PICK_T.0[end2].as_ptr() as *const __m256i);
+            let sign = _mm256_load_pd(RESULTANT_SIGN.0[end2].as_ptr());
+            let keep = _mm256_load_pd(RESULTANT_KEEP.0[used as usize].as_ptr() as *const f64);
+            let term = _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t), sign);
+            _mm256_add_pd(acc, _mm256_and_pd(term, keep))
         }
-        if cnt > FIXED_INC {
-            for m in FIXED_INC..cnt {
-                // SAFETY: as above
-                unsafe {
-                    let e = *inc.get_unchecked(s0 + m);
-                    let end2 = (e & 1) as usize;
-                    let s = slots.get_unchecked((e >> 1) as usize);
-                    let row = _mm256_load_pd(s.values.as_ptr());
-                    let pick_t =
-                        _mm256_load_si256(RESULTANT_PICK_T.0[end2].as_ptr() as *const __m256i);
-                    let sign = _mm256_load_pd(RESULTANT_SIGN.0[end2].as_ptr());
-                    let term = _mm256_xor_pd(_mm256_permutevar_pd(row, pick_t), sign);
-                    acc = _mm256_add_pd(acc, term);
-                }
-            }
-        }
-        let lo = _mm256_castpd256_pd128(acc);
-        // SAFETY: `force[k]` is two f64 (16 bytes, unaligned store)
-        unsafe { _mm_storeu_pd(force[k].as_mut_ptr(), lo) };
-        torque[k] = _mm_cvtsd_f64(_mm256_extractf128_pd(acc, 1));
-    }
+    };
+    // SAFETY: as the caller guarantees
+    unsafe { fixed_trip_sums(inc, starts, force, torque, add) }
 }
 
 /// [`resultants_fixed_avx`] with AVX-512 masks and a two-source permute: the row and its
@@ -1420,43 +1430,20 @@ unsafe fn resultants_fixed_avx512(
     use std::arch::x86_64::*;
     // entries 0 and 1 of the row negated (the force of end 1), 2 and 3 kept
     let neg = _mm256_set_pd(0.0, 0.0, -0.0, -0.0);
-    for (k, w) in starts.windows(2).enumerate() {
-        let (s0, cnt) = (w[0] as usize, (w[1] - w[0]) as usize);
-        let mut acc = _mm256_setzero_pd();
-        for m in 0..FIXED_INC {
-            // SAFETY: the caller guarantees the entry and its slot exist; the table rows are
-            // four 8-byte values aligned to 32 bytes.
-            unsafe {
-                let e = *inc.get_unchecked(s0 + m);
-                let end2 = (e & 1) as usize;
-                let s = slots.get_unchecked((e >> 1) as usize);
-                let row = _mm256_load_pd(s.values.as_ptr());
-                let idx = _mm256_load_si256(RESULTANT_PERMUTE2.0[end2].as_ptr() as *const __m256i);
-                let term = _mm256_permutex2var_pd(row, idx, _mm256_xor_pd(row, neg));
-                let keep: __mmask8 = if m < cnt { 0xF } else { 0 };
-                acc = _mm256_mask_add_pd(acc, keep, acc, term);
-            }
+    let add = |acc: __m256d, e: u32, used: bool| {
+        let end2 = (e & 1) as usize;
+        // SAFETY: the slot exists (the caller); the table rows are four 8-byte values
+        // aligned to 32 bytes; AVX-512F and VL are there.
+        unsafe {
+            let row = _mm256_load_pd(slots.get_unchecked((e >> 1) as usize).values.as_ptr());
+            let idx = _mm256_load_si256(RESULTANT_PERMUTE2.0[end2].as_ptr() as *const __m256i);
+            let term = _mm256_permutex2var_pd(row, idx, _mm256_xor_pd(row, neg));
+            let keep: __mmask8 = if used { 0xF } else { 0 };
+            _mm256_mask_add_pd(acc, keep, acc, term)
         }
-        if cnt > FIXED_INC {
-            for m in FIXED_INC..cnt {
-                // SAFETY: as above
-                unsafe {
-                    let e = *inc.get_unchecked(s0 + m);
-                    let end2 = (e & 1) as usize;
-                    let s = slots.get_unchecked((e >> 1) as usize);
-                    let row = _mm256_load_pd(s.values.as_ptr());
-                    let idx =
-                        _mm256_load_si256(RESULTANT_PERMUTE2.0[end2].as_ptr() as *const __m256i);
-                    let term = _mm256_permutex2var_pd(row, idx, _mm256_xor_pd(row, neg));
-                    acc = _mm256_add_pd(acc, term);
-                }
-            }
-        }
-        let lo = _mm256_castpd256_pd128(acc);
-        // SAFETY: `force[k]` is two f64 (16 bytes, unaligned store)
-        unsafe { _mm_storeu_pd(force[k].as_mut_ptr(), lo) };
-        torque[k] = _mm_cvtsd_f64(_mm256_extractf128_pd(acc, 1));
-    }
+    };
+    // SAFETY: as the caller guarantees
+    unsafe { fixed_trip_sums(inc, starts, force, torque, add) }
 }
 
 /// The permute of [`resultants_fixed_avx512`] over (row, negated row), indices 0-3 and 4-7:
