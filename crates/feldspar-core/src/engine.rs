@@ -1229,7 +1229,7 @@ impl Engine {
         }
         let mut fill = start.clone();
         // FIXED_INC entries of padding past the last list: the motion pass reads that many
-        // for every particle (`lanes::resultant_fixed_avx`); slot 0 is then read and unused
+        // for every particle (`lanes::fixed_trip_sums`); slot 0 is then read and unused
         let mut inc = vec![0u32; start[n] as usize + crate::lanes::FIXED_INC];
         for (s, &(a, b)) in ends.iter().enumerate() {
             if far.contains(&s) {

@@ -64,6 +64,8 @@ impl Particles {
     }
 
     /// Set the radius of particle `i` keeping its density (mass and inertia are updated).
+    /// Bonds keep the radius product q of their ends at bonding
+    /// ([`crate::contact::BondProps::q`]): change radii before installing bonds.
     pub fn set_radius(&mut self, i: usize, r: f64) {
         let rho = self.mass[i] / (std::f64::consts::PI * self.r[i] * self.r[i]);
         self.r[i] = r;
