@@ -552,9 +552,9 @@ avx2_dispatch! {
                 r.add_block(&bl.friction, &bl.health);
                 continue;
             }
-            // (a copy, read lane by lane: `bl` itself is indexed by constants only, so that it
-            // stays in registers)
-            let done = BondLanes { ..bl };
+            // (moved out and read lane by lane: `bl` itself is indexed by constants only, so that
+            // it stays in registers)
+            let done = bl;
             for l in 0..LANES {
                 let q = start + l;
                 if out.scalar[l] {
