@@ -13,7 +13,7 @@ use crate::events::{BondBreak, BondModel, FailureMode};
 use crate::grid::candidate_pairs;
 use crate::lanes::{
     bond_chunk, isa, joint_chunk, linear_chunk, motion_chunk, resultant, Isa, MotionInput,
-    FIXED_TRIP_MIN_PARTICLES,
+    FIXED_INC, FIXED_TRIP_MIN_PARTICLES,
 };
 use crate::math::*;
 use crate::particles::{Particles, FIX_TRANSLATION};
@@ -1230,7 +1230,7 @@ impl Engine {
         let mut fill = start.clone();
         // FIXED_INC entries of padding past the last list: the motion pass reads that many
         // for every particle (`lanes::fixed_trip_sums`); slot 0 is then read and unused
-        let mut inc = vec![0u32; start[n] as usize + crate::lanes::FIXED_INC];
+        let mut inc = vec![0u32; start[n] as usize + FIXED_INC];
         for (s, &(a, b)) in ends.iter().enumerate() {
             if far.contains(&s) {
                 continue;

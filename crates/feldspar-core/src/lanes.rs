@@ -1363,10 +1363,8 @@ unsafe fn fixed_trip_sums(
             for m in 0..FIXED_INC {
                 acc = add(acc, *inc.get_unchecked(s0 + m), m < cnt);
             }
-            if cnt > FIXED_INC {
-                for m in FIXED_INC..cnt {
-                    acc = add(acc, *inc.get_unchecked(s0 + m), true);
-                }
+            for m in FIXED_INC..cnt {
+                acc = add(acc, *inc.get_unchecked(s0 + m), true);
             }
             _mm_storeu_pd(force[k].as_mut_ptr(), _mm256_castpd256_pd128(acc));
             torque[k] = _mm_cvtsd_f64(_mm256_extractf128_pd(acc, 1));
