@@ -38,10 +38,10 @@ use serde::Deserialize;
 pub use error::{ConfigError, ErrorKind, Location};
 pub use examples::examples;
 pub use types::{
-    AdaptiveRamp, Config, GrainPreset, GrainsConfig, LateralStrainMethod, LoadingRate,
-    MineralConfig, ModulusMethod, NumericsConfig, OutputConfig, Packing, PackingRelaxation,
-    RadiusBin, Resolution, Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig,
-    TestKind, TimestepMethod, MATERIALS, MINERAL_NAMES,
+    AdaptiveRamp, Config, DampingVelocity, GrainPreset, GrainsConfig, LateralStrainMethod,
+    LoadingRate, MineralConfig, ModulusMethod, NumericsConfig, OutputConfig, Packing,
+    PackingRelaxation, RadiusBin, Resolution, Shape, SmoothJointConfig, SpecimenConfig,
+    StiffnessReading, TestConfig, TestKind, TimestepMethod, MATERIALS, MINERAL_NAMES,
 };
 
 use error::Fault;

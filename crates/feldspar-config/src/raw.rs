@@ -8,8 +8,8 @@ use serde::de::{self, Deserializer, Visitor};
 use serde::Deserialize;
 
 use crate::types::{
-    GrainPreset, LateralStrainMethod, ModulusMethod, Packing, PackingRelaxation, Resolution, Shape,
-    StiffnessReading, TestKind, TimestepMethod,
+    DampingVelocity, GrainPreset, LateralStrainMethod, ModulusMethod, Packing, PackingRelaxation,
+    Resolution, Shape, StiffnessReading, TestKind, TimestepMethod,
 };
 use crate::units::{parse_quantity, QuantityKind};
 
@@ -311,6 +311,7 @@ pub(crate) struct RawTest {
 #[serde(deny_unknown_fields, default, expecting = "a table")]
 pub(crate) struct RawNumerics {
     pub damping: Option<Number>,
+    pub damping_velocity: Option<DampingVelocity>,
     pub timestep_safety: Option<Number>,
     pub timestep_method: Option<TimestepMethod>,
     pub rotational_inertia_scale: Option<Number>,

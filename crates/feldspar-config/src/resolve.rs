@@ -7,10 +7,10 @@ use std::path::PathBuf;
 use crate::error::{ErrorKind, Fault};
 use crate::raw::{Number, RawConfig, RawMineral, RawRadiusBins, RawSmoothJoint};
 use crate::types::{
-    AdaptiveRamp, Config, GrainsConfig, LateralStrainMethod, LoadingRate, MineralConfig,
-    ModulusMethod, NumericsConfig, OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution,
-    Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind,
-    TimestepMethod, MATERIALS,
+    AdaptiveRamp, Config, DampingVelocity, GrainsConfig, LateralStrainMethod, LoadingRate,
+    MineralConfig, ModulusMethod, NumericsConfig, OutputConfig, Packing, PackingRelaxation,
+    RadiusBin, Resolution, Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig,
+    TestKind, TimestepMethod, MATERIALS,
 };
 
 /// One mineral of a preset, in the units of the study's Table 1.
@@ -513,6 +513,7 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
     let n = raw.numerics;
     let numerics = NumericsConfig {
         damping: n.damping.map_or(0.7, |q| q.0),
+        damping_velocity: n.damping_velocity.unwrap_or(DampingVelocity::HalfStep),
         timestep_safety: n.timestep_safety.map_or(0.8, |q| q.0),
         timestep_method: n.timestep_method.unwrap_or(TimestepMethod::Eigenvalue),
         rotational_inertia_scale: n.rotational_inertia_scale.map_or(1.0, |q| q.0),

@@ -414,6 +414,26 @@ pub enum LateralStrainMethod {
     Outermost,
 }
 
+/// Which velocity's sign the local damping force F_d = -damping |F| sign(v) takes
+/// (`numerics.damping_velocity`); see `feldspar_core::DampingVelocity`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"half_step\" or \"predicted\""
+)]
+pub enum DampingVelocity {
+    /// v(t - dt/2), half a step old: PFC's local damping (the default). The highest mode then
+    /// sees the stiffness times 1 + damping, so the stable step is 2 / sqrt((1 + damping)
+    /// lambda_max).
+    HalfStep,
+    /// The undamped prediction v(t - dt/2) + F dt / m of v(t + dt/2): the same damping for slow
+    /// motion, and the stable step stays the undamped 2 / sqrt(lambda_max), 1.30x longer at
+    /// damping 0.7. E and nu come out the same in about 1.3x fewer steps; the peak strengths
+    /// of the paper-resolution UCS came out 2-4 % above the half-step ones (one realization
+    /// each; README, loading-rate convergence), so it is for runs compared among themselves.
+    Predicted,
+}
+
 /// How the critical time step that `numerics.timestep_safety` multiplies is found
 /// (`numerics.timestep_method`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -474,6 +494,8 @@ pub struct TestConfig {
 pub struct NumericsConfig {
     /// Local damping coefficient α, in [0, 1). Default 0.7 (fistPkg).
     pub damping: f64,
+    /// Which velocity's sign the damping force takes. Default `HalfStep` (PFC's).
+    pub damping_velocity: DampingVelocity,
     /// Safety factor on the critical time step, in (0, 1]. Default 0.8.
     pub timestep_safety: f64,
     /// How the critical time step is found. Default `Eigenvalue`.

@@ -211,6 +211,11 @@ impl Config {
         let n = &self.numerics;
         w.header("numerics");
         w.f("damping", n.damping, "local damping");
+        w.s(
+            "damping_velocity",
+            &name(&n.damping_velocity),
+            "half_step | predicted",
+        );
         w.f(
             "timestep_safety",
             n.timestep_safety,

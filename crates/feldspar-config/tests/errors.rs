@@ -254,6 +254,27 @@ fn lateral_strain_is_measured_by_circles_unless_outermost_is_asked_for() {
 }
 
 #[test]
+fn damping_takes_the_half_step_velocity_unless_predicted_is_asked_for() {
+    use feldspar_config::DampingVelocity;
+    let c = feldspar_config::parse_str("", "x.toml", &[]).unwrap();
+    assert_eq!(c.numerics.damping_velocity, DampingVelocity::HalfStep);
+    let c = feldspar_config::parse_str(
+        "[numerics]\ndamping_velocity = \"predicted\"\n",
+        "x.toml",
+        &[],
+    )
+    .unwrap();
+    assert_eq!(c.numerics.damping_velocity, DampingVelocity::Predicted);
+    let e = err("[numerics]\ndamping_velocity = \"centred\"\n");
+    assert_eq!(e.key(), Some("numerics.damping_velocity"));
+    assert_eq!(e.kind(), Some(ErrorKind::InvalidValue));
+    assert!(
+        e.to_string().contains("\"half_step\" or \"predicted\""),
+        "{e}"
+    );
+}
+
+#[test]
 fn rotational_inertia_scale_is_one_to_a_hundred() {
     let c = feldspar_config::parse_str("", "x.toml", &[]).unwrap();
     assert_eq!(c.numerics.rotational_inertia_scale, 1.0);

@@ -71,6 +71,7 @@ fn every_enum_value_round_trips() {
         ("smooth_joint.stiffness_reading", &["A", "B"]),
         ("test.kind", &["ucs", "none"]),
         ("test.lateral_strain", &["circles", "outermost"]),
+        ("numerics.damping_velocity", &["half_step", "predicted"]),
         (
             "test.modulus_method",
             &["secant50", "tangent50", "linear_fit"],
@@ -157,6 +158,7 @@ fn written_form_spells_out_every_value() {
         "adaptive_ramp_strain = ",
         "[numerics]",
         "damping = ",
+        "damping_velocity = ",
         "timestep_safety = ",
         "rotational_inertia_scale = ",
         "skin = ",

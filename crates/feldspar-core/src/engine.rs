@@ -29,6 +29,8 @@ pub struct Settings {
     /// Local damping coefficient alpha (PFC `damp`; fistPkg uses 0.7): F_d = -alpha |F| sign(v)
     /// per degree of freedom.
     pub damping: f64,
+    /// Which velocity's sign the local damping force takes ([`DampingVelocity`]).
+    pub damping_velocity: DampingVelocity,
     /// Safety factor on the critical time step.
     pub timestep_safety: f64,
     /// How the critical time step is found. `Settings::default()` keeps PFC's estimate, which
@@ -54,6 +56,7 @@ impl Default for Settings {
     fn default() -> Self {
         Settings {
             damping: 0.7,
+            damping_velocity: DampingVelocity::HalfStep,
             timestep_safety: 0.8,
             timestep_method: TimestepMethod::Pfc,
             skin: 5e-5,
@@ -63,6 +66,30 @@ impl Default for Settings {
             track_energy: true,
         }
     }
+}
+
+/// The velocity whose sign sets the local damping force F_d = -alpha |F| sign(v) of a degree of
+/// freedom in the step from t to t + dt (velocity Verlet, `v(t + dt/2) = v(t - dt/2) + (F +
+/// F_d) dt / m`).
+///
+/// With [`DampingVelocity::HalfStep`] (PFC's form, pfc-models.md section 5.5) the sign is
+/// that of v(t - dt/2), half a step old. In the highest mode, which alternates its sign every
+/// step, that velocity always opposes the force, so F_d adds alpha |F| to the restoring force:
+/// the mode sees the stiffness (1 + alpha) K and the stable step shrinks to
+/// 2 / sqrt((1 + alpha) lambda_max) (`stability.rs`, 1.30x below the undamped limit at alpha =
+/// 0.7). [`DampingVelocity::Predicted`] takes the sign of the undamped prediction
+/// v* = v(t - dt/2) + F dt / m of v(t + dt/2) instead, the time-centred choice: in the
+/// alternating mode above half the undamped limit v* has the sign of F, so F_d opposes the
+/// restoring force rather than adding to it, and the step is again the undamped limit
+/// 2 / omega_max (the test `blow_up_threshold`). For slow motion, where F dt / m is small
+/// against v, the two signs agree, so a quasi-static test sees the same damping.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+pub enum DampingVelocity {
+    /// sign(v(t - dt/2)): PFC's local damping.
+    #[default]
+    HalfStep,
+    /// sign(v(t - dt/2) + F dt / m), the undamped prediction of v(t + dt/2).
+    Predicted,
 }
 
 /// How the engine finds the critical time step that `timestep_safety` multiplies.
@@ -628,6 +655,7 @@ impl Engine {
             x_near,
             inc_slots: self.inc_slots,
             fixed_trip: isa() == Isa::Avx512 || x_ref.len() >= FIXED_TRIP_MIN_PARTICLES,
+            predicted: self.settings.damping_velocity == DampingVelocity::Predicted,
             dt,
             alpha,
         };

@@ -1116,6 +1116,9 @@ pub(crate) struct MotionInput<'a> {
     /// paths; the engine sets it on AVX-512 and, for AVX2, from [`FIXED_TRIP_MIN_PARTICLES`].
     /// The sums are the same either way.
     pub(crate) fixed_trip: bool,
+    /// The damping takes the sign of the predicted velocity
+    /// ([`crate::DampingVelocity::Predicted`]) instead of the half-step one.
+    pub(crate) predicted: bool,
     pub(crate) dt: f64,
     pub(crate) alpha: f64,
 }
@@ -1186,24 +1189,36 @@ avx2_dispatch! {
         // damping work of x, y and rotation, and squared displacement, per particle
         let mut work = [[0.0f64; STEP_CHUNK]; 3];
         let mut d2s = [0.0f64; STEP_CHUNK];
+        // the velocity whose sign the damping takes (`DampingVelocity`); the rotations'
+        // prediction needs a division, so they get a loop of their own for each choice
+        let predicted = c.predicted;
         for k in 0..n {
             let free = fixity[k] & FIX_TRANSLATION == 0;
             let inv_m = 1.0 / mass[k];
             for d in 0..2 {
                 let (f, v0) = (force[k][d], v[k][d]);
-                let fd = -alpha * f.abs() * sign(v0);
-                let v1 = v0 + (f + fd) * inv_m * dt;
-                work[d][k] = pick(free, fd * 0.5 * (v0 + v1) * dt, 0.0);
+                let vs = pick(predicted, v0 + f * inv_m * dt, v0);
+                let (v1, wk) = damped(f, v0, vs, inv_m, dt, alpha);
+                work[d][k] = pick(free, wk * dt, 0.0);
                 v[k][d] = pick(free, v1, v0);
             }
         }
-        for k in 0..n {
-            let spins = fixity[k] & FIX_ROTATION == 0;
-            let (t, w0) = (torque[k], w[k]);
-            let td = -alpha * t.abs() * sign(w0);
-            let w1 = w0 + (t + td) / inertia[k] * dt;
-            work[2][k] = pick(spins, td * 0.5 * (w0 + w1) * dt, 0.0);
-            w[k] = pick(spins, w1, w0);
+        macro_rules! rotations {
+            ($ws:expr) => {
+                for k in 0..n {
+                    let spins = fixity[k] & FIX_ROTATION == 0;
+                    let (t, w0) = (torque[k], w[k]);
+                    let td = -alpha * t.abs() * sign($ws(k, t, w0));
+                    let w1 = w0 + (t + td) / inertia[k] * dt;
+                    work[2][k] = pick(spins, td * 0.5 * (w0 + w1) * dt, 0.0);
+                    w[k] = pick(spins, w1, w0);
+                }
+            };
+        }
+        if predicted {
+            rotations!(|k: usize, t: f64, w0: f64| w0 + t / inertia[k] * dt);
+        } else {
+            rotations!(|_, _, w0: f64| w0);
         }
         for k in 0..n {
             let xn = [x[k][0] + v[k][0] * dt, x[k][1] + v[k][1] * dt];
@@ -1468,6 +1483,15 @@ static RESULTANT_SIGN: Aligned4<f64> = Aligned4([[-0.0, -0.0, 0.0, 0.0], [0.0; 4
 /// multiple of it, so the zeroed tail of the chunk's work arrays pads the last group.
 pub(crate) const MOTION_SUMS: usize = 4;
 const _: () = assert!(STEP_CHUNK.is_multiple_of(MOTION_SUMS));
+
+/// One damped translational update: F_d = -alpha |f| sign(vs), v1 = v0 + (f + F_d) / m dt;
+/// returns v1 and the damping power F_d (v0 + v1) / 2, which times dt is the damping work.
+#[inline(always)]
+fn damped(f: f64, v0: f64, vs: f64, inv_m: f64, dt: f64, alpha: f64) -> (f64, f64) {
+    let fd = -alpha * f.abs() * sign(vs);
+    let v1 = v0 + (f + fd) * inv_m * dt;
+    (v1, fd * 0.5 * (v0 + v1))
+}
 
 /// sign(v): 1, -1 or 0.
 #[inline(always)]
@@ -1944,11 +1968,13 @@ mod tests {
         // every compiled version of the kernel against the plain one, with both ways of
         // summing the resultants
         for fixed_trip in [false, true] {
-            isa_cap::each(|_| motion_lanes_match_particle_by_particle_once(fixed_trip));
+            isa_cap::each(|_| motion_lanes_match_particle_by_particle_once(fixed_trip, false));
         }
+        // the damping's sign from the predicted velocity (`DampingVelocity::Predicted`)
+        isa_cap::each(|_| motion_lanes_match_particle_by_particle_once(true, true));
     }
 
-    fn motion_lanes_match_particle_by_particle_once(fixed_trip: bool) {
+    fn motion_lanes_match_particle_by_particle_once(fixed_trip: bool, predicted: bool) {
         let mut rng = Rng(0x0bad_cafe_f00d_beef);
         let np = 603;
         let ns = 2000;
@@ -1995,7 +2021,8 @@ mod tests {
         let w0: Vec<f64> = (0..np)
             .map(|p| if p % 7 == 0 { 0.0 } else { 10.0 * rng.sym() })
             .collect();
-        let (dt, alpha) = (1e-6, 0.7);
+        // with the predicted velocity, a step long enough that F dt / m often outweighs v
+        let (dt, alpha) = (if predicted { 1e-3 } else { 1e-6 }, 0.7);
         let input = MotionInput {
             slots: &slots,
             inc_start: &inc_start,
@@ -2008,6 +2035,7 @@ mod tests {
             x_ref: &x_ref,
             x_near: None,
             fixed_trip,
+            predicted,
             dt,
             alpha,
         };
@@ -2067,6 +2095,8 @@ mod tests {
                 0.0
             }
         };
+        // degrees of freedom whose predicted velocity has another sign than the half-step one
+        let mut flipped = 0;
         for (c, lo) in (0..np).step_by(STEP_CHUNK).enumerate() {
             // the damping work in four partial sums, particle k of the chunk into sum k mod 4
             let mut sums = [0.0f64; MOTION_SUMS];
@@ -2089,7 +2119,13 @@ mod tests {
                 let mut vi = v0[i];
                 if fixity[i] & FIX_TRANSLATION == 0 {
                     for d in 0..2 {
-                        let fd = -alpha * f[d].abs() * sgn(vi[d]);
+                        let vs = if predicted {
+                            vi[d] + f[d] * (1.0 / mass[i]) * dt
+                        } else {
+                            vi[d]
+                        };
+                        flipped += (sgn(vs) != sgn(vi[d])) as usize;
+                        let fd = -alpha * f[d].abs() * sgn(vs);
                         let v1 = vi[d] + (f[d] + fd) * (1.0 / mass[i]) * dt;
                         *work -= fd * 0.5 * (vi[d] + v1) * dt;
                         vi[d] = v1;
@@ -2097,7 +2133,13 @@ mod tests {
                 }
                 let mut wi = w0[i];
                 if fixity[i] & FIX_ROTATION == 0 {
-                    let td = -alpha * t.abs() * sgn(wi);
+                    let ws = if predicted {
+                        wi + t / inertia[i] * dt
+                    } else {
+                        wi
+                    };
+                    flipped += (sgn(ws) != sgn(wi)) as usize;
+                    let td = -alpha * t.abs() * sgn(ws);
                     let w1 = wi + (t + td) / inertia[i] * dt;
                     *work -= td * 0.5 * (wi + w1) * dt;
                     wi = w1;
@@ -2122,6 +2164,9 @@ mod tests {
             assert_eq!(accs[c].dissipated.to_bits(), work.to_bits());
             assert_eq!(accs[c].max_val.to_bits(), max_d2.to_bits());
             assert!(!accs[c].flag);
+        }
+        if predicted {
+            assert!(flipped > 200, "only {flipped} signs flipped");
         }
         // a non-finite velocity is reported
         let mut bad_v = v0.clone();

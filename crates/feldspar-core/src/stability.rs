@@ -15,6 +15,16 @@
 //! dt_crit = 2 / sqrt((1 + alpha) lambda_max). The test `blow_up_threshold` checks both limits
 //! on a bonded assembly, with and without damping.
 //!
+//! With the sign taken from the undamped prediction v* = v_{n-1/2} + F_n dt / m of v_{n+1/2}
+//! ([`crate::DampingVelocity::Predicted`]) the highest mode no longer sees that factor: in the
+//! alternating mode v* = v_{n-1/2} (1 - lambda dt^2 / 2), which has the sign of F once
+//! lambda dt^2 > 2, so there F_d opposes the restoring force, and below it the stiffened mode
+//! is still stable (1.7 lambda dt^2 < 3.4 < 4). The step is then the undamped limit
+//! 2 / sqrt(lambda_max), 1.30x longer at alpha = 0.7 (`predicted_damping_keeps_the_undamped_limit`;
+//! the same bonded assembly stays bounded up to 1.7x that limit with alpha = 0.7 and blows up
+//! at 2x, about 1 / sqrt(1 - alpha) = 1.83x, but the engine does not go past 2 / omega_max,
+//! where the undamped scheme itself would be unstable).
+//!
 //! **The linearised stiffness.** Every contact contributes springs of stiffness k on a scalar
 //! relative displacement s (energy k s^2 / 2): for a unit direction e (the contact normal n, the
 //! joint normal n_j for a smooth joint, and their tangents),
@@ -36,7 +46,7 @@
 //! number of threads.
 
 use crate::contact::BondStatus;
-use crate::engine::Engine;
+use crate::engine::{DampingVelocity, Engine};
 use crate::math::*;
 use crate::particles::{FIX_ROTATION, FIX_TRANSLATION};
 
@@ -147,11 +157,16 @@ impl Engine {
     }
 
     /// The stable leapfrog step 2 / sqrt((1 + alpha) lambda_max) (s), with alpha the local
-    /// damping and lambda_max from [`Engine::max_frequency_squared`]; `None` when nothing is
-    /// stiff or free.
+    /// damping and lambda_max from [`Engine::max_frequency_squared`], or the undamped
+    /// 2 / sqrt(lambda_max) when the damping takes the predicted velocity's sign
+    /// ([`crate::DampingVelocity`]); `None` when nothing is stiff or free.
     pub fn stable_timestep(&self) -> Option<f64> {
         let lambda = self.max_frequency_squared();
-        let dt = 2.0 / ((1.0 + self.settings.damping) * lambda).sqrt();
+        let stiffening = match self.settings.damping_velocity {
+            DampingVelocity::HalfStep => 1.0 + self.settings.damping,
+            DampingVelocity::Predicted => 1.0,
+        };
+        let dt = 2.0 / (stiffening * lambda).sqrt();
         (dt.is_finite() && dt > 0.0).then_some(dt)
     }
 

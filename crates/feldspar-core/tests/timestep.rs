@@ -79,10 +79,11 @@ fn disk_on_a_wall_matches_the_closed_form() {
 /// pairs smooth joints with tilted joint normals; linear springs negligible, so that the
 /// system is linear) with small random velocities, stepped at a fixed dt = f dt_crit.
 /// Returns whether it blew up (a non-finite state, or kinetic energy up 1000x) within 3000
-/// steps.
-fn blows_up(damping: f64, f: f64) -> bool {
+/// steps. dt_crit is the engine's stable step for `damping_velocity` (over the safety factor).
+fn blows_up(damping: f64, damping_velocity: DampingVelocity, f: f64) -> bool {
     let mut e = Engine::new(Settings {
         damping,
+        damping_velocity,
         timestep_method: TimestepMethod::Eigenvalue,
         ..Default::default()
     });
@@ -106,7 +107,11 @@ fn blows_up(damping: f64, f: f64) -> bool {
     assert!(e.bonds.len() > 60 && e.joints.len() > 15);
     e.prepare().unwrap();
     let lambda = e.max_frequency_squared() / LANCZOS_MARGIN;
-    let crit = 2.0 / ((1.0 + damping) * lambda).sqrt();
+    let stiffening = match damping_velocity {
+        DampingVelocity::HalfStep => 1.0 + damping,
+        DampingVelocity::Predicted => 1.0,
+    };
+    let crit = 2.0 / (stiffening * lambda).sqrt();
     assert_close("dt", e.dt, 0.8 * crit / LANCZOS_MARGIN.sqrt(), 1e-12, 0.0);
     e.settings.fixed_dt = Some(f * crit);
     e.invalidate();
@@ -132,13 +137,28 @@ fn blows_up(damping: f64, f: f64) -> bool {
 #[test]
 fn blow_up_threshold() {
     for damping in [0.0, 0.7] {
+        let half = DampingVelocity::HalfStep;
         assert!(
-            !blows_up(damping, 0.98),
+            !blows_up(damping, half, 0.98),
             "stable at 0.98 x limit, damping {damping}"
         );
         assert!(
-            blows_up(damping, 1.02),
+            blows_up(damping, half, 1.02),
             "unstable at 1.02 x limit, damping {damping}"
         );
     }
+}
+
+/// With the damping's sign from the predicted velocity the stable step is the undamped
+/// 2 / omega_max, damped or not: at 0.98 of it the assembly stays bounded with alpha = 0.7,
+/// where the half-step form (whose limit is 1.30x shorter) blows up; without damping it is
+/// the undamped scheme and goes unstable just above.
+#[test]
+fn predicted_damping_keeps_the_undamped_limit() {
+    let (half, predicted) = (DampingVelocity::HalfStep, DampingVelocity::Predicted);
+    assert!(!blows_up(0.7, predicted, 0.98), "predicted, 0.98 x 2/omega");
+    let longer = 0.98 * 1.7f64.sqrt();
+    assert!(blows_up(0.7, half, longer), "half step at 0.98 x 2/omega");
+    assert!(!blows_up(0.0, predicted, 0.98));
+    assert!(blows_up(0.0, predicted, 1.02));
 }

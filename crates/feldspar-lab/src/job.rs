@@ -2,7 +2,7 @@
 
 use crate::test::{LateralStrain, ModulusMethod, SlowdownRamp, TestKind, TestParams};
 use feldspar_config as cfg;
-use feldspar_core::{BondMaterial, LinearMaterial, Settings, TimestepMethod};
+use feldspar_core::{BondMaterial, DampingVelocity, LinearMaterial, Settings, TimestepMethod};
 use feldspar_specimen::genesis::{PackingRelaxation, RadiusBin, RadiusDistribution};
 use feldspar_specimen::specimen::{
     JointSpec, MineralSpec, SpecimenParams, SpecimenShape, StiffnessReading,
@@ -94,6 +94,10 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
         seed: c.seed,
         settings: Settings {
             damping: c.numerics.damping,
+            damping_velocity: match c.numerics.damping_velocity {
+                cfg::DampingVelocity::HalfStep => DampingVelocity::HalfStep,
+                cfg::DampingVelocity::Predicted => DampingVelocity::Predicted,
+            },
             timestep_safety: c.numerics.timestep_safety,
             timestep_method: match c.numerics.timestep_method {
                 cfg::TimestepMethod::Eigenvalue => TimestepMethod::Eigenvalue,

@@ -37,7 +37,7 @@
 
 use crate::fire::Fire;
 use feldspar_core::grid::candidate_pairs;
-use feldspar_core::{Engine, LinearMaterial, Settings, TimestepMethod, Wall};
+use feldspar_core::{DampingVelocity, Engine, LinearMaterial, Settings, TimestepMethod, Wall};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -327,6 +327,7 @@ fn pack_rectangle_here(pp: &PackingParams) -> Result<(Engine, PackingReport), Ge
     // 3. DEM grain scaling
     let settings = Settings {
         damping: pp.damping,
+        damping_velocity: DampingVelocity::HalfStep,
         timestep_safety: 0.8,
         timestep_method: TimestepMethod::Pfc,
         skin: pp.skin_ratio * pp.rmin,

@@ -31,7 +31,9 @@ use crate::genesis::{
 use crate::grains::{
     Domain, GrainError, GrainParams, GrainSizeDistribution, GrainStructure, MineralTarget,
 };
-use feldspar_core::{BondMaterial, Engine, JointMaterial, LinearMaterial, Settings};
+use feldspar_core::{
+    BondMaterial, DampingVelocity, Engine, JointMaterial, LinearMaterial, Settings,
+};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -235,7 +237,7 @@ pub enum SpecimenError {
 
 /// Magic header of saved specimen files, with the layout version: bump the number whenever a
 /// serialised struct of the engine or the specimen changes, so old files get a clear error.
-const MAGIC: &[u8; 8] = b"FSPEC008";
+const MAGIC: &[u8; 8] = b"FSPEC009";
 
 impl Specimen {
     /// Specimen area (m^2): W H, or pi D^2 / 4.
@@ -554,8 +556,15 @@ pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
     engine.step = 0;
     engine.energy = Default::default();
     engine.prepare().map_err(GenesisError::from)?;
-    // release (stress-free after bonding, so this only settles round-off)
+    // release (stress-free after bonding, so this only settles round-off), with PFC's
+    // damping whatever the test's `damping_velocity`, so that both get the same specimen
+    engine.settings.damping_velocity = DampingVelocity::HalfStep;
     equilibrate(&mut engine, 1e-3, 2_000)?;
+    if params.settings.damping_velocity != DampingVelocity::HalfStep {
+        // the stable step depends on it
+        engine.settings.damping_velocity = params.settings.damping_velocity;
+        engine.invalidate();
+    }
     for i in 0..n {
         engine.particles.v[i] = [0.0; 2];
         engine.particles.w[i] = 0.0;

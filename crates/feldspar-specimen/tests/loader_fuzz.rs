@@ -131,7 +131,7 @@ proptest! {
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
-        let mut b = b"FSPEC008".to_vec();
+        let mut b = b"FSPEC009".to_vec();
         b.extend_from_slice(&bytes);
         let _ = try_load(&b);
         let _ = try_load(&bytes);
