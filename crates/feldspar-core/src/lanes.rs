@@ -1198,8 +1198,9 @@ avx2_dispatch! {
             for d in 0..2 {
                 let (f, v0) = (force[k][d], v[k][d]);
                 let vs = pick(predicted, v0 + f * inv_m * dt, v0);
-                let (v1, wk) = damped(f, v0, vs, inv_m, dt, alpha);
-                work[d][k] = pick(free, wk * dt, 0.0);
+                let fd = -alpha * f.abs() * sign(vs);
+                let v1 = v0 + (f + fd) * inv_m * dt;
+                work[d][k] = pick(free, fd * 0.5 * (v0 + v1) * dt, 0.0);
                 v[k][d] = pick(free, v1, v0);
             }
         }
@@ -1483,15 +1484,6 @@ static RESULTANT_SIGN: Aligned4<f64> = Aligned4([[-0.0, -0.0, 0.0, 0.0], [0.0; 4
 /// multiple of it, so the zeroed tail of the chunk's work arrays pads the last group.
 pub(crate) const MOTION_SUMS: usize = 4;
 const _: () = assert!(STEP_CHUNK.is_multiple_of(MOTION_SUMS));
-
-/// One damped translational update: F_d = -alpha |f| sign(vs), v1 = v0 + (f + F_d) / m dt;
-/// returns v1 and the damping power F_d (v0 + v1) / 2, which times dt is the damping work.
-#[inline(always)]
-fn damped(f: f64, v0: f64, vs: f64, inv_m: f64, dt: f64, alpha: f64) -> (f64, f64) {
-    let fd = -alpha * f.abs() * sign(vs);
-    let v1 = v0 + (f + fd) * inv_m * dt;
-    (v1, fd * 0.5 * (v0 + v1))
-}
 
 /// sign(v): 1, -1 or 0.
 #[inline(always)]
