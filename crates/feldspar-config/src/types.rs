@@ -428,9 +428,10 @@ pub enum DampingVelocity {
     HalfStep,
     /// The undamped prediction v(t - dt/2) + F dt / m of v(t + dt/2): the same damping for slow
     /// motion, and the stable step stays the undamped 2 / sqrt(lambda_max), 1.30x longer at
-    /// damping 0.7. E and nu come out the same in about 1.3x fewer steps; the peak strengths
-    /// of the paper-resolution UCS came out 2-4 % above the half-step ones (one realization
-    /// each; README, loading-rate convergence), so it is for runs compared among themselves.
+    /// damping 0.7. E and nu come out the same in about 1.3x fewer steps, and the quick
+    /// strengths within path noise; the paper-resolution UCS peaks came out 0-4 % above the
+    /// half-step ones (one realization each; README, loading-rate convergence), so it is for
+    /// runs compared among themselves.
     Predicted,
 }
 
