@@ -430,8 +430,8 @@ pub enum DampingVelocity {
     /// motion, and the stable step stays the undamped 2 / sqrt(lambda_max), 1.30x longer at
     /// damping 0.7. E and nu come out the same in about 1.3x fewer steps, and the quick
     /// strengths within path noise; the paper-resolution UCS peaks came out 0-4 % above the
-    /// half-step ones (one realization each; README, loading-rate convergence), so it is for
-    /// runs compared among themselves.
+    /// half-step ones on seed 1 and 0.8 % below on seed 2 (README, loading-rate convergence),
+    /// so until more realizations settle it, it is for runs compared among themselves.
     Predicted,
 }
 
