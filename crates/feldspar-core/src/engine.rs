@@ -81,7 +81,7 @@ impl Default for Settings {
 /// v* = v(t - dt/2) + F dt / m of v(t + dt/2) instead, the time-centred choice: in the
 /// alternating mode above half the undamped limit v* has the sign of F, so F_d opposes the
 /// restoring force rather than adding to it, and the step is again the undamped limit
-/// 2 / omega_max (the test `blow_up_threshold`). For slow motion, where F dt / m is small
+/// 2 / omega_max (the test `predicted_damping_keeps_the_undamped_limit`). For slow motion, where F dt / m is small
 /// against v, the two signs agree, so a quasi-static test sees the same damping.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
 pub enum DampingVelocity {
