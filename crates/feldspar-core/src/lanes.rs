@@ -219,9 +219,33 @@ impl PairLanes {
     /// (only inside the vector versions of the chunk functions, `_avx2` and `_avx512`) four
     /// particles at a time are loaded whole and transposed in registers, so that the law's vector
     /// loads read whole vector stores: eight-byte stores read back by one 32-byte load would stall
-    /// store forwarding, as they did in the motion pass.
+    /// store forwarding, as they did in the motion pass. With `wide` as well ([`wide_lanes`],
+    /// AVX-512) all eight at once ([`transpose8`]).
     #[inline(always)]
-    fn set_block<const AVX2: bool>(&mut self, kin: &[Kin], ends: impl Fn(usize) -> (u32, u32)) {
+    fn set_block<const AVX2: bool>(
+        &mut self,
+        kin: &[Kin],
+        wide: bool,
+        ends: impl Fn(usize) -> (u32, u32),
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 && wide {
+            // (plain loops: `array::map` and `from_fn` were not always inlined here)
+            let mut a = [std::ptr::null::<f64>(); LANES];
+            let mut b = [std::ptr::null::<f64>(); LANES];
+            for l in 0..LANES {
+                let (i, j) = ends(l);
+                a[l] = &kin[i as usize] as *const Kin as *const f64;
+                b[l] = &kin[j as usize] as *const Kin as *const f64;
+            }
+            // SAFETY: `wide` is true only where `isa` found AVX-512F and DQ (`wide_lanes`), and
+            // `a` and `b` point to live `Kin` records.
+            unsafe {
+                transpose8(a, &mut self.x1, &mut self.v1, &mut self.w1, &mut self.r1);
+                transpose8(b, &mut self.x2, &mut self.v2, &mut self.w2, &mut self.r2);
+            }
+            return;
+        }
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
             for q in (0..LANES).step_by(4) {
@@ -354,6 +378,139 @@ unsafe fn gather4x4(rows: [*const f64; 4], q: usize, cols: [&mut [f64; LANES]; 4
     _mm256_storeu_pd(c3[q..].as_mut_ptr(), _mm256_permute2f128_pd(t1, t3, 0x31));
 }
 
+/// Whether the lane kernels move their data with AVX-512 (eight lanes per register,
+/// [`transpose8`], [`gather8x4`], [`scatter8x4`]) rather than with AVX's 4 x 4 transposes: on
+/// AVX-512 every 4 x 4 transpose's halves had to be joined into one register again, and the
+/// shuffles of the data movement, which all run on one port, were the bond kernel's busiest
+/// unit. The values are the same either way (pure data movement).
+#[inline(always)]
+fn wide_lanes<const AVX2: bool>() -> bool {
+    AVX2 && isa() == Isa::Avx512
+}
+
+/// [`transpose4`] for all [`LANES`] particles `k` at once in AVX-512 registers: each [`Kin`]
+/// as one 32-byte (x, v) load, two of them per register, and one 16-byte (w, r) load.
+///
+/// # Safety
+/// The processor must have AVX-512F and DQ, and each `k[l]` must point to a `Kin`.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f,avx512dq")]
+#[inline]
+unsafe fn transpose8(
+    k: [*const f64; LANES],
+    x: &mut [[f64; LANES]; 2],
+    v: &mut [[f64; LANES]; 2],
+    w: &mut [f64; LANES],
+    r: &mut [f64; LANES],
+) {
+    use std::arch::x86_64::*;
+    let [x0, x1] = x;
+    let [v0, v1] = v;
+    // SAFETY: the caller's contract; `Kin` is repr(C): x, v, w, r.
+    unsafe {
+        gather8x4(k, [x0, x1, v0, v1]);
+        // (w, r) of particles 0, 2, 4, 6 and of 1, 3, 5, 7, one pair per 128-bit lane
+        macro_rules! pairs {
+            ($first:expr) => {{
+                let mut z = _mm512_castpd128_pd512(_mm_loadu_pd(k[$first].add(4)));
+                z = _mm512_insertf64x2::<1>(z, _mm_loadu_pd(k[$first + 2].add(4)));
+                z = _mm512_insertf64x2::<2>(z, _mm_loadu_pd(k[$first + 4].add(4)));
+                _mm512_insertf64x2::<3>(z, _mm_loadu_pd(k[$first + 6].add(4)))
+            }};
+        }
+        let (even, odd) = (pairs!(0), pairs!(1));
+        _mm512_storeu_pd(w.as_mut_ptr(), _mm512_unpacklo_pd(even, odd));
+        _mm512_storeu_pd(r.as_mut_ptr(), _mm512_unpackhi_pd(even, odd));
+    }
+}
+
+/// The four arrays `cols` (all [`LANES`] lanes) from the first four `f64`s of each of the
+/// rows `rows` (row `l` gives lane `l`): rows l and l + 4 share a register, then one in-lane
+/// unpack and one two-source permute per column, eight shuffles for the 8 x 4 block.
+///
+/// # Safety
+/// The processor must have AVX-512F, and each `rows[l]` must point to four readable `f64`s.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f")]
+#[inline]
+unsafe fn gather8x4(rows: [*const f64; LANES], cols: [&mut [f64; LANES]; 4]) {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller's contract.
+    unsafe {
+        macro_rules! row {
+            ($l:expr) => {
+                _mm512_insertf64x4::<1>(
+                    _mm512_castpd256_pd512(_mm256_loadu_pd(rows[$l])),
+                    _mm256_loadu_pd(rows[$l + 4]),
+                )
+            };
+        }
+        let (z0, z1, z2, z3) = (row!(0), row!(1), row!(2), row!(3));
+        // (column 0 of rows l, l + 1; column 2 of rows l, l + 1), for l = 0 and 4
+        let t0 = _mm512_unpacklo_pd(z0, z1);
+        let t1 = _mm512_unpackhi_pd(z0, z1);
+        let t2 = _mm512_unpacklo_pd(z2, z3);
+        let t3 = _mm512_unpackhi_pd(z2, z3);
+        let lo = _mm512_set_epi64(13, 12, 5, 4, 9, 8, 1, 0);
+        let hi = _mm512_set_epi64(15, 14, 7, 6, 11, 10, 3, 2);
+        let [c0, c1, c2, c3] = cols;
+        _mm512_storeu_pd(c0.as_mut_ptr(), _mm512_permutex2var_pd(t0, lo, t2));
+        _mm512_storeu_pd(c1.as_mut_ptr(), _mm512_permutex2var_pd(t1, lo, t3));
+        _mm512_storeu_pd(c2.as_mut_ptr(), _mm512_permutex2var_pd(t0, hi, t2));
+        _mm512_storeu_pd(c3.as_mut_ptr(), _mm512_permutex2var_pd(t1, hi, t3));
+    }
+}
+
+/// The inverse of [`gather8x4`]: the four arrays `cols` written into the first four `f64`s
+/// of each of the `LANES` records at `base` (record `l` holds lane `l`; `STRIDE` `f64`s from
+/// one record to the next). Two interleaving permutes per pair of columns, then one
+/// two-source permute per pair of records, which one 64-byte store writes where the records
+/// are contiguous (`STRIDE` = 4, the slots) and two 32-byte stores otherwise.
+///
+/// # Safety
+/// The processor must have AVX-512F, and the `LANES` records at `base` must be writable and
+/// borrowed by nothing else.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f")]
+#[inline]
+unsafe fn scatter8x4<const STRIDE: usize>(cols: [&[f64; LANES]; 4], base: *mut f64) {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller's contract.
+    unsafe {
+        let [c0, c1, c2, c3] = [
+            _mm512_loadu_pd(cols[0].as_ptr()),
+            _mm512_loadu_pd(cols[1].as_ptr()),
+            _mm512_loadu_pd(cols[2].as_ptr()),
+            _mm512_loadu_pd(cols[3].as_ptr()),
+        ];
+        // (c0, c1) and (c2, c3) of lanes 0-3 and of lanes 4-7, interleaved
+        let lo = _mm512_set_epi64(11, 3, 10, 2, 9, 1, 8, 0);
+        let hi = _mm512_set_epi64(15, 7, 14, 6, 13, 5, 12, 4);
+        let a = _mm512_permutex2var_pd(c0, lo, c1);
+        let b = _mm512_permutex2var_pd(c0, hi, c1);
+        let c = _mm512_permutex2var_pd(c2, lo, c3);
+        let d = _mm512_permutex2var_pd(c2, hi, c3);
+        // records (l, l + 1): (a or b, c or d) pairs
+        let first = _mm512_set_epi64(11, 10, 3, 2, 9, 8, 1, 0);
+        let second = _mm512_set_epi64(15, 14, 7, 6, 13, 12, 5, 4);
+        let pairs = [
+            _mm512_permutex2var_pd(a, first, c),
+            _mm512_permutex2var_pd(a, second, c),
+            _mm512_permutex2var_pd(b, first, d),
+            _mm512_permutex2var_pd(b, second, d),
+        ];
+        for (q, z) in pairs.into_iter().enumerate() {
+            let at = base.add(2 * q * STRIDE);
+            if STRIDE == 4 {
+                _mm512_storeu_pd(at, z);
+            } else {
+                _mm256_storeu_pd(at, _mm512_castpd512_pd256(z));
+                _mm256_storeu_pd(at.add(STRIDE), _mm512_extractf64x4_pd::<1>(z));
+            }
+        }
+    }
+}
+
 /// The inverse of [`gather4x4`]: lanes `q..q + 4` of the arrays `cols` written as four rows of
 /// four consecutive `f64`s at `rows`.
 ///
@@ -406,10 +563,22 @@ struct LaneSlots {
 impl LaneSlots {
     /// Write every lane's slot to `outs[l]` (`outs` is the block's `LANES` slots); with `AVX2`
     /// (only inside the `_avx2` and `_avx512` functions) four at a time through a transpose in
-    /// registers.
+    /// registers, and with `wide` ([`wide_lanes`]) all eight through [`scatter8x4`].
     #[inline(always)]
-    fn store_block<const AVX2: bool>(&self, outs: &mut [Slot]) {
+    fn store_block<const AVX2: bool>(&self, outs: &mut [Slot], wide: bool) {
         let outs = &mut outs[..LANES];
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 && wide {
+            // SAFETY: `wide` is true only where `isa` found AVX-512F (`wide_lanes`); `Slot` is
+            // repr(C), four f64s (f_x, f_y, t_1, t_2), and `outs` holds the LANES slots.
+            unsafe {
+                scatter8x4::<4>(
+                    [&self.f[0], &self.f[1], &self.t1, &self.t2],
+                    outs.as_mut_ptr() as *mut f64,
+                )
+            };
+            return;
+        }
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
             // SAFETY: AVX2 is true only after the processor was found to have it; `Slot` is
@@ -515,6 +684,7 @@ avx2_dispatch! {
         let mut r = LaneAcc::fresh();
         let n = states.len();
         let mut pair = PairLanes::default();
+        let wide = wide_lanes::<AVX2>();
         let mut cl = BondClassLanes::default();
         let mut out = LaneSlots::default();
         // full blocks in lanes, then the short last block contact by contact
@@ -538,8 +708,8 @@ avx2_dispatch! {
                 }
                 cl.broadcast = None;
             }
-            pair.set_block::<AVX2>(kin, |l| (block[l].i, block[l].j));
-            bl.set_states::<AVX2>(&states[start..start + LANES]);
+            pair.set_block::<AVX2>(kin, wide, |l| (block[l].i, block[l].j));
+            bl.set_states::<AVX2>(&states[start..start + LANES], wide);
             for l in 0..LANES {
                 bl.rgap[l] = block[l].rgap;
                 bl.q[l] = block[l].q;
@@ -547,8 +717,8 @@ avx2_dispatch! {
             bond_lanes(&pair, &cl, &mut bl, dt, limit, &mut out);
             // the common block: no lane fails, so the states and slots go back whole
             if !out.scalar.contains(&true) {
-                bl.store_states::<AVX2>(&mut states[start..start + LANES]);
-                out.store_block::<AVX2>(&mut outs[start..start + LANES]);
+                bl.store_states::<AVX2>(&mut states[start..start + LANES], wide);
+                out.store_block::<AVX2>(&mut outs[start..start + LANES], wide);
                 r.add_block(&bl.friction, &bl.health);
                 continue;
             }
@@ -652,13 +822,35 @@ struct BondLanes {
 impl BondLanes {
     /// The states before the step of the block's bonds `states` (`LANES` of them); with
     /// `AVX2` (only inside the `_avx2` and `_avx512` functions) the four forces of four bonds at a
-    /// time through a transpose in registers.
+    /// time through a transpose in registers, and with `wide` ([`wide_lanes`]) of all eight
+    /// ([`gather8x4`]).
     #[inline(always)]
-    fn set_states<const AVX2: bool>(&mut self, states: &[BondState]) {
+    fn set_states<const AVX2: bool>(&mut self, states: &[BondState], wide: bool) {
         let states = &states[..LANES];
         for (l, st) in states.iter().enumerate() {
             self.bonded[l] = st.status == BondStatus::Bonded;
             self.pb_m[l] = st.pb_m;
+        }
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 && wide {
+            let mut rows = [std::ptr::null::<f64>(); LANES];
+            for (row, st) in rows.iter_mut().zip(states) {
+                *row = st as *const BondState as *const f64;
+            }
+            // SAFETY: `wide` is true only where `isa` found AVX-512F (`wide_lanes`);
+            // `BondState` is repr(C) and starts with lin_fn, lin_fs, pb_fn, pb_fs.
+            unsafe {
+                gather8x4(
+                    rows,
+                    [
+                        &mut self.lin_fn,
+                        &mut self.lin_fs,
+                        &mut self.pb_fn,
+                        &mut self.pb_fs,
+                    ],
+                )
+            };
+            return;
         }
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
@@ -691,12 +883,27 @@ impl BondLanes {
     }
 
     /// Write the new forces of every lane back to `states` (the block's `LANES` bonds), as
-    /// [`BondLanes::set_states`] read them.
+    /// [`BondLanes::set_states`] read them (`wide`: [`scatter8x4`]).
     #[inline(always)]
-    fn store_states<const AVX2: bool>(&self, states: &mut [BondState]) {
+    fn store_states<const AVX2: bool>(&self, states: &mut [BondState], wide: bool) {
         let states = &mut states[..LANES];
         for (l, st) in states.iter_mut().enumerate() {
             st.pb_m = self.pb_m[l];
+        }
+        #[cfg(target_arch = "x86_64")]
+        if AVX2 && wide {
+            const STRIDE: usize = std::mem::size_of::<BondState>() / 8;
+            const { assert!(std::mem::size_of::<BondState>() == 8 * STRIDE) };
+            // SAFETY: `wide` is true only where `isa` found AVX-512F (`wide_lanes`);
+            // `BondState` is repr(C), starts with lin_fn, lin_fs, pb_fn, pb_fs and is STRIDE
+            // f64s long, and `states` holds the LANES records.
+            unsafe {
+                scatter8x4::<STRIDE>(
+                    [&self.lin_fn, &self.lin_fs, &self.pb_fn, &self.pb_fs],
+                    states.as_mut_ptr() as *mut f64,
+                )
+            };
+            return;
         }
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
@@ -885,6 +1092,7 @@ avx2_dispatch! {
         let mut r = LaneAcc::fresh();
         let n = states.len();
         let mut pair = PairLanes::default();
+        let wide = wide_lanes::<AVX2>();
         let mut out = LaneSlots::default();
         let mut jl = JointLanes::default();
         let mut gap = [0.0; LANES];
@@ -898,7 +1106,7 @@ avx2_dispatch! {
             let next = &props[start + LANES..(start + 2 * LANES).min(n)];
             prefetch_ends(kin, next.iter().map(|p| (p.i, p.j)));
             let block = &props[start..start + LANES];
-            pair.set_block::<AVX2>(kin, |l| (block[l].i, block[l].j));
+            pair.set_block::<AVX2>(kin, wide, |l| (block[l].i, block[l].j));
             for l in 0..LANES {
                 let (p, st) = (&block[l], &states[start + l]);
                 jl.nj[0][l] = p.nj[0];
@@ -957,7 +1165,7 @@ avx2_dispatch! {
             }
             let whole = !out.scalar.contains(&true);
             if whole {
-                out.store_block::<AVX2>(&mut outs[start..start + LANES]);
+                out.store_block::<AVX2>(&mut outs[start..start + LANES], wide);
             }
             for l in 0..LANES {
                 let q = start + l;
@@ -1044,6 +1252,7 @@ avx2_dispatch! {
         let mut r = LaneAcc::fresh();
         let n = cs.len();
         let mut pair = PairLanes::default();
+        let wide = wide_lanes::<AVX2>();
         let mut out = LaneSlots::default();
         let mut diss = [0.0; LANES];
         let mut health = [0.0; LANES];
@@ -1053,7 +1262,7 @@ avx2_dispatch! {
             let next = &cs[start + LANES..(start + 2 * LANES).min(n)];
             prefetch_ends(kin, next.iter().map(|c| (c.i, c.j)));
             let block = &mut cs[start..start + LANES];
-            pair.set_block::<AVX2>(kin, |l| (block[l].i, block[l].j));
+            pair.set_block::<AVX2>(kin, wide, |l| (block[l].i, block[l].j));
             for l in 0..LANES {
                 let c = &mut block[l];
                 let g = pair.geometry(l);
@@ -1068,7 +1277,7 @@ avx2_dispatch! {
                 out.f[1][l] = f[1];
                 (out.t1[l], out.t2[l]) = pair.moments(l, g.xc, f, 0.0);
             }
-            out.store_block::<AVX2>(&mut outs[start..start + LANES]);
+            out.store_block::<AVX2>(&mut outs[start..start + LANES], wide);
             r.add_block(&diss, &health);
         }
         for q in full..n {
