@@ -11,8 +11,10 @@
 //! particles, the bond states and the slots move between their array-of-structs stores and the
 //! lane arrays four records at a time, through 4 x 4 transposes in registers ([`gather4x4`],
 //! [`scatter4x4`]): filling a lane array with eight-byte stores and reading it back as 32-byte
-//! vectors would stall store forwarding. The motion pass integrates a chunk of particles the
-//! same way ([`motion_chunk`]).
+//! vectors would stall store forwarding. The AVX-512 versions move all eight records at once
+//! ([`transpose8`], [`gather8x4`], [`scatter8x4`]; [`wide_lanes`]), with fewer shuffles, which
+//! all run on one port. The motion pass integrates a chunk of particles the same way
+//! ([`motion_chunk`]).
 //!
 //! Results are bit-identical to the scalar laws, on any processor: every lane performs the same
 //! IEEE-754 operations in the same order as the scalar law (additions, products, divisions and
@@ -403,24 +405,45 @@ unsafe fn transpose8(
     w: &mut [f64; LANES],
     r: &mut [f64; LANES],
 ) {
-    use std::arch::x86_64::*;
     let [x0, x1] = x;
     let [v0, v1] = v;
     // SAFETY: the caller's contract; `Kin` is repr(C): x, v, w, r.
     unsafe {
         gather8x4(k, [x0, x1, v0, v1]);
-        // (w, r) of particles 0, 2, 4, 6 and of 1, 3, 5, 7, one pair per 128-bit lane
+        let mut wr = k;
+        for p in &mut wr {
+            *p = p.add(4);
+        }
+        gather8x2(wr, [w, r]);
+    }
+}
+
+/// The two arrays `cols` (all [`LANES`] lanes) from the first two `f64`s of each of the rows
+/// `rows`: the pairs of rows 0, 2, 4, 6 and of rows 1, 3, 5, 7 fill one register each (one
+/// pair per 128-bit lane), and one in-lane unpack per column.
+///
+/// # Safety
+/// The processor must have AVX-512F and DQ, and each `rows[l]` must point to two readable
+/// `f64`s.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,avx512f,avx512dq")]
+#[inline]
+unsafe fn gather8x2(rows: [*const f64; LANES], cols: [&mut [f64; LANES]; 2]) {
+    use std::arch::x86_64::*;
+    // SAFETY: the caller's contract.
+    unsafe {
         macro_rules! pairs {
             ($first:expr) => {{
-                let mut z = _mm512_castpd128_pd512(_mm_loadu_pd(k[$first].add(4)));
-                z = _mm512_insertf64x2::<1>(z, _mm_loadu_pd(k[$first + 2].add(4)));
-                z = _mm512_insertf64x2::<2>(z, _mm_loadu_pd(k[$first + 4].add(4)));
-                _mm512_insertf64x2::<3>(z, _mm_loadu_pd(k[$first + 6].add(4)))
+                let mut z = _mm512_castpd128_pd512(_mm_loadu_pd(rows[$first]));
+                z = _mm512_insertf64x2::<1>(z, _mm_loadu_pd(rows[$first + 2]));
+                z = _mm512_insertf64x2::<2>(z, _mm_loadu_pd(rows[$first + 4]));
+                _mm512_insertf64x2::<3>(z, _mm_loadu_pd(rows[$first + 6]))
             }};
         }
         let (even, odd) = (pairs!(0), pairs!(1));
-        _mm512_storeu_pd(w.as_mut_ptr(), _mm512_unpacklo_pd(even, odd));
-        _mm512_storeu_pd(r.as_mut_ptr(), _mm512_unpackhi_pd(even, odd));
+        let [c0, c1] = cols;
+        _mm512_storeu_pd(c0.as_mut_ptr(), _mm512_unpacklo_pd(even, odd));
+        _mm512_storeu_pd(c1.as_mut_ptr(), _mm512_unpackhi_pd(even, odd));
     }
 }
 
@@ -1107,8 +1130,18 @@ avx2_dispatch! {
             prefetch_ends(kin, next.iter().map(|p| (p.i, p.j)));
             let block = &props[start..start + LANES];
             pair.set_block::<AVX2>(kin, wide, |l| (block[l].i, block[l].j));
+            #[cfg(target_arch = "x86_64")]
+            if wide {
+                jl.set_props_wide(block);
+            }
             for l in 0..LANES {
                 let (p, st) = (&block[l], &states[start + l]);
+                jl.bonded[l] = st.status == BondStatus::Bonded;
+                jl.gap[l] = st.gap;
+                jl.fs[l] = st.fs;
+                if wide {
+                    continue;
+                }
                 jl.nj[0][l] = p.nj[0];
                 jl.nj[1][l] = p.nj[1];
                 jl.kn_a[l] = p.kn_a;
@@ -1119,9 +1152,6 @@ avx2_dispatch! {
                 jl.tan_fa[l] = p.tan_fa;
                 jl.fric[l] = p.fric;
                 jl.tan_da[l] = p.tan_da;
-                jl.bonded[l] = st.status == BondStatus::Bonded;
-                jl.gap[l] = st.gap;
-                jl.fs[l] = st.fs;
             }
             // the bonded law without failure, and the unbonded (frictional) law with selects in
             // the order of `joint_step_at`; a joint that fails in this step goes to the scalar law
@@ -1210,6 +1240,61 @@ struct JointLanes {
     bonded: [bool; LANES],
     gap: [f64; LANES],
     fs: [f64; LANES],
+}
+
+impl JointLanes {
+    /// The properties of the block's joints `block` (`LANES` of them) in AVX-512 registers:
+    /// (n_j, k_n A, k_s A) and (R, mu, tan dilation, tensile strength) through two 8 x 4
+    /// transposes and (cohesion, tan friction angle) through one 8 x 2, instead of ten lanes'
+    /// worth of single loads and inserts. Only where [`wide_lanes`] holds.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn set_props_wide(&mut self, block: &[JointProps]) {
+        // JointProps is repr(C): i, j (8 bytes), then its ten f64s in this order
+        const NJ: usize = std::mem::offset_of!(JointProps, nj) / 8;
+        const RADIUS: usize = std::mem::offset_of!(JointProps, radius) / 8;
+        const COH: usize = std::mem::offset_of!(JointProps, coh) / 8;
+        const {
+            assert!(std::mem::offset_of!(JointProps, nj) == 8);
+            assert!(std::mem::offset_of!(JointProps, kn_a) == 24);
+            assert!(std::mem::offset_of!(JointProps, ks_a) == 32);
+            assert!(std::mem::offset_of!(JointProps, radius) == 40);
+            assert!(std::mem::offset_of!(JointProps, fric) == 48);
+            assert!(std::mem::offset_of!(JointProps, tan_da) == 56);
+            assert!(std::mem::offset_of!(JointProps, ten) == 64);
+            assert!(std::mem::offset_of!(JointProps, coh) == 72);
+            assert!(std::mem::offset_of!(JointProps, tan_fa) == 80);
+        }
+        let block = &block[..LANES];
+        let mut rows = [std::ptr::null::<f64>(); LANES];
+        for (row, p) in rows.iter_mut().zip(block) {
+            *row = p as *const JointProps as *const f64;
+        }
+        let at = |k: usize| {
+            let mut r = rows;
+            for p in &mut r {
+                // SAFETY: within the record (the offsets are checked above)
+                *p = unsafe { p.add(k) };
+            }
+            r
+        };
+        let [nj0, nj1] = &mut self.nj;
+        // SAFETY: `wide_lanes` held, so the processor has AVX-512F and DQ; each row points to
+        // a live `JointProps` with four (two) f64s at these offsets.
+        unsafe {
+            gather8x4(at(NJ), [nj0, nj1, &mut self.kn_a, &mut self.ks_a]);
+            gather8x4(
+                at(RADIUS),
+                [
+                    &mut self.radius,
+                    &mut self.fric,
+                    &mut self.tan_da,
+                    &mut self.ten,
+                ],
+            );
+            gather8x2(at(COH), [&mut self.coh, &mut self.tan_fa]);
+        }
+    }
 }
 
 /// The scalar law on joint `q` of the chunk, with the force pass's bookkeeping.

@@ -48,8 +48,10 @@ pub struct JointMaterial {
     pub bonded: bool,
 }
 
-/// Constant properties of a smooth-joint contact.
+/// Constant properties of a smooth-joint contact (`repr(C)`: the AVX-512 joint kernel reads
+/// the f64s after `i` and `j` as rows of four and two).
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[repr(C)]
 pub struct JointProps {
     /// End 1.
     pub i: u32,
