@@ -230,6 +230,8 @@ impl PairLanes {
         wide: bool,
         ends: impl Fn(usize) -> (u32, u32),
     ) {
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = wide;
         #[cfg(target_arch = "x86_64")]
         if AVX2 && wide {
             // (plain loops: `array::map` and `from_fn` were not always inlined here)
@@ -589,6 +591,8 @@ impl LaneSlots {
     /// registers, and with `wide` ([`wide_lanes`]) all eight through [`scatter8x4`].
     #[inline(always)]
     fn store_block<const AVX2: bool>(&self, outs: &mut [Slot], wide: bool) {
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = wide;
         let outs = &mut outs[..LANES];
         #[cfg(target_arch = "x86_64")]
         if AVX2 && wide {
@@ -849,6 +853,8 @@ impl BondLanes {
     /// ([`gather8x4`]).
     #[inline(always)]
     fn set_states<const AVX2: bool>(&mut self, states: &[BondState], wide: bool) {
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = wide;
         let states = &states[..LANES];
         for (l, st) in states.iter().enumerate() {
             self.bonded[l] = st.status == BondStatus::Bonded;
@@ -909,6 +915,8 @@ impl BondLanes {
     /// [`BondLanes::set_states`] read them (`wide`: [`scatter8x4`]).
     #[inline(always)]
     fn store_states<const AVX2: bool>(&self, states: &mut [BondState], wide: bool) {
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = wide;
         let states = &mut states[..LANES];
         for (l, st) in states.iter_mut().enumerate() {
             st.pb_m = self.pb_m[l];
