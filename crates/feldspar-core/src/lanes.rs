@@ -33,7 +33,9 @@
 // A lane loop indexes several arrays by the lane number: that is the point of the layout.
 #![allow(clippy::needless_range_loop)]
 
-use crate::contact::pbond::{bond_step_at, BondClass, BondProps, BondState, BondStatus};
+use crate::contact::pbond::{
+    bond_step_at, BondClass, BondMaterial, BondProps, BondState, BondStatus,
+};
 use crate::contact::sjoint::{joint_step_at, JointProps, JointState};
 use crate::contact::{LinearContact, Slot, SlotForce};
 use crate::engine::{kin_pair, prefetch, ChunkAcc, Kin};
@@ -730,8 +732,14 @@ avx2_dispatch! {
                     cl.broadcast = Some(class);
                 }
             } else {
-                for (l, pr) in block.iter().enumerate() {
-                    cl.set_class(l, &classes[pr.class as usize]);
+                #[cfg(target_arch = "x86_64")]
+                if wide {
+                    cl.set_classes_wide(block, classes);
+                }
+                if !wide {
+                    for (l, pr) in block.iter().enumerate() {
+                        cl.set_class(l, &classes[pr.class as usize]);
+                    }
                 }
                 cl.broadcast = None;
             }
@@ -958,6 +966,81 @@ impl BondLanes {
 }
 
 impl BondClassLanes {
+    /// The constants of each lane's class (`classes[block[l].class]`) for a block of mixed
+    /// classes, in AVX-512 registers: three 8 x 4 transposes and one 8 x 2 of the
+    /// [`BondClass`] records (`repr(C)`), instead of eleven lanes' worth of single stores that
+    /// the law's vector loads cannot forward (on the quick grain specimen half the bond blocks
+    /// mix classes). Only where [`wide_lanes`] holds.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn set_classes_wide(&mut self, block: &[BondProps], classes: &[BondClass]) {
+        use std::mem::offset_of;
+        // BondClass is repr(C), its f64s in this order (the nested BondMaterial too)
+        const {
+            let bond = offset_of!(BondClass, bond);
+            assert!(offset_of!(BondClass, emod) == 0);
+            assert!(offset_of!(BondClass, fric) == 16);
+            assert!(bond == 24);
+            assert!(bond + offset_of!(BondMaterial, pb_emod) == 24);
+            assert!(bond + offset_of!(BondMaterial, pb_ten) == 40);
+            assert!(bond + offset_of!(BondMaterial, pb_coh) == 48);
+            assert!(bond + offset_of!(BondMaterial, pb_rmul) == 64);
+            assert!(bond + offset_of!(BondMaterial, pb_mcf) == 72);
+            assert!(offset_of!(BondClass, tan_fa) == 80);
+            assert!(offset_of!(BondClass, ks_per_kn) == 88);
+            assert!(offset_of!(BondClass, kbs_per_kbn) == 96);
+            assert!(offset_of!(BondClass, inv_rmul) == 104);
+            assert!(std::mem::size_of::<BondClass>() == 112);
+        }
+        let block = &block[..LANES];
+        let mut rows = [std::ptr::null::<f64>(); LANES];
+        for (row, p) in rows.iter_mut().zip(block) {
+            *row = &classes[p.class as usize] as *const BondClass as *const f64;
+        }
+        let at = |k: usize| {
+            let mut r = rows;
+            for p in &mut r {
+                // SAFETY: within the record (the offsets are checked above)
+                *p = unsafe { p.add(k) };
+            }
+            r
+        };
+        // the columns the law does not read (kratio, pb_fa, kbs_per_kbn twice)
+        let (mut unused, mut unused2, mut unused3) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        // SAFETY: `wide_lanes` held, so the processor has AVX-512F and DQ; each row points to
+        // a live `BondClass` (112 bytes) with four (two) f64s at these offsets.
+        unsafe {
+            gather8x4(
+                at(0),
+                [
+                    &mut self.emod,
+                    &mut unused,
+                    &mut self.fric,
+                    &mut self.pb_emod,
+                ],
+            );
+            gather8x4(
+                at(5),
+                [
+                    &mut self.pb_ten,
+                    &mut self.pb_coh,
+                    &mut unused2,
+                    &mut self.pb_rmul,
+                ],
+            );
+            gather8x4(
+                at(9),
+                [
+                    &mut self.pb_mcf,
+                    &mut self.tan_fa,
+                    &mut self.ks_per_kn,
+                    &mut self.kbs_per_kbn,
+                ],
+            );
+            gather8x2(at(12), [&mut unused3, &mut self.inv_rmul]);
+        }
+    }
+
     /// The constants of class `c` in lane `l`.
     #[inline(always)]
     fn set_class(&mut self, l: usize, c: &BondClass) {
@@ -1873,10 +1956,22 @@ mod tests {
             pb_rmul: 0.8,
             pb_mcf: 0.5,
         };
+        // every constant differs between the classes, and the tensile strength and the
+        // cohesion differ within each finite class, so that a mixed block whose lanes read
+        // a wrong field of their class changes a state or a failure
+        let medium = BondMaterial {
+            pb_emod: 55e9,
+            pb_kratio: 1.2,
+            pb_ten: 35e6,
+            pb_coh: 12e6,
+            pb_fa: 20.0,
+            pb_rmul: 0.9,
+            pb_mcf: 0.7,
+        };
         vec![
             BondClass::new(30e9, 2.0, 0.5, &weak),
             BondClass::new(50e9, 1.5, 0.0, &strong),
-            BondClass::new(30e9, 0.0, 0.8, &strong),
+            BondClass::new(35e9, 0.0, 0.8, &medium),
         ]
     }
 

@@ -70,8 +70,10 @@ pub fn radius_reciprocal(r1: f64, r2: f64) -> f64 {
 }
 
 /// Constants shared by every bond made of one bond material between one pair of linear
-/// materials; the engine keeps one per distinct combination.
+/// materials; the engine keeps one per distinct combination. `repr(C)`: the AVX-512 bond
+/// kernel reads a block's mixed classes as rows of four f64s.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[repr(C)]
 pub struct BondClass {
     /// Linear part: effective modulus E* (Pa, mean of the two materials', see
     /// [`super::linear::LinearMaterial::stiffness`]).
@@ -184,8 +186,10 @@ impl BondClass {
     }
 }
 
-/// Parallel-bond material parameters (PFC names), before they are applied to a contact.
+/// Parallel-bond material parameters (PFC names), before they are applied to a contact
+/// (`repr(C)`, see [`BondClass`]).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
+#[repr(C)]
 pub struct BondMaterial {
     /// Bond effective modulus E_bar* (Pa).
     pub pb_emod: f64,
