@@ -1224,15 +1224,16 @@ avx2_dispatch! {
             #[cfg(target_arch = "x86_64")]
             if wide {
                 jl.set_props_wide(block);
+                jl.set_states_wide(&states[start..start + LANES]);
             }
             for l in 0..LANES {
                 let (p, st) = (&block[l], &states[start + l]);
                 jl.bonded[l] = st.status == BondStatus::Bonded;
-                jl.gap[l] = st.gap;
-                jl.fs[l] = st.fs;
                 if wide {
                     continue;
                 }
+                jl.gap[l] = st.gap;
+                jl.fs[l] = st.fs;
                 jl.nj[0][l] = p.nj[0];
                 jl.nj[1][l] = p.nj[1];
                 jl.kn_a[l] = p.kn_a;
@@ -1334,6 +1335,37 @@ struct JointLanes {
 }
 
 impl JointLanes {
+    /// The gaps and shear forces of the block's joints `states` (`LANES` of them) through two
+    /// 8 x 2 transposes of the `repr(C)` [`JointState`] records (gap, F_n, F_s first): single
+    /// stores read back by the law's vector loads cannot be forwarded. Only where
+    /// [`wide_lanes`] holds.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn set_states_wide(&mut self, states: &[JointState]) {
+        use std::mem::offset_of;
+        const {
+            assert!(offset_of!(JointState, gap) == 0);
+            assert!(offset_of!(JointState, fn_) == 8);
+            assert!(offset_of!(JointState, fs) == 16);
+        }
+        let states = &states[..LANES];
+        let mut rows = [std::ptr::null::<f64>(); LANES];
+        let mut shifted = [std::ptr::null::<f64>(); LANES];
+        for l in 0..LANES {
+            rows[l] = &states[l] as *const JointState as *const f64;
+            // SAFETY: within the record (fn_ and fs, checked above)
+            shifted[l] = unsafe { rows[l].add(1) };
+        }
+        let mut unused = [0.0; LANES];
+        let mut unused2 = [0.0; LANES];
+        // SAFETY: `wide_lanes` held, so the processor has AVX-512F and DQ; each row points to
+        // two f64s of a live `JointState`.
+        unsafe {
+            gather8x2(rows, [&mut self.gap, &mut unused]);
+            gather8x2(shifted, [&mut unused2, &mut self.fs]);
+        }
+    }
+
     /// The properties of the block's joints `block` (`LANES` of them) in AVX-512 registers:
     /// (n_j, k_n A, k_s A) and (R, mu, tan dilation, tensile strength) through two 8 x 4
     /// transposes and (cohesion, tan friction angle) through one 8 x 2, instead of ten lanes'

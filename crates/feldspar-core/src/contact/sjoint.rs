@@ -118,8 +118,10 @@ impl JointProps {
     }
 }
 
-/// Mutable state of a smooth-joint contact.
+/// Mutable state of a smooth-joint contact (`repr(C)`: the AVX-512 joint kernel reads gap,
+/// F_n and F_s as rows).
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[repr(C)]
 pub struct JointState {
     /// Joint gap g_j (m): negative when closed; F_n = -k_n A g_j.
     pub gap: f64,
