@@ -414,12 +414,23 @@ unsafe fn transpose8(
     // SAFETY: the caller's contract; `Kin` is repr(C): x, v, w, r.
     unsafe {
         gather8x4(k, [x0, x1, v0, v1]);
-        let mut wr = k;
-        for p in &mut wr {
-            *p = p.add(4);
-        }
-        gather8x2(wr, [w, r]);
+        gather8x2(rows_at(k, 4), [w, r]);
     }
+}
+
+/// The rows `rows`, each `k` `f64`s further on.
+///
+/// # Safety
+/// Each row plus `k` must stay within the record it points into (as for `pointer::add`).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+unsafe fn rows_at(rows: [*const f64; LANES], k: usize) -> [*const f64; LANES] {
+    let mut r = rows;
+    for p in &mut r {
+        // SAFETY: the caller's contract.
+        *p = unsafe { p.add(k) };
+    }
+    r
 }
 
 /// The two arrays `cols` (all [`LANES`] lanes) from the first two `f64`s of each of the rows
@@ -997,14 +1008,8 @@ impl BondClassLanes {
         for (row, p) in rows.iter_mut().zip(block) {
             *row = &classes[p.class as usize] as *const BondClass as *const f64;
         }
-        let at = |k: usize| {
-            let mut r = rows;
-            for p in &mut r {
-                // SAFETY: within the record (the offsets are checked above)
-                *p = unsafe { p.add(k) };
-            }
-            r
-        };
+        // SAFETY: within the record (the offsets are checked above)
+        let at = |k: usize| unsafe { rows_at(rows, k) };
         // the columns the law does not read (kratio, pb_fa, kbs_per_kbn twice)
         let (mut unused, mut unused2, mut unused3) = ([0.0; LANES], [0.0; LANES], [0.0; LANES]);
         // SAFETY: `wide_lanes` held, so the processor has AVX-512F and DQ; each row points to
@@ -1350,12 +1355,11 @@ impl JointLanes {
         }
         let states = &states[..LANES];
         let mut rows = [std::ptr::null::<f64>(); LANES];
-        let mut shifted = [std::ptr::null::<f64>(); LANES];
-        for l in 0..LANES {
-            rows[l] = &states[l] as *const JointState as *const f64;
-            // SAFETY: within the record (fn_ and fs, checked above)
-            shifted[l] = unsafe { rows[l].add(1) };
+        for (row, st) in rows.iter_mut().zip(states) {
+            *row = st as *const JointState as *const f64;
         }
+        // SAFETY: within the record (fn_ and fs, checked above)
+        let shifted = unsafe { rows_at(rows, 1) };
         let mut unused = [0.0; LANES];
         let mut unused2 = [0.0; LANES];
         // SAFETY: `wide_lanes` held, so the processor has AVX-512F and DQ; each row points to
@@ -1393,14 +1397,8 @@ impl JointLanes {
         for (row, p) in rows.iter_mut().zip(block) {
             *row = p as *const JointProps as *const f64;
         }
-        let at = |k: usize| {
-            let mut r = rows;
-            for p in &mut r {
-                // SAFETY: within the record (the offsets are checked above)
-                *p = unsafe { p.add(k) };
-            }
-            r
-        };
+        // SAFETY: within the record (the offsets are checked above)
+        let at = |k: usize| unsafe { rows_at(rows, k) };
         let [nj0, nj1] = &mut self.nj;
         // SAFETY: `wide_lanes` held, so the processor has AVX-512F and DQ; each row points to
         // a live `JointProps` with four (two) f64s at these offsets.
