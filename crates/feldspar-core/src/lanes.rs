@@ -743,11 +743,10 @@ avx2_dispatch! {
                     cl.broadcast = Some(class);
                 }
             } else {
-                #[cfg(target_arch = "x86_64")]
                 if wide {
+                    #[cfg(target_arch = "x86_64")]
                     cl.set_classes_wide(block, classes);
-                }
-                if !wide {
+                } else {
                     for (l, pr) in block.iter().enumerate() {
                         cl.set_class(l, &classes[pr.class as usize]);
                     }
