@@ -418,6 +418,18 @@ unsafe fn transpose8(
     }
 }
 
+/// The first [`LANES`] records of `records` as rows of `f64`s (each pointing at its record's
+/// start), for the wide gathers.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn record_rows<T>(records: &[T]) -> [*const f64; LANES] {
+    let mut rows = [std::ptr::null::<f64>(); LANES];
+    for (row, r) in rows.iter_mut().zip(&records[..LANES]) {
+        *row = r as *const T as *const f64;
+    }
+    rows
+}
+
 /// The rows `rows`, each `k` `f64`s further on.
 ///
 /// # Safety
@@ -865,6 +877,26 @@ struct BondLanes {
 }
 
 impl BondLanes {
+    /// The four force arrays that the state records start with (`BondState` is repr(C):
+    /// lin_fn, lin_fs, pb_fn, pb_fs), in that order, for the transposes.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn forces(&self) -> [&[f64; LANES]; 4] {
+        [&self.lin_fn, &self.lin_fs, &self.pb_fn, &self.pb_fs]
+    }
+
+    /// [`BondLanes::forces`], to be written.
+    #[cfg(target_arch = "x86_64")]
+    #[inline(always)]
+    fn forces_mut(&mut self) -> [&mut [f64; LANES]; 4] {
+        [
+            &mut self.lin_fn,
+            &mut self.lin_fs,
+            &mut self.pb_fn,
+            &mut self.pb_fs,
+        ]
+    }
+
     /// The states before the step of the block's bonds `states` (`LANES` of them); with
     /// `AVX2` (only inside the `_avx2` and `_avx512` functions) the four forces of four bonds at a
     /// time through a transpose in registers, and with `wide` ([`wide_lanes`]) of all eight
@@ -880,23 +912,10 @@ impl BondLanes {
         }
         #[cfg(target_arch = "x86_64")]
         if AVX2 && wide {
-            let mut rows = [std::ptr::null::<f64>(); LANES];
-            for (row, st) in rows.iter_mut().zip(states) {
-                *row = st as *const BondState as *const f64;
-            }
+            let rows = record_rows(states);
             // SAFETY: `wide` is true only where `isa` found AVX-512F (`wide_lanes`);
             // `BondState` is repr(C) and starts with lin_fn, lin_fs, pb_fn, pb_fs.
-            unsafe {
-                gather8x4(
-                    rows,
-                    [
-                        &mut self.lin_fn,
-                        &mut self.lin_fs,
-                        &mut self.pb_fn,
-                        &mut self.pb_fs,
-                    ],
-                )
-            };
+            unsafe { gather8x4(rows, self.forces_mut()) };
             return;
         }
         #[cfg(target_arch = "x86_64")]
@@ -907,16 +926,7 @@ impl BondLanes {
                 unsafe {
                     let rows =
                         [0, 1, 2, 3].map(|k| &states[q + k] as *const BondState as *const f64);
-                    gather4x4(
-                        rows,
-                        q,
-                        [
-                            &mut self.lin_fn,
-                            &mut self.lin_fs,
-                            &mut self.pb_fn,
-                            &mut self.pb_fs,
-                        ],
-                    );
+                    gather4x4(rows, q, self.forces_mut());
                 }
             }
             return;
@@ -946,24 +956,14 @@ impl BondLanes {
             // SAFETY: `wide` is true only where `isa` found AVX-512F (`wide_lanes`);
             // `BondState` is repr(C), starts with lin_fn, lin_fs, pb_fn, pb_fs and is STRIDE
             // f64s long, and `states` holds the LANES records.
-            unsafe {
-                scatter8x4::<STRIDE>(
-                    [&self.lin_fn, &self.lin_fs, &self.pb_fn, &self.pb_fs],
-                    states.as_mut_ptr() as *mut f64,
-                )
-            };
+            unsafe { scatter8x4::<STRIDE>(self.forces(), states.as_mut_ptr() as *mut f64) };
             return;
         }
         #[cfg(target_arch = "x86_64")]
         if AVX2 {
             // SAFETY: AVX2 is true only after the processor was found to have it; `BondState`
             // is repr(C) and starts with lin_fn, lin_fs, pb_fn, pb_fs.
-            unsafe {
-                store_rows(
-                    [&self.lin_fn, &self.lin_fs, &self.pb_fn, &self.pb_fs],
-                    states,
-                )
-            };
+            unsafe { store_rows(self.forces(), states) };
             return;
         }
         for (l, st) in states.iter_mut().enumerate() {
@@ -1353,10 +1353,7 @@ impl JointLanes {
             assert!(offset_of!(JointState, fs) == 16);
         }
         let states = &states[..LANES];
-        let mut rows = [std::ptr::null::<f64>(); LANES];
-        for (row, st) in rows.iter_mut().zip(states) {
-            *row = st as *const JointState as *const f64;
-        }
+        let rows = record_rows(states);
         // SAFETY: within the record (fn_ and fs, checked above)
         let shifted = unsafe { rows_at(rows, 1) };
         let mut unused = [0.0; LANES];
@@ -1392,10 +1389,7 @@ impl JointLanes {
             assert!(std::mem::offset_of!(JointProps, tan_fa) == 80);
         }
         let block = &block[..LANES];
-        let mut rows = [std::ptr::null::<f64>(); LANES];
-        for (row, p) in rows.iter_mut().zip(block) {
-            *row = p as *const JointProps as *const f64;
-        }
+        let rows = record_rows(block);
         // SAFETY: within the record (the offsets are checked above)
         let at = |k: usize| unsafe { rows_at(rows, k) };
         let [nj0, nj1] = &mut self.nj;
