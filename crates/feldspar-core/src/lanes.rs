@@ -58,7 +58,7 @@ pub(crate) enum Isa {
 }
 
 /// The best [`Isa`] of this processor (the detection is cached by the standard library); in
-/// the tests, no better than [`isa_cap::CAP`] of the calling thread.
+/// the tests, no better than the calling thread's cap (`isa_cap::CAP`, a test-only module).
 #[inline(always)]
 pub(crate) fn isa() -> Isa {
     #[cfg(target_arch = "x86_64")]
