@@ -273,7 +273,8 @@ struct RunArgs {
         conflicts_with = "resume"
     )]
     config: Option<PathBuf>,
-    /// Output folder [default: ./feldspar-out/<job file stem>; with --resume: DIR].
+    /// Output folder [default: ./feldspar-out/STEM, STEM the job file's name without its
+    /// extension; with --resume: DIR].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Override a key of the job file, e.g. --set specimen.resolution=paper (repeatable; the
@@ -306,7 +307,8 @@ struct SpecimenArgs {
     /// The job file (TOML; see `feldspar example`).
     #[arg(value_name = "CONFIG.toml")]
     config: PathBuf,
-    /// Output folder [default: ./feldspar-out/<job file stem>-specimen].
+    /// Output folder [default: ./feldspar-out/STEM-specimen, STEM the job file's name without
+    /// its extension].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
     /// Override a key of the job file (repeatable), e.g. --set grains.preset=A.

@@ -610,7 +610,7 @@ pub fn spatial_sort(e: &mut Engine) {
     e.invalidate();
 }
 
-/// Jacobi push-apart of overlapping disks inside [0,w] x [0,h]; true when the largest overlap
+/// Jacobi push-apart of overlapping disks inside `[0, w] x [0, h]`; true when the largest overlap
 /// fell below `tol` within `max_iter` iterations. Each iteration computes every disk's new
 /// position from the old ones (in parallel, summing its neighbours in a fixed order), so the
 /// result does not depend on the number of threads.

@@ -24,7 +24,7 @@ pub struct Crack2 {
     pub half_length: f64,
     /// Trace direction, radians anticlockwise from +x.
     pub angle_rad: f64,
-    /// Colour, e.g. one of the crack colours in [`colours`](super::colours).
+    /// Colour, e.g. one of the crack colours in [`colours`].
     pub colour: [u8; 3],
 }
 
