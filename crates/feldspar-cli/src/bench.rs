@@ -29,28 +29,37 @@ pub struct BenchOptions {
     pub cache: PathBuf,
     /// Build the specimen even if a cached one exists.
     pub rebuild: bool,
+    /// The grain-based specimen of [`bench_config`] instead of the single-mineral one.
+    pub grains: bool,
 }
 
 /// The standard bench configuration: a 40 x 80 mm rectangle, rmax/rmin 1.55, no grains, one
 /// mineral with the quartz parameters of the Alashan preset, every contact parallel-bonded,
-/// UCS platens at 0.01 m/s.
-pub fn bench_config(rmin: f64) -> feldspar_config::Config {
-    let overrides: Vec<String> = [
+/// UCS platens at 0.01 m/s. With `grains`, the study's grain-based material instead (the
+/// Alashan preset: four minerals on 3-5 mm grains, parallel bonds inside the grains and bonded
+/// smooth joints on their boundaries), the workload of the paper-resolution UCS example.
+pub fn bench_config(rmin: f64, grains: bool) -> feldspar_config::Config {
+    let mut overrides: Vec<String> = vec![
         "specimen.shape=\"rectangle\"".to_string(),
         "specimen.width=0.04".into(),
         "specimen.height=0.08".into(),
         format!("specimen.rmin={rmin:e}"),
         "specimen.rmax_ratio=1.55".into(),
-        "grains.enabled=false".into(),
-        "minerals.quartz.fraction=1.0".into(),
-        "minerals.alkali_feldspar.fraction=0.0".into(),
-        "minerals.plagioclase.fraction=0.0".into(),
-        "minerals.biotite.fraction=0.0".into(),
+    ];
+    if !grains {
+        overrides.extend([
+            "grains.enabled=false".into(),
+            "minerals.quartz.fraction=1.0".into(),
+            "minerals.alkali_feldspar.fraction=0.0".into(),
+            "minerals.plagioclase.fraction=0.0".into(),
+            "minerals.biotite.fraction=0.0".into(),
+        ]);
+    }
+    overrides.extend([
         "test.kind=\"ucs\"".into(),
         "test.loading_rate=0.01".into(),
         "test.adaptive_rate=false".into(),
-    ]
-    .into();
+    ]);
     feldspar_config::parse_str("material = \"alashan-granite\"\n", "<bench>", &overrides)
         .expect("the bench configuration is valid")
 }
@@ -62,9 +71,10 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
         None => 1e-4,
         Some(n) => 1e-4 * (PAPER_PARTICLES as f64 / n as f64).sqrt(),
     };
-    let config = bench_config(rmin);
+    let config = bench_config(rmin, o.grains);
     let params = specimen_params(&config);
-    let cache = o.cache.join(format!("specimen-{n_req}.bin"));
+    let kind = if o.grains { "-grains" } else { "" };
+    let cache = o.cache.join(format!("specimen-{n_req}{kind}.bin"));
     let setup = Instant::now();
     let mut cached = false;
     let specimen = match (!o.rebuild && cache.exists()).then(|| Specimen::load(&cache)) {
@@ -78,7 +88,8 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
         }
         _ => {
             eprintln!(
-                "bench: building a bonded specimen of about {n_req} particles (rmin {:.4} mm); it is cached in {}",
+                "bench: building a {} specimen of about {n_req} particles (rmin {:.4} mm); it is cached in {}",
+                if o.grains { "grain-based" } else { "bonded single-mineral" },
                 rmin * 1e3,
                 cache.display()
             );
@@ -158,6 +169,8 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             "computed_contacts": computed_contacts,
             "bonds": bonds,
             "intact_bonds": e.intact_bonds(),
+            "grains": o.grains,
+            "joints": e.joints.len(),
             "steps": o.steps,
             "warmup_steps": o.warmup,
             "seconds": seconds,
@@ -184,7 +197,8 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
         println!("feldspar bench {}", env!("CARGO_PKG_VERSION"));
         println!("  particles                 {particles}");
         println!(
-            "  contacts                  {contacts} ({bonds} parallel bonds; {computed_contacts:.0} computed per step, the others open candidates asleep)"
+            "  contacts                  {contacts} ({bonds} parallel bonds, {} smooth joints; {computed_contacts:.0} computed per step, the others open candidates asleep)",
+            e.joints.len()
         );
         println!("  threads                   {threads}");
         println!(

@@ -202,16 +202,21 @@ memory (bytes per particle, bond and linear contact) and the state streamed per 
 engine state's bytes times steps per second.
 Every step reads the whole state at least once, so that figure is a floor on the step's memory
 traffic; compare it with the machine's STREAM bandwidth to see how memory-bound the step is.
+With --grains the specimen is the study's grain-based material instead (the Alashan preset:
+four minerals on 3-5 mm grains, parallel bonds inside the grains, bonded smooth joints on their
+boundaries; about 56,700 disks at rmin 0.1 mm), the workload of the paper-resolution UCS test.
 
 Files: the specimen is cached as ./feldspar-out/bench/specimen-<N>.bin (N: the requested
-particle count) and reused when present, as the paper-size specimen takes minutes to build.";
+particle count; specimen-<N>-grains.bin with --grains) and reused when present, as the
+paper-size specimen takes minutes to build.";
 
 const BENCH_AFTER: &str = "\
 Examples:
   feldspar bench
   feldspar bench --particles 5000 --steps 500 --json
   feldspar bench --threads 1 --json; feldspar bench --threads 2 --json   (same state_hash)
-  feldspar bench --repeat 5 --steps 1000   (median and best of 5 windows, for a drifting machine)";
+  feldspar bench --repeat 5 --steps 1000   (median and best of 5 windows, for a drifting machine)
+  feldspar bench --grains --repeat 3       (the grain-based specimen of the paper UCS example)";
 
 /// Progress output formats.
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -345,8 +350,8 @@ struct BenchArgs {
     /// that after warm-up + N x --steps steps.
     #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
     repeat: u32,
-    /// Print one JSON object (particles, contacts, computed_contacts, bonds, steps, seconds,
-    /// contact_steps_per_second, repeat, best_contact_steps_per_second,
+    /// Print one JSON object (particles, contacts, computed_contacts, bonds, grains, joints,
+    /// steps, seconds, contact_steps_per_second, repeat, best_contact_steps_per_second,
     /// window_contact_steps_per_second, threads, vector_isa, state_hash, setup_seconds,
     /// engine_bytes, bytes_per_particle, bytes_per_bond, bytes_per_linear_contact,
     /// state_gb_per_second) instead of a table.
@@ -358,6 +363,10 @@ struct BenchArgs {
     /// Build the specimen even if a cached one exists.
     #[arg(long)]
     rebuild: bool,
+    /// The study's grain-based specimen (four minerals, parallel bonds in the grains, bonded
+    /// smooth joints on their boundaries) instead of the single-mineral bonded one.
+    #[arg(long)]
+    grains: bool,
 }
 
 fn set_threads(threads: Option<u16>) -> Result<(), CliError> {
@@ -628,6 +637,7 @@ fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
         json: a.json,
         cache: Path::new("feldspar-out").join("bench"),
         rebuild: a.rebuild,
+        grains: a.grains,
     })
 }
 

@@ -809,6 +809,24 @@ fn bench_is_thread_independent_and_caches_its_specimen() {
         "{n} particles for --particles 400"
     );
     assert!(a["bonds"].as_u64().unwrap() > n, "a bonded specimen");
+    assert_eq!(
+        (a["grains"].as_bool(), a["joints"].as_u64()),
+        (Some(false), Some(0))
+    );
+    // --grains: the grain-based specimen, cached apart, thread-independent as well
+    let (g1, _) = run("1", &["--grains"]);
+    assert!(d
+        .join("feldspar-out/bench/specimen-400-grains.bin")
+        .exists());
+    let (g2, err) = run("2", &["--grains"]);
+    assert!(err.contains("reusing"), "{err}");
+    assert_eq!(g1["grains"], true);
+    assert!(
+        g1["joints"].as_u64().unwrap() > 0,
+        "smooth joints on the grain boundaries: {g1}"
+    );
+    assert_eq!(g1["state_hash"], g2["state_hash"]);
+    assert_ne!(g1["state_hash"], a["state_hash"], "another specimen");
 }
 
 #[test]
