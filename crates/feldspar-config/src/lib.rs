@@ -16,8 +16,8 @@
 //! * Every error is one line naming the file, the dotted key, what is allowed and the line and
 //!   column (or the override): see [`ConfigError`].
 //!
-//! [`examples()`] lists the commented example jobs; [`Config::to_toml_string`] writes a configuration
-//! back with every value spelled out.
+//! [`examples()`] lists the commented example jobs; [`Config::to_toml_string`] writes a
+//! configuration back with every value spelled out.
 #![warn(missing_docs)]
 
 mod de;
