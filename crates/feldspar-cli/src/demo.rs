@@ -163,9 +163,12 @@ pub fn table(ucs: &Summary, bts: &Summary) -> String {
     );
     if ucs.rmin_mm > 0.1 {
         s.push_str(&format!(
-            "rmin {} mm has about {:.0} times fewer disks, so expect some difference.\n",
+            "rmin {} mm has about {:.0} times fewer disks and about {:.0} times the study's share of\n\
+             contacts on grain boundaries (larger disks on the same grains), which makes it softer\n\
+             and weaker; --set specimen.resolution=paper runs the study's resolution.\n",
             ucs.rmin_mm,
-            (ucs.rmin_mm / 0.1).powi(2)
+            (ucs.rmin_mm / 0.1).powi(2),
+            ucs.rmin_mm / 0.1
         ));
     }
     s.push('\n');

@@ -196,10 +196,13 @@ fn alashan_smooth_joint() -> SmoothJointConfig {
     SmoothJointConfig {
         sj_kn_factor: 0.5,
         sj_ks_factor: 0.8,
-        // reading B: decided by feldspar-lab/tests/stiffness_reading.rs (modulus continuous at
-        // unit factors) and by the quick UCS, where B gives E = 49.3 GPa (study: 49.7 GPa) and
-        // A gives 38.7 GPa with the study's parameters
-        stiffness_reading: StiffnessReading::B,
+        // reading A (since 2026-12-18; B before): at the study's resolution (R_min 0.1 mm,
+        // 7 % of the contacts on boundaries) A comes closer to the study's model in E, UCS and
+        // the intragrain share of the cracks than B (README, "Which stiffness reading"), and
+        // pfc-models.md section 4 calls it the most plausible. B keeps E continuous at unit
+        // factors (feldspar-lab/tests/stiffness_reading.rs) and matched the study's E only at
+        // the quick resolution, where 27 % of the contacts lie on boundaries
+        stiffness_reading: StiffnessReading::A,
         sj_ten: 10e6,
         sj_coh: 60e6,
         sj_fa: 40.0,

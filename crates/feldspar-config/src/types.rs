@@ -306,8 +306,10 @@ pub struct SmoothJointConfig {
     /// Shear stiffness factor on the reference stiffness, dimensionless, > 0 (>= 0 when grains
     /// are disabled).
     pub sj_ks_factor: f64,
-    /// Reading of the stiffness factors. Default `B` for the alashan-granite preset (see
-    /// feldspar-lab/tests/stiffness_reading.rs), `A` for `material = "none"`.
+    /// Reading of the stiffness factors. Default `A` (since 2026-12-18; `B` before for the
+    /// alashan-granite preset): the closer of the two to the study's model at its resolution
+    /// (README, "Which stiffness reading"); `B` keeps E continuous at unit factors
+    /// (feldspar-lab/tests/stiffness_reading.rs).
     pub stiffness_reading: StiffnessReading,
     /// Bond tensile strength (`sj_ten`), Pa, >= 0; infinite = unbreakable in tension.
     pub sj_ten: f64,

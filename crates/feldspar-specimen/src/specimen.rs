@@ -21,8 +21,10 @@
 //! the parallel-bond stiffness that contact would have inside a grain (the two minerals'
 //! E_bar* and kappa_bar* averaged); reading **B** takes the whole bonded contact's stiffness
 //! per bond area, sj_kn = f_n (k_bar_n + k_n/A_bar), sj_ks = f_s (k_bar_s + k_s/A_bar).
-//! Feldspar's configurations default to B: it keeps the modulus continuous at unit factors and
-//! reproduces the study's E (`feldspar-lab/tests/stiffness_reading.rs`).
+//! Feldspar's configurations default to A, the closer of the two to the study's model at its
+//! resolution (E, UCS and the intragrain share of the cracks; README, "Which stiffness
+//! reading"); B keeps the modulus continuous at unit factors
+//! (`feldspar-lab/tests/stiffness_reading.rs`).
 
 use crate::genesis::{
     equilibrate, pack_rectangle, spatial_sort, GenesisError, PackingParams, PackingRelaxation,
