@@ -86,11 +86,11 @@ fn reading_b_keeps_the_modulus_continuous_at_unit_factors() {
 /// The decision of the default (A), at the study's resolution: R_min 0.1 mm, the 40 x 80 mm
 /// specimen, 3-5 mm grains, the study's factors 0.5 and 0.8. The study's model has E = 49.7 GPa
 /// (alashan-granite.md); reading A must come closer to it than B. Measured 2026-12-18 (seed 1,
-/// 0.04 m/s to 5e-4 strain, secant): 62.9 GPa without grains, 58.3 with B, 53.9 with A.
-/// About three minutes: `cargo test --release -p feldspar-lab --test stiffness_reading --
-/// --ignored`.
+/// 0.04 m/s to 5e-4 strain, secant): 62.9 GPa without grains, 58.3 with B, 53.9 with A; this
+/// test (unbreakable contacts, linear fit to 3e-4): A 54.0 GPa, B 58.7 GPa. Three to five
+/// minutes: `cargo test --release -p feldspar-lab --test stiffness_reading -- --ignored`.
 #[test]
-#[ignore = "paper resolution (56,722 disks, built twice): about three minutes in release"]
+#[ignore = "paper resolution (56,722 disks, built twice): three to five minutes in release"]
 fn reading_a_is_closer_to_the_study_modulus_at_its_resolution() {
     let paper = ["specimen.resolution=\"paper\"".to_string()];
     let ea = elastic_modulus(&paper, None, true, StiffnessReading::A, 0.04);
