@@ -24,11 +24,11 @@ fn modulus(grains: bool, reading: StiffnessReading) -> f64 {
 }
 
 /// Young's modulus (linear fit over 10-50 % of the stress at 3e-4 axial strain) of the
-/// configuration `overrides` with unbreakable bonds and joints, the joint factors set to
-/// `unit_factors` if given (else the configuration's), and the given reading.
+/// configuration `overrides` with unbreakable bonds and joints, both joint stiffness factors
+/// set to `factors` if given (else the configuration's), and the given reading.
 fn elastic_modulus(
     overrides: &[String],
-    unit_factors: Option<f64>,
+    factors: Option<f64>,
     grains: bool,
     reading: StiffnessReading,
     platen_velocity: f64,
@@ -41,7 +41,7 @@ fn elastic_modulus(
     }
     sp.joint.sj_ten = f64::INFINITY;
     sp.joint.sj_coh = f64::INFINITY;
-    if let Some(f) = unit_factors {
+    if let Some(f) = factors {
         sp.joint.sj_kn_factor = f;
         sp.joint.sj_ks_factor = f;
     }
