@@ -38,10 +38,11 @@ use serde::Deserialize;
 pub use error::{ConfigError, ErrorKind, Location};
 pub use examples::examples;
 pub use types::{
-    AdaptiveRamp, Config, DampingVelocity, GrainPreset, GrainsConfig, JointKinematics,
-    LateralStrainMethod, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig, OutputConfig,
-    Packing, PackingRelaxation, RadiusBin, Resolution, Shape, SmoothJointConfig, SpecimenConfig,
-    StiffnessReading, TestConfig, TestKind, TimestepMethod, MATERIALS, MINERAL_NAMES,
+    AdaptiveRamp, Config, DampingVelocity, GrainPreset, GrainsConfig, JointKinematics, JointNormal,
+    JointsBetween, LateralStrainMethod, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig,
+    OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution, Shape, SmoothJointConfig,
+    SpecimenConfig, StiffnessReading, TestConfig, TestKind, TimestepMethod, MATERIALS,
+    MINERAL_NAMES,
 };
 
 use error::Fault;

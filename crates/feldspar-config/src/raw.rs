@@ -8,8 +8,9 @@ use serde::de::{self, Deserializer, Visitor};
 use serde::Deserialize;
 
 use crate::types::{
-    DampingVelocity, GrainPreset, JointKinematics, LateralStrainMethod, ModulusMethod, Packing,
-    PackingRelaxation, Resolution, Shape, StiffnessReading, TestKind, TimestepMethod,
+    DampingVelocity, GrainPreset, JointKinematics, JointNormal, JointsBetween, LateralStrainMethod,
+    ModulusMethod, Packing, PackingRelaxation, Resolution, Shape, StiffnessReading, TestKind,
+    TimestepMethod,
 };
 use crate::units::{parse_quantity, QuantityKind};
 
@@ -288,6 +289,8 @@ pub(crate) struct RawSmoothJoint {
     pub sj_da: Option<Angle>,
     pub sj_rmul: Option<Number>,
     pub kinematics: Option<JointKinematics>,
+    pub normal: Option<JointNormal>,
+    pub between: Option<JointsBetween>,
 }
 
 #[derive(Debug, Default, Deserialize)]

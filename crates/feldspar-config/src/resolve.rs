@@ -7,10 +7,10 @@ use std::path::PathBuf;
 use crate::error::{ErrorKind, Fault};
 use crate::raw::{Number, RawConfig, RawMineral, RawRadiusBins, RawSmoothJoint};
 use crate::types::{
-    AdaptiveRamp, Config, DampingVelocity, GrainsConfig, JointKinematics, LateralStrainMethod,
-    LoadingRate, MineralConfig, ModulusMethod, NumericsConfig, OutputConfig, Packing,
-    PackingRelaxation, RadiusBin, Resolution, Shape, SmoothJointConfig, SpecimenConfig,
-    StiffnessReading, TestConfig, TestKind, TimestepMethod, MATERIALS,
+    AdaptiveRamp, Config, DampingVelocity, GrainsConfig, JointKinematics, JointNormal,
+    JointsBetween, LateralStrainMethod, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig,
+    OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution, Shape, SmoothJointConfig,
+    SpecimenConfig, StiffnessReading, TestConfig, TestKind, TimestepMethod, MATERIALS,
 };
 
 /// One mineral of a preset, in the units of the study's Table 1.
@@ -210,6 +210,8 @@ fn alashan_smooth_joint() -> SmoothJointConfig {
         sj_da: 0.0,
         sj_rmul: 1.0,
         kinematics: JointKinematics::ContactPoint,
+        normal: JointNormal::CrossedEdge,
+        between: JointsBetween::Grains,
     }
 }
 
@@ -227,6 +229,8 @@ fn pfc_default_smooth_joint() -> SmoothJointConfig {
         sj_da: 0.0,
         sj_rmul: 1.0,
         kinematics: JointKinematics::ContactPoint,
+        normal: JointNormal::CrossedEdge,
+        between: JointsBetween::Grains,
     }
 }
 
@@ -279,6 +283,8 @@ fn smooth_joint(
         sj_da: raw.sj_da.map_or(base.sj_da, |q| q.0),
         sj_rmul: raw.sj_rmul.map_or(base.sj_rmul, |q| q.0),
         kinematics: raw.kinematics.unwrap_or(base.kinematics),
+        normal: raw.normal.unwrap_or(base.normal),
+        between: raw.between.unwrap_or(base.between),
     })
 }
 

@@ -4,6 +4,7 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+pub use feldspar_specimen::specimen::{JointNormal, JointsBetween};
 use serde::{Deserialize, Serialize};
 
 /// The mineral names a `[minerals.<name>]` table may use, in Feldspar's fixed order (the order of
@@ -342,6 +343,14 @@ pub struct SmoothJointConfig {
     /// Which relative motion the joints see. Default `contact_point` (PFC's reading);
     /// `centres` is YADE JCFpm's (README, "Where the strength goes").
     pub kinematics: JointKinematics,
+    /// How a joint's normal is chosen. Default `crossed_edge` (since 2026-12-23): the normal of
+    /// the grain edge the contact's centre line crosses, nearest the contact point (PFC's rule);
+    /// `sites` is the direction between the two grains' sites (the rule before).
+    pub normal: JointNormal,
+    /// Which boundaries are joints. Default `grains` (every grain boundary, Potyondy's GBM);
+    /// `minerals` bonds a boundary between two grains of one mineral with that mineral's
+    /// parallel bond (docs/fidelity.md).
+    pub between: JointsBetween,
 }
 
 /// The laboratory test.

@@ -176,6 +176,16 @@ impl Config {
             &name(&j.kinematics),
             "contact_point (PFC) | centres (YADE JCFpm: no moments)",
         );
+        w.s(
+            "normal",
+            &name(&j.normal),
+            "crossed_edge (PFC: the grain edge the centre line crosses) | sites",
+        );
+        w.s(
+            "between",
+            &name(&j.between),
+            "grains (every grain boundary) | minerals (only between minerals)",
+        );
 
         let t = &self.test;
         w.header("test");

@@ -82,6 +82,8 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
                 cfg::JointKinematics::ContactPoint => JointKinematics::ContactPoint,
                 cfg::JointKinematics::Centres => JointKinematics::Centres,
             },
+            normal: j.normal,
+            between: j.between,
             sj_ten: j.sj_ten,
             sj_coh: j.sj_coh,
             sj_fa: j.sj_fa,

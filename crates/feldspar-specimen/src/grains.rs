@@ -20,9 +20,11 @@
 //!   centres do not do for mixed sizes;
 //! * the boundary between cells `a` and `b` is a straight segment of the line
 //!   `|p - x_a|^2 - r_a^2 = |p - x_b|^2 - r_b^2`, which is **perpendicular to `x_b - x_a`**, so the
-//!   boundary normal is exactly `unit(x_b - x_a)` ([`GrainStructure::boundary_normal`]): there is
-//!   no ambiguity at triple junctions, and the smooth-joint normal of an interface contact between
-//!   balls of grains `a` and `b` needs only the two grain ids.
+//!   boundary normal is exactly `unit(x_b - x_a)` ([`GrainStructure::boundary_normal`]) for two
+//!   grains that share an edge. An interface contact near a triple junction may join balls of two
+//!   grains that share no edge, or its centre line may pass through a third grain; its joint
+//!   therefore takes the normal of the edge its centre line actually crosses
+//!   ([`GrainStructure::crossed_edge`]).
 //!
 //! ## Construction ([`GrainStructure::build`])
 //!
@@ -450,6 +452,19 @@ pub struct Grain {
     pub edge_neighbors: Vec<Option<usize>>,
 }
 
+/// An edge between two grains crossed by the centre line of an interface contact
+/// ([`GrainStructure::crossed_edge`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CrossedEdge {
+    /// Unit normal of the edge, pointing from `grains.0` to `grains.1` (along the walk from the
+    /// first particle to the second).
+    pub normal: [f64; 2],
+    /// The grains on the two sides of the edge, in the order the walk crosses them.
+    pub grains: (usize, usize),
+    /// Where the centre line crosses it, as the fraction of the way from the first centre.
+    pub t: f64,
+}
+
 /// Polygonal grains tiling a domain, with a bin grid for [`GrainStructure::locate`].
 ///
 /// Serialized as its grains and domain only; deserializing checks them and rebuilds the grid.
@@ -857,6 +872,81 @@ impl GrainStructure {
         } else {
             [0.0, 0.0]
         }
+    }
+
+    /// The grain edge that the centre line of an interface contact crosses: the segment from
+    /// `xi` (a particle centre in grain `a`) to `xj` (one in grain `b`) is walked through the
+    /// polygons it passes, and of the edges it crosses the one whose crossing lies nearest the
+    /// contact point `xi + t_c (xj - xi)` wins (`t_c` in [0, 1]; docs/reference, grain
+    /// structure: PFC gives an interface contact the orientation of the joint segment it
+    /// crosses, the one nearest the contact point where several do).
+    ///
+    /// When `a` and `b` share an edge that the segment crosses, its normal is
+    /// `unit(site_b - site_a)` exactly (a power-diagram edge is perpendicular to the line of its
+    /// two sites); near a triple junction the segment may instead pass through a third grain, or
+    /// `a` and `b` may share no edge at all, and then the site direction means nothing.
+    ///
+    /// Returns `None` when the walk does not reach `b` (a point outside the tiling, a degenerate
+    /// segment), so that the caller can fall back to [`GrainStructure::boundary_normal`].
+    pub fn crossed_edge(
+        &self,
+        a: usize,
+        b: usize,
+        xi: [f64; 2],
+        xj: [f64; 2],
+        t_c: f64,
+    ) -> Option<CrossedEdge> {
+        /// More crossings than any contact between neighbouring disks can make.
+        const MAX_CROSSINGS: usize = 16;
+        if a >= self.grains.len() || b >= self.grains.len() || a == b {
+            return None;
+        }
+        let d = [xj[0] - xi[0], xj[1] - xi[1]];
+        if !(d[0].is_finite() && d[1].is_finite()) || (d[0] == 0.0 && d[1] == 0.0) {
+            return None;
+        }
+        let mut best: Option<CrossedEdge> = None;
+        let mut g = a;
+        for _ in 0..MAX_CROSSINGS {
+            let poly = &self.grains[g].polygon;
+            let m = poly.len();
+            // Cyrus-Beck exit of the line xi + t d from the convex polygon g: the smallest t
+            // among the edges the line leaves through (outward normal . d > 0).
+            let mut exit: Option<(f64, usize, [f64; 2])> = None;
+            for k in 0..m {
+                let (p0, p1) = (poly[k], poly[(k + 1) % m]);
+                let e = [p1[0] - p0[0], p1[1] - p0[1]];
+                let len = e[0].hypot(e[1]);
+                if len == 0.0 {
+                    continue;
+                }
+                let n = [e[1] / len, -e[0] / len]; // outward for a counter-clockwise polygon
+                let nd = n[0] * d[0] + n[1] * d[1];
+                if nd <= 0.0 {
+                    continue;
+                }
+                let t = (n[0] * (p0[0] - xi[0]) + n[1] * (p0[1] - xi[1])) / nd;
+                if exit.is_none_or(|(te, _, _)| t < te) {
+                    exit = Some((t, k, n));
+                }
+            }
+            let (t, k, n) = exit?;
+            if t >= 1.0 {
+                // the segment ends in g
+                return if g == b { best } else { None };
+            }
+            let next = self.grains[g].edge_neighbors[k]?;
+            let crossing = CrossedEdge {
+                normal: n,
+                grains: (g, next),
+                t,
+            };
+            if best.is_none_or(|c| (t - t_c).abs() < (c.t - t_c).abs()) {
+                best = Some(crossing);
+            }
+            g = next;
+        }
+        None
     }
 
     /// Achieved area fraction per mineral index (by polygon area).

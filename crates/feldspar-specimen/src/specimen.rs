@@ -14,7 +14,9 @@
 //! the disks overlap, so the bonded specimen starts stress-free. In a grain-based specimen each
 //! particle takes the grain and mineral of the polygon containing its centre; pairs inside one
 //! grain get that mineral's parallel bond, pairs across a boundary a bonded smooth joint whose
-//! normal is the normal of that boundary. The vessel walls are removed afterwards.
+//! normal is the normal of the grain edge that the pair's centre line crosses ([`JointNormal`];
+//! with `between = minerals` ([`JointsBetween`]) a boundary between two grains of one mineral is
+//! bonded like the inside of a grain). The vessel walls are removed afterwards.
 //!
 //! Smooth-joint stiffness factors (pfc-models.md section 4, "SJM stiffness factor"): reading
 //! **A** sj_kn = f_n k_bar_n, sj_ks = f_s k_bar_s with k_bar_n = E_bar*/(R_1 + R_2)
@@ -64,6 +66,39 @@ pub enum StiffnessReading {
     B,
 }
 
+/// Which direction a grain-boundary smooth joint takes as its normal.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"crossed_edge\" or \"sites\""
+)]
+pub enum JointNormal {
+    /// The normal of the grain edge that the contact's centre line crosses, the crossing
+    /// nearest the contact point where it crosses several
+    /// ([`crate::grains::GrainStructure::crossed_edge`]): PFC's rule for a contact that
+    /// intersects joint segments. The default.
+    CrossedEdge,
+    /// The direction between the two grains' sites
+    /// ([`crate::grains::GrainStructure::boundary_normal`]): the edge normal where the two
+    /// grains share the crossed edge, and meaningless near triple junctions where they do not.
+    /// Feldspar's rule before 2026-12-23, kept for comparison.
+    Sites,
+}
+
+/// Which grain boundaries carry smooth joints.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"grains\" or \"minerals\""
+)]
+pub enum JointsBetween {
+    /// Every boundary between two grains (Potyondy's GBM). The default.
+    Grains,
+    /// Only boundaries between grains of different minerals; a contact between two grains of
+    /// one mineral gets that mineral's parallel bond, as inside a grain.
+    Minerals,
+}
+
 /// Grain-boundary smooth-joint parameters (PFC names).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
 pub struct JointSpec {
@@ -75,6 +110,10 @@ pub struct JointSpec {
     pub reading: StiffnessReading,
     /// Which relative motion the joints see ([`JointKinematics`]).
     pub kinematics: JointKinematics,
+    /// How each joint's normal is chosen.
+    pub normal: JointNormal,
+    /// Which boundaries are joints.
+    pub between: JointsBetween,
     /// Tensile strength (Pa).
     pub sj_ten: f64,
     /// Cohesion (Pa).
@@ -170,6 +209,57 @@ pub struct ContactCounts {
     pub linear: usize,
 }
 
+/// Bins of [`JointNormalReport`]'s histograms.
+pub const JOINT_NORMAL_BINS: usize = 9;
+
+/// How the grain-boundary joints' normals came out: the rule in use against the other
+/// ([`JointNormal`]), so that a change of rule can be judged joint by joint.
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+pub struct JointNormalReport {
+    /// Smooth joints.
+    pub joints: usize,
+    /// Joints whose crossed-edge normal differs from the site direction by more than 0.01 deg.
+    pub changed: usize,
+    /// Joints whose centre line could not be walked to the other grain (they keep the site
+    /// direction under either rule).
+    pub fallbacks: usize,
+    /// Angle between the two rules' normals, in [`JOINT_NORMAL_BINS`] bins of 10 deg from 0 to
+    /// 90 deg (a normal and its opposite are one orientation); the first bin holds the
+    /// unchanged joints too.
+    pub angle_change_deg: [usize; JOINT_NORMAL_BINS],
+    /// |n_joint . n_contact| under the site rule, in bins of width 1/9 from 0 to 1.
+    pub alignment_sites: [usize; JOINT_NORMAL_BINS],
+    /// |n_joint . n_contact| under the crossed-edge rule, the same bins.
+    pub alignment_crossed_edge: [usize; JOINT_NORMAL_BINS],
+    /// Boundary contacts between two grains of one mineral, bonded with that mineral's parallel
+    /// bond under `between = minerals` (joints under `grains`).
+    pub same_mineral_boundaries: usize,
+}
+
+impl JointNormalReport {
+    fn bin(x: f64) -> usize {
+        ((x * JOINT_NORMAL_BINS as f64) as usize).min(JOINT_NORMAL_BINS - 1)
+    }
+
+    /// Adds one joint: the site normal, the crossed-edge normal (`None` for a fallback) and the
+    /// contact normal, all unit vectors.
+    fn add(&mut self, sites: [f64; 2], crossed: Option<[f64; 2]>, contact: [f64; 2]) {
+        let dot = |a: [f64; 2], b: [f64; 2]| (a[0] * b[0] + a[1] * b[1]).abs().min(1.0);
+        self.joints += 1;
+        let edge = crossed.unwrap_or(sites);
+        if crossed.is_none() {
+            self.fallbacks += 1;
+        }
+        let angle = dot(sites, edge).acos().to_degrees();
+        if angle > 0.01 {
+            self.changed += 1;
+        }
+        self.angle_change_deg[Self::bin(angle / 90.0)] += 1;
+        self.alignment_sites[Self::bin(dot(sites, contact))] += 1;
+        self.alignment_crossed_edge[Self::bin(dot(edge, contact))] += 1;
+    }
+}
+
 /// What was built.
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct SpecimenReport {
@@ -191,6 +281,8 @@ pub struct SpecimenReport {
     pub radius_range: (f64, f64),
     /// Packing details (absent for a lattice).
     pub packing: Option<PackingReport>,
+    /// The joints' normals under both rules (empty without grains).
+    pub joint_normals: JointNormalReport,
 }
 
 /// A finished specimen: the engine (no walls), particle-to-grain map, grains and minerals.
@@ -241,7 +333,7 @@ pub enum SpecimenError {
 
 /// Magic header of saved specimen files, with the layout version: bump the number whenever a
 /// serialised struct of the engine or the specimen changes, so old files get a clear error.
-const MAGIC: &[u8; 8] = b"FSPEC010";
+const MAGIC: &[u8; 8] = b"FSPEC011";
 
 impl Specimen {
     /// Specimen area (m^2): W H, or pi D^2 / 4.
@@ -541,16 +633,25 @@ pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
     engine.walls.clear();
     engine.settings = params.settings;
     let mut counts = ContactCounts::default();
+    let mut normals = JointNormalReport::default();
     for (i, j) in pairs {
         let (i, j) = (i as usize, j as usize);
         let (gi, gj) = (grain_of[i], grain_of[j]);
-        if gi == gj {
+        let same_mineral = mineral_of[i] == mineral_of[j];
+        if gi != gj && same_mineral {
+            normals.same_mineral_boundaries += 1;
+        }
+        if gi == gj || (same_mineral && params.joint.between == JointsBetween::Minerals) {
             let b = params.minerals[mineral_of[i] as usize].bond;
             engine.add_bond(i, j, &b);
             counts.parallel_bond += 1;
         } else {
             let gs = grains.as_ref().expect("grain ids imply a grain structure");
-            let normal = gs.boundary_normal(gi as usize, gj as usize);
+            let normal = joint_normal(&engine, gs, i, j, gi as usize, gj as usize, &mut normals);
+            let normal = match params.joint.normal {
+                JointNormal::CrossedEdge => normal.crossed_edge,
+                JointNormal::Sites => normal.sites,
+            };
             let jm = joint_material(&engine, params, i, j, mineral_of[i], mineral_of[j]);
             engine.add_joint(i, j, normal, &jm, 0.0);
             counts.smooth_joint += 1;
@@ -578,7 +679,8 @@ pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
     engine.energy = Default::default();
     engine.prepare().map_err(GenesisError::from)?;
     counts.linear = engine.linear.iter().filter(|c| c.fn_ > 0.0).count();
-    let report = report(&engine, params, grains.as_ref(), counts, packing);
+    let mut report = report(&engine, params, grains.as_ref(), counts, packing);
+    report.joint_normals = normals;
     Ok(Specimen {
         engine,
         shape: params.shape,
@@ -588,6 +690,40 @@ pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
         report,
         params: params.clone(),
     })
+}
+
+/// A boundary contact's joint normal under both rules of [`JointNormal`].
+struct BothNormals {
+    sites: [f64; 2],
+    crossed_edge: [f64; 2],
+}
+
+/// The normals of the boundary contact between particle `i` (grain `gi`) and `j` (grain `gj`)
+/// under both rules, recorded in `report`. The contact point lies on the centre line in the
+/// middle of the gap (or overlap), `t_c = (r_i + g/2) / d` of the way from `i`
+/// (docs/reference, contact models: 2D kinematics).
+fn joint_normal(
+    e: &Engine,
+    gs: &GrainStructure,
+    i: usize,
+    j: usize,
+    gi: usize,
+    gj: usize,
+    report: &mut JointNormalReport,
+) -> BothNormals {
+    let (xi, xj) = (e.particles.x[i], e.particles.x[j]);
+    let (ri, rj) = (e.particles.r[i], e.particles.r[j]);
+    let d = [xj[0] - xi[0], xj[1] - xi[1]];
+    let dist = d[0].hypot(d[1]);
+    let contact = [d[0] / dist, d[1] / dist];
+    let t_c = (ri + 0.5 * (dist - ri - rj)) / dist;
+    let sites = gs.boundary_normal(gi, gj);
+    let crossed = gs.crossed_edge(gi, gj, xi, xj, t_c).map(|c| c.normal);
+    report.add(sites, crossed, contact);
+    BothNormals {
+        sites,
+        crossed_edge: crossed.unwrap_or(sites),
+    }
 }
 
 /// Smooth-joint material of the boundary contact (i, j) under the chosen stiffness reading.
@@ -686,6 +822,7 @@ fn report(
             p.r.iter().cloned().fold(0.0, f64::max),
         ),
         packing,
+        joint_normals: JointNormalReport::default(),
     }
 }
 

@@ -90,6 +90,8 @@ fn feldspar_lab_free_params(c: &feldspar_config::Config) -> SpecimenParams {
             sj_ks_factor: 0.8,
             reading: StiffnessReading::B,
             kinematics: feldspar_core::JointKinematics::ContactPoint,
+            normal: JointNormal::CrossedEdge,
+            between: JointsBetween::Grains,
             sj_ten: 10e6,
             sj_coh: 60e6,
             sj_fa: 40.0,
@@ -132,7 +134,7 @@ proptest! {
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
-        let mut b = b"FSPEC009".to_vec();
+        let mut b = b"FSPEC011".to_vec();
         b.extend_from_slice(&bytes);
         let _ = try_load(&b);
         let _ = try_load(&bytes);

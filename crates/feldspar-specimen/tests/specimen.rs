@@ -44,6 +44,8 @@ fn params(shape: SpecimenShape, grains: bool) -> SpecimenParams {
             sj_ks_factor: 0.8,
             reading: StiffnessReading::A,
             kinematics: feldspar_core::JointKinematics::ContactPoint,
+            normal: JointNormal::CrossedEdge,
+            between: JointsBetween::Grains,
             sj_ten: 10e6,
             sj_coh: 60e6,
             sj_fa: 40.0,
@@ -129,14 +131,23 @@ fn grain_overlay_rules() {
         let (gi, gj) = (s.grain_of[j.i as usize], s.grain_of[j.j as usize]);
         assert_ne!(gi, gj);
         assert_eq!(st.status, BondStatus::Bonded);
-        // the joint normal is the normal of the boundary between the two grains:
-        // perpendicular to their shared polygon edge
-        let n = gs.boundary_normal(gi as usize, gj as usize);
+        // the joint normal is the normal of the grain edge that the centre line crosses
+        // nearest the contact point: perpendicular to that polygon edge
+        let (xi, xj) = (e.particles.x[j.i as usize], e.particles.x[j.j as usize]);
+        let (ri, rj) = (e.particles.r[j.i as usize], e.particles.r[j.j as usize]);
+        let dist = ((xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2)).sqrt();
+        let t_c = (ri + 0.5 * (dist - ri - rj)) / dist;
+        let crossed = gs.crossed_edge(gi as usize, gj as usize, xi, xj, t_c);
+        let n = crossed.map_or_else(
+            || gs.boundary_normal(gi as usize, gj as usize),
+            |c| c.normal,
+        );
         assert!((j.nj[0] * n[0] + j.nj[1] * n[1]).abs() > 1.0 - 1e-12);
-        let edge = gs.boundary_edges().into_iter().find(|(a, b, _, _)| {
-            (*a, *b) == (gi as usize, gj as usize) || (*a, *b) == (gj as usize, gi as usize)
-        });
-        if let Some((_, _, p0, p1)) = edge {
+        if let Some(c) = crossed {
+            let edge = gs.boundary_edges().into_iter().find(|(a, b, _, _)| {
+                (*a, *b) == (c.grains.0.min(c.grains.1), c.grains.0.max(c.grains.1))
+            });
+            let (_, _, p0, p1) = edge.expect("a crossed edge is a boundary edge");
             let t = [p1[0] - p0[0], p1[1] - p0[1]];
             let l = (t[0] * t[0] + t[1] * t[1]).sqrt();
             assert!((t[0] * j.nj[0] + t[1] * j.nj[1]).abs() / l < 1e-9);
@@ -148,6 +159,16 @@ fn grain_overlay_rules() {
         ];
         assert!(j.nj[0] * d[0] + j.nj[1] * d[1] >= 0.0);
     }
+    // the report counts every joint once; the walk reaches the other grain for (nearly) all
+    let jn = &s.report.joint_normals;
+    assert_eq!(jn.joints, e.joints.len());
+    assert_eq!(jn.angle_change_deg.iter().sum::<usize>(), jn.joints);
+    assert_eq!(jn.alignment_crossed_edge.iter().sum::<usize>(), jn.joints);
+    assert!(jn.fallbacks * 100 <= jn.joints, "{jn:?}");
+    assert!(
+        jn.changed > 0,
+        "some contacts near junctions change normal: {jn:?}"
+    );
     // each particle's mineral is its grain's mineral
     for i in 0..e.particles.len() {
         let g = s.grain_of[i] as usize;
@@ -207,7 +228,7 @@ fn same_seed_same_specimen_and_save_load() {
     assert_eq!(l.engine.state_hash(), a.engine.state_hash());
     assert_eq!(l.engine.bonds, a.engine.bonds);
     // garbage is a clear error, not a panic
-    std::fs::write(&f, b"FSPEC009garbage").unwrap();
+    std::fs::write(&f, b"FSPEC011garbage").unwrap();
     assert!(Specimen::load(&f).is_err());
     std::fs::write(&f, b"hello").unwrap();
     let msg = Specimen::load(&f).unwrap_err().to_string();
@@ -237,4 +258,42 @@ fn lattice_is_regular_and_fully_bonded() {
         let g = s.engine.gap(b.i as usize, b.j as usize);
         assert!(g.abs() < 1e-12, "gap {g}");
     }
+}
+
+#[test]
+fn joints_between_minerals_bond_same_mineral_boundaries() {
+    let grains = build(&params(rect(), true)).unwrap();
+    let mut p = params(rect(), true);
+    p.joint.between = JointsBetween::Minerals;
+    let minerals = build(&p).unwrap();
+    // the same packing and grains: only the contact models differ
+    assert_eq!(grains.grain_of, minerals.grain_of);
+    let (g, m) = (&grains.report, &minerals.report);
+    assert!(g.joint_normals.same_mineral_boundaries > 0);
+    assert_eq!(
+        g.joint_normals.same_mineral_boundaries,
+        m.joint_normals.same_mineral_boundaries
+    );
+    assert_eq!(
+        m.contacts.smooth_joint,
+        g.contacts.smooth_joint - g.joint_normals.same_mineral_boundaries
+    );
+    assert_eq!(
+        m.contacts.parallel_bond,
+        g.contacts.parallel_bond + g.joint_normals.same_mineral_boundaries
+    );
+    let e = &minerals.engine;
+    for j in &e.joints {
+        assert_ne!(
+            e.particles.material[j.i as usize],
+            e.particles.material[j.j as usize]
+        );
+    }
+    // every same-mineral boundary contact became a bond
+    let across = e
+        .bonds
+        .iter()
+        .filter(|b| minerals.grain_of[b.i as usize] != minerals.grain_of[b.j as usize])
+        .count();
+    assert_eq!(across, g.joint_normals.same_mineral_boundaries);
 }

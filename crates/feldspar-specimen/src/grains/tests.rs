@@ -626,3 +626,103 @@ fn far_from_origin_and_small_domains_work() {
         assert_eq!(s.locate(g.site), g.id);
     }
 }
+
+/// Three vertical strips a | c | b: a segment from a to b passes through c, so the edge it
+/// crosses nearest the contact point is a|c or c|b, never an "a-b boundary" (they share none).
+#[test]
+fn crossed_edge_through_a_third_grain() {
+    let strip = |id: usize, x0: f64, x1: f64, left: Option<usize>, right: Option<usize>| Grain {
+        id,
+        // sites off the strips' axes so that the site direction a -> b is oblique
+        site: [0.5 * (x0 + x1), 0.2 + 0.3 * id as f64],
+        disk_radius: 0.0,
+        polygon: vec![[x0, 0.0], [x1, 0.0], [x1, 1.0], [x0, 1.0]],
+        area: x1 - x0,
+        mineral: 0,
+        // edges: bottom, right, top, left
+        edge_neighbors: vec![None, right, None, left],
+    };
+    let s = GrainStructure::from_grains(
+        vec![
+            strip(0, 0.0, 1.0, None, Some(2)),
+            strip(1, 1.1, 2.0, Some(2), None),
+            strip(2, 1.0, 1.1, Some(0), Some(1)),
+        ],
+        Domain::Rectangle {
+            xmin: 0.0,
+            ymin: 0.0,
+            xmax: 2.0,
+            ymax: 1.0,
+        },
+    )
+    .unwrap();
+    let (p, q) = ([0.9, 0.5], [1.2, 0.5]);
+    // crossings at t = 1/3 (a|c) and t = 2/3 (c|b)
+    let near_first = s.crossed_edge(0, 1, p, q, 0.4).unwrap();
+    assert_eq!(near_first.grains, (0, 2));
+    assert!((near_first.t - 1.0 / 3.0).abs() < 1e-12);
+    assert_eq!(near_first.normal, [1.0, 0.0]);
+    let near_second = s.crossed_edge(0, 1, p, q, 0.6).unwrap();
+    assert_eq!(near_second.grains, (2, 1));
+    assert!((near_second.t - 2.0 / 3.0).abs() < 1e-12);
+    // the walk goes the other way too, with the normal along it
+    let back = s.crossed_edge(1, 0, q, p, 0.4).unwrap();
+    assert_eq!(back.grains, (1, 2));
+    assert_eq!(back.normal, [-1.0, 0.0]);
+    // the site direction is oblique: the old rule was off by atan(0.3 / 1.05)
+    let old = s.boundary_normal(0, 1);
+    assert!(old[1] > 0.2);
+    // a segment ending in the wrong grain, or a degenerate one, is refused
+    assert_eq!(s.crossed_edge(0, 2, p, q, 0.5), None);
+    assert_eq!(s.crossed_edge(0, 1, p, p, 0.5), None);
+    assert_eq!(s.crossed_edge(0, 0, p, q, 0.5), None);
+    assert_eq!(s.crossed_edge(0, 7, p, q, 0.5), None);
+}
+
+/// On a real structure, for short random segments between two grains: the edge returned lies
+/// on the power line of its two grains at the crossing, its normal is theirs, and no transition
+/// between grains along the segment (found by fine sampling) is nearer the contact point.
+#[test]
+fn crossed_edge_agrees_with_sampling() {
+    let s = build(ucs_rect(), "A", 3);
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let len = 0.25 * MM; // about the distance between two disk centres at the study's resolution
+    let (mut tested, mut through_third) = (0, 0);
+    for _ in 0..20_000 {
+        let p = random_point(&s, &mut rng, -len);
+        let ang = std::f64::consts::TAU * unit_f64(&mut rng);
+        let q = [p[0] + len * ang.cos(), p[1] + len * ang.sin()];
+        let (a, b) = (s.locate(p), s.locate(q));
+        if a == b || !s.domain.contains(q) {
+            continue;
+        }
+        let t_c = 0.3 + 0.4 * unit_f64(&mut rng);
+        let c = s.crossed_edge(a, b, p, q, t_c).expect("walk reaches b");
+        tested += 1;
+        let x = [p[0] + c.t * (q[0] - p[0]), p[1] + c.t * (q[1] - p[1])];
+        let (g0, g1) = (&s.grains[c.grains.0], &s.grains[c.grains.1]);
+        let scale = g0.disk_radius.max(g1.disk_radius);
+        assert!((power(g0, x) - power(g1, x)).abs() < 1e-9 * scale * scale);
+        let n = s.boundary_normal(c.grains.0, c.grains.1);
+        assert!((c.normal[0] - n[0]).abs() < 1e-9 && (c.normal[1] - n[1]).abs() < 1e-9);
+        if c.grains != (a, b) {
+            through_third += 1;
+        }
+        // sampled transitions
+        let steps = 2000;
+        let mut prev = a;
+        for k in 1..=steps {
+            let t = k as f64 / steps as f64;
+            let g = s.locate([p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1])]);
+            if g != prev {
+                assert!(
+                    (t - t_c).abs() >= (c.t - t_c).abs() - 2.0 / steps as f64,
+                    "a transition at t = {t} is nearer t_c = {t_c} than {c:?}"
+                );
+                prev = g;
+            }
+        }
+    }
+    assert!(tested > 200, "only {tested} segments crossed a boundary");
+    assert!(through_third > 0, "no segment passed through a third grain");
+}
