@@ -27,7 +27,7 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// candidates. 9: each bond holds its radii's reciprocal product q. 10: the engine settings and
 /// the configuration hold the damping velocity. 11: smooth joints and their configuration hold their
 /// kinematics.
-pub const FORMAT: u32 = 11;
+pub const FORMAT: u32 = 12;
 
 const MAGIC: &[u8; 8] = b"FLDCKPT1";
 

@@ -303,7 +303,58 @@ pub enum LabError {
         /// Platen work (J).
         work: f64,
     },
+    /// The seating servo did not bring the platens to the seating stress at rest.
+    #[error("seating did not settle in {steps} steps: the axial stress is {stress_mpa:.4} MPa against a seating stress of {target_mpa:.4} MPa and the mean unbalanced-force ratio {ratio:.2e} (limit {SEATING_FORCE_RATIO:.0e}); lower test.platen_emod or raise test.seating_stress")]
+    SeatingUnsettled {
+        /// Steps spent seating.
+        steps: u64,
+        /// Axial stress reached (MPa).
+        stress_mpa: f64,
+        /// Seating stress (MPa).
+        target_mpa: f64,
+        /// Mean unbalanced-force ratio reached.
+        ratio: f64,
+    },
+    /// The stress fell past the stop fraction of its peak with no bond broken since loading
+    /// began: a dynamic transient, not a failure, so the peak is no strength.
+    #[error("at step {step} the axial stress fell from its peak of {peak_mpa:.4} MPa to {stress_mpa:.4} MPa (below test.stop_fraction = {stop_fraction}) with no bond broken since loading began: that is a dynamic transient, not a failure, and its peak is no strength; the test is not quasi-static: lower test.loading_rate or test.platen_emod")]
+    Transient {
+        /// Step.
+        step: u64,
+        /// Peak (MPa).
+        peak_mpa: f64,
+        /// Stress when the drop was seen (MPa).
+        stress_mpa: f64,
+        /// The stop fraction.
+        stop_fraction: f64,
+    },
 }
+
+/// Loading accelerates the platens from rest to the loading speed over this many times the
+/// time a stress wave takes to cross the specimen (h0 / c, c the largest P-wave speed
+/// sqrt(E*/rho) of its materials): two round trips of the wave, a few thousand steps, over
+/// which the platens close by a strain of about 1e-5 at the usual rates.
+pub const LOADING_ACCELERATION_TRANSITS: f64 = 4.0;
+
+/// Seating ends when each platen's stress is within this fraction of the seating stress ...
+pub const SEATING_STRESS_TOLERANCE: f64 = 0.01;
+
+/// ... and the mean unbalanced-force ratio ([`feldspar_core::Engine::mean_force_ratio`]) is at
+/// most this (fistPkg `ct.fis` seats to its `ct_Pc` within `ct_PTol` = 0.01 and an average
+/// ratio limit; its default 1e-5 is for a servo that runs at every step of PFC's density-scaled
+/// equilibration, which a dynamic seating cannot afford).
+pub const SEATING_FORCE_RATIO: f64 = 1e-3;
+
+/// The seating servo checks for the end of seating every this many steps.
+pub const SEATING_CHECK_EVERY: u64 = 50;
+
+/// Seating that has not settled after this many steps is an error
+/// ([`LabError::SeatingUnsettled`]).
+pub const SEATING_MAX_STEPS: u64 = 200_000;
+
+/// Relaxation factor of the seating servo: each step the platen moves to close this fraction
+/// of its force error (fistPkg's servo gain alpha = 0.5).
+pub const SEATING_SERVO_GAIN: f64 = 0.5;
 
 /// Results of a finished test.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -393,6 +444,16 @@ pub struct LabTest {
     /// slow-down, if they have.
     #[serde(default)]
     pub rate_reached: Option<(u64, f64)>,
+    /// Step at which seating ended and loading began, once it has.
+    #[serde(default)]
+    pub loading_step: Option<u64>,
+    /// Time (s) at which loading began, once it has.
+    #[serde(default)]
+    pub loading_time: Option<f64>,
+    /// Duration (s) of the platens' acceleration from rest at the start of loading
+    /// ([`LOADING_ACCELERATION_TRANSITS`]).
+    #[serde(default)]
+    pub acceleration_time: f64,
 }
 
 impl LabTest {
@@ -507,7 +568,11 @@ impl LabTest {
             slowdown_time: None,
             slowdown_stress: None,
             rate_reached: None,
+            loading_step: None,
+            loading_time: None,
+            acceleration_time: 0.0,
         };
+        t.acceleration_time = LOADING_ACCELERATION_TRANSITS * t.h0 / t.wave_speed();
         t.set_platen_speed(params.platen_velocity * params.fast_factor.max(1.0));
         t.lateral_w0 = t.lateral_width();
         if params.kind == TestKind::Ucs && params.lateral_strain == LateralStrain::Circles {
@@ -531,6 +596,102 @@ impl LabTest {
         }
         t.record()?;
         Ok(t)
+    }
+
+    /// One step of seating (fistPkg `ct.fis`, `dc.fis`): each platen is servoed to the
+    /// seating stress sigma_s: it closes at
+    /// v = clamp(alpha (F_s - F) / (K dt), -v_a, v_a), with F its force, F_s = sigma_s W (UCS) or
+    /// sigma_s pi D / 2 (Brazilian), K the summed normal stiffness of its loaded contacts,
+    /// alpha = [`SEATING_SERVO_GAIN`] and v_a the approach speed (the loading speed, times the
+    /// fast factor); a platen that touches nothing approaches at v_a. Seating is over (true)
+    /// when both platens are within [`SEATING_STRESS_TOLERANCE`] of sigma_s and the specimen is
+    /// at rest ([`SEATING_FORCE_RATIO`]); at once for a zero seating stress.
+    fn seat(&mut self) -> Result<bool, LabError> {
+        let target = self.params.seating_stress;
+        if target <= 0.0 {
+            return Ok(true);
+        }
+        let scale = match self.params.kind {
+            TestKind::Ucs => self.width,
+            TestKind::Bts => 0.5 * std::f64::consts::PI * self.width,
+        };
+        let v_a = self.params.platen_velocity * self.params.fast_factor.max(1.0);
+        let e = &mut self.specimen.engine;
+        let mut stiffness = [0.0; 2];
+        for c in &e.wall_contacts {
+            if c.fn_ > 0.0 && (c.wall as usize) < 2 {
+                stiffness[c.wall as usize] += c.kn;
+            }
+        }
+        // the force each platen takes from the specimen, positive in compression
+        let force = [-e.walls[0].force[1], e.walls[1].force[1]];
+        let mut settled = true;
+        for k in 0..2 {
+            let v = if stiffness[k] > 0.0 {
+                let dv = SEATING_SERVO_GAIN * (target * scale - force[k]) / (stiffness[k] * e.dt);
+                dv.clamp(-v_a, v_a)
+            } else {
+                v_a
+            };
+            e.walls[k].velocity = [0.0, if k == 0 { v } else { -v }];
+            settled &= (force[k] / scale - target).abs() <= SEATING_STRESS_TOLERANCE * target;
+        }
+        if !e.step.is_multiple_of(SEATING_CHECK_EVERY) {
+            return Ok(false);
+        }
+        let ratio = e.mean_force_ratio();
+        if settled && ratio <= SEATING_FORCE_RATIO {
+            return Ok(true);
+        }
+        if e.step >= SEATING_MAX_STEPS {
+            return Err(LabError::SeatingUnsettled {
+                steps: e.step,
+                stress_mpa: self.axial_stress() * 1e-6,
+                target_mpa: target * 1e-6,
+                ratio,
+            });
+        }
+        Ok(false)
+    }
+
+    /// The platens start loading from rest (they are at rest after seating) and reach the
+    /// loading speed linearly in time over [`LabTest::acceleration_time`]: a jump to full
+    /// speed would send a stress wave of about rho c v through the specimen, which against
+    /// stiff platens is larger than the seating stress, and its oscillation would be read as a
+    /// peak ([`LabError::Transient`]). Once the adaptive slow-down has begun,
+    /// [`LabTest::control_rate`] sets the speed instead.
+    fn accelerate(&mut self) {
+        let (Some(t0), None) = (self.loading_time, self.slowdown_step) else {
+            return;
+        };
+        let v_a = self.params.platen_velocity * self.params.fast_factor.max(1.0);
+        let f = if self.acceleration_time > 0.0 {
+            ((self.specimen.engine.time - t0) / self.acceleration_time).min(1.0)
+        } else {
+            1.0
+        };
+        self.set_platen_speed(v_a * f);
+    }
+
+    /// The largest P-wave speed sqrt(E*/rho) of the specimen's linear materials (m/s), an
+    /// estimate of the speed of a stress wave through it.
+    fn wave_speed(&self) -> f64 {
+        let e = &self.specimen.engine;
+        let mut rho = vec![f64::INFINITY; e.materials.len()];
+        for (i, &m) in e.particles.material.iter().enumerate() {
+            let r = e.particles.r[i];
+            let d = e.particles.mass[i] / (std::f64::consts::PI * r * r);
+            if let Some(slot) = rho.get_mut(m as usize) {
+                *slot = slot.min(d);
+            }
+        }
+        e.materials
+            .iter()
+            .zip(&rho)
+            .filter(|(_, r)| r.is_finite() && **r > 0.0)
+            .map(|(m, r)| (m.emod / r).sqrt())
+            .fold(0.0, f64::max)
+            .max(f64::MIN_POSITIVE)
     }
 
     fn set_platen_speed(&mut self, v: f64) {
@@ -768,8 +929,11 @@ impl LabTest {
             }
             match self.phase {
                 Phase::Seating => {
-                    if stress >= self.params.seating_stress {
+                    if self.seat()? {
                         self.phase = Phase::Loading;
+                        self.loading_step = Some(self.specimen.engine.step);
+                        self.loading_time = Some(self.specimen.engine.time);
+                        self.set_platen_speed(0.0);
                     }
                 }
                 Phase::Loading => {
@@ -781,6 +945,14 @@ impl LabTest {
                         && stress < self.params.stop_fraction * self.peak
                         && strain > self.peak_strain
                     {
+                        if self.cracks.is_empty() {
+                            return Err(LabError::Transient {
+                                step: self.specimen.engine.step,
+                                peak_mpa: self.peak * 1e-6,
+                                stress_mpa: stress * 1e-6,
+                                stop_fraction: self.params.stop_fraction,
+                            });
+                        }
                         self.stop_reason = format!(
                             "stress fell below {} of the peak",
                             self.params.stop_fraction
@@ -794,7 +966,10 @@ impl LabTest {
                 self.stop_reason = format!("axial strain limit {} reached", self.params.max_strain);
                 self.phase = Phase::Done;
             }
-            self.control_rate();
+            if self.phase == Phase::Loading {
+                self.accelerate();
+                self.control_rate();
+            }
             if self.specimen.engine.step.is_multiple_of(every) || self.phase == Phase::Done {
                 self.record()?;
             }
