@@ -199,7 +199,8 @@ fn alashan_smooth_joint() -> SmoothJointConfig {
         // reading A (since 2026-12-18; B before): at the study's resolution (R_min 0.1 mm,
         // 7 % of the contacts on boundaries) A comes closer to the study's model in E, UCS and
         // the intragrain share of the cracks than B (README, "Which stiffness reading"), and
-        // pfc-models.md section 4 calls it the most plausible. B keeps E continuous at unit
+        // docs/reference/grain-structure-and-genesis.md calls it the most plausible. B keeps E
+        // continuous at unit
         // factors (feldspar-lab/tests/stiffness_reading.rs) and matched the study's E only at
         // the quick resolution, where 27 % of the contacts lie on boundaries
         stiffness_reading: StiffnessReading::A,

@@ -284,7 +284,8 @@ pub struct MineralConfig {
     pub max_diameter: Option<f64>,
 }
 
-/// Which reference stiffness the smooth-joint stiffness factors multiply (pfc-models.md §4).
+/// Which reference stiffness the smooth-joint stiffness factors multiply
+/// (docs/reference/grain-structure-and-genesis.md).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(expecting = "one of \"A\" or \"B\"")]
 pub enum StiffnessReading {
@@ -297,7 +298,7 @@ pub enum StiffnessReading {
 }
 
 /// Which relative motion a smooth joint sees and where its force acts (an open point of
-/// pfc-models.md section 3; `feldspar_core::JointKinematics`).
+/// docs/reference/contact-models.md, smooth joint; `feldspar_core::JointKinematics`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(
     rename_all = "snake_case",

@@ -72,7 +72,8 @@ impl Default for Settings {
 /// freedom in the step from t to t + dt (velocity Verlet, `v(t + dt/2) = v(t - dt/2) + (F +
 /// F_d) dt / m`).
 ///
-/// With [`DampingVelocity::HalfStep`] (PFC's form, pfc-models.md section 5.5) the sign is
+/// With [`DampingVelocity::HalfStep`] (PFC's form, docs/reference/contact-models.md, numerics) the
+/// sign is
 /// that of v(t - dt/2), half a step old. In the highest mode, which alternates its sign every
 /// step, that velocity always opposes the force, so F_d adds alpha |F| to the restoring force:
 /// the mode sees the stiffness (1 + alpha) K and the stable step shrinks to
@@ -96,7 +97,7 @@ pub enum DampingVelocity {
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
 pub enum TimestepMethod {
     /// PFC's estimate min over particles of sqrt(m / k_t) and sqrt(I / k_r)
-    /// ([`Engine::critical_timestep`], pfc-models.md section 5.5).
+    /// ([`Engine::critical_timestep`], docs/reference/contact-models.md, numerics).
     #[default]
     Pfc,
     /// The stability limit of the integrator itself, 2 / sqrt((1 + alpha) lambda_max), from the
@@ -1290,7 +1291,8 @@ impl Engine {
 
     /// Critical time step: min over particles of sqrt(m / k_t) and sqrt(I / k_r), with k_t the
     /// sum over the particle's contacts of max(k_n, k_s) (linear plus bond or joint) and k_r the
-    /// sum of k_s R^2 plus the bond bending stiffness k_bar_n I (pfc-models.md section 5.5).
+    /// sum of k_s R^2 plus the bond bending stiffness k_bar_n I (docs/reference/contact-models.md,
+    /// numerics).
     pub fn critical_timestep(&self) -> Result<f64, EngineError> {
         let n = self.particles.len();
         let p = &self.particles;

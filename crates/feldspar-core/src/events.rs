@@ -34,7 +34,8 @@ pub struct BondBreak {
     /// Second particle.
     pub j: u32,
     /// Crack normal: the contact normal n_c for a parallel bond, the joint normal n_j for a smooth
-    /// joint (pfc-models.md section 6). The crack trace is perpendicular to it.
+    /// joint (docs/reference/grain-structure-and-genesis.md, cracks). The crack trace is
+    /// perpendicular to it.
     pub normal: [f64; 2],
     /// Tension or shear.
     pub mode: FailureMode,

@@ -2,7 +2,7 @@
 //!
 //! The physics core of Feldspar: 2D disks of unit thickness (t = 1 m, as PFC2D), rigid wall
 //! segments, and four contact models as Itasca's PFC defines them (see
-//! `shared/reference/pfc-models.md`):
+//! `docs/reference/contact-models.md`):
 //!
 //! * [`contact::linear`]: linear contact with the deformability method, no tension, Coulomb
 //!   friction;

@@ -24,7 +24,8 @@ pub fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
     a[0] * b[1] - a[1] * b[0]
 }
 
-/// Tangent of a unit normal: t = (-n_y, n_x) (pfc-models.md section 0).
+/// Tangent of a unit normal: t = (-n_y, n_x) (docs/reference/contact-models.md, kinematics and
+/// signs).
 #[inline(always)]
 pub fn tangent(n: [f64; 2]) -> [f64; 2] {
     [-n[1], n[0]]

@@ -3,8 +3,9 @@
 //! The engine integrates M q'' = F(q) with leapfrog (velocity Verlet). On a linear, undamped
 //! system F = -K q that scheme is stable exactly when dt < 2 / omega_max, with omega_max^2 the
 //! largest eigenvalue of M^-1 K (standard central-difference analysis, e.g. Hughes, *The Finite
-//! Element Method*, section 9.1). PFC's estimate min_i sqrt(m_i / sum_c k_c) (pfc-models.md
-//! section 5.5, [`crate::Engine::critical_timestep`]) only bounds that limit from one particle's
+//! Element Method*, section 9.1). PFC's estimate min_i sqrt(m_i / sum_c k_c)
+//! (docs/reference/contact-models.md, numerics; [`crate::Engine::critical_timestep`]) only
+//! bounds that limit from one particle's
 //! springs; on a dense bonded packing the true limit lies well above it, and every step spent
 //! below the limit is a step the test did not need.
 //!

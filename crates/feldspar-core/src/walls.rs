@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 ///
 /// Its contacts with particles use the linear model with the deformability method for a
 /// ball-facet contact: A = 2 R t, L = R, so k_n = 2 E* (t = 1), k_s = k_n / kratio
-/// (pfc-models.md section 1). `kratio = 0` means no shear stiffness.
+/// (docs/reference/contact-models.md, linear model). `kratio = 0` means no shear stiffness.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 pub struct Wall {
     /// First end point (m).

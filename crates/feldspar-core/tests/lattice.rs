@@ -1,4 +1,5 @@
-//! Elastic constants of a regular triangular lattice of bonded disks (verification.md):
+//! Elastic constants of a regular triangular lattice of bonded disks
+//! (docs/reference/closed-forms.md):
 //! E = 2 sqrt(3) Kn (Kn + Ks) / [t (3 Kn + Ks)], nu = (Kn - Ks) / (3 Kn + Ks), with
 //! Kn = kn + kbar_n A and Ks = ks + kbar_s A per contact, measured in a quasi-static uniaxial
 //! compression between frictionless platens.

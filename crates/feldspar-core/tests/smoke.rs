@@ -69,7 +69,8 @@ fn bonds_of_one_material_share_a_class_and_keep_their_constants() {
     // (m, m, bm) twice, (m, m2, bm), (m, m, stronger)
     assert_eq!(e.bond_classes.len(), 3);
     assert_eq!(e.bonds[0].class, e.bonds[1].class);
-    // the derived constants are the closed forms (pfc-models.md section 2)
+    // the derived constants are the closed forms (docs/reference/contact-models.md, linear parallel
+    // bond)
     let c = e.bond_coeffs(2);
     let (r1, r2) = (1.1 * r, 1.2 * r);
     let kn = 2.0 * r1 * 2e9 / (r1 + r2);

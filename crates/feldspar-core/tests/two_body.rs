@@ -3,8 +3,10 @@
 //! All tests drive the bodies kinematically: both disks are fixed (fixity 3) and given
 //! velocities and spins, with a fixed time step and no damping, so that every relative
 //! displacement increment is exactly v dt (or the contact-point velocity times dt) per step.
-//! Forces are compared with the closed-form force-displacement laws of pfc-models.md
-//! sections 1-3 to a relative tolerance of 1e-12 to 1e-9 (floating-point rounding of the
+//! Forces are compared with the closed-form force-displacement laws of
+//! docs/reference/contact-models.md
+//! (linear model, parallel bond, smooth joint) to a relative tolerance of 1e-12 to 1e-9
+//! (floating-point rounding of the
 //! incremental sums only), failures with the exact step at which the stated strength is
 //! reached.
 
@@ -35,7 +37,8 @@ fn kn_linear(r1: f64, r2: f64) -> f64 {
     2.0 * r1.min(r2) * EMOD / (r1 + r2)
 }
 
-/// Bond constants of pfc-models.md section 2: (k_bar_n A, k_bar_s A, k_bar_n I, R_bar, A, I).
+/// Bond constants of docs/reference/contact-models.md, linear parallel bond: (k_bar_n A, k_bar_s A,
+/// k_bar_n I, R_bar, A, I).
 fn bond_consts(r1: f64, r2: f64, m: &BondMaterial) -> (f64, f64, f64, f64, f64, f64) {
     let rbar = m.pb_rmul * r1.min(r2);
     let a = 2.0 * rbar;
@@ -117,7 +120,7 @@ fn check_break(
 // Linear model
 // ------------------------------------------------------------------------------------------
 
-/// Linear normal law (pfc-models.md section 1): F_n = k_n (g_r - g_c) with
+/// Linear normal law (docs/reference/contact-models.md, linear model): F_n = k_n (g_r - g_c) with
 /// k_n = 2 min(R) E*/(R1 + R2) (unequal radii, so min(R) matters), zero force while the
 /// gap is open (approach from a gap, then separation: no tension). Tolerance 1e-12 relative.
 #[test]
@@ -232,7 +235,8 @@ fn linear_shear_stiffness_and_friction_slip() {
     );
 }
 
-/// Activation correction (pfc-models.md section 1 item 1): on the step a contact forms only the
+/// Activation correction (docs/reference/contact-models.md, linear model, item 1): on the step a
+/// contact forms only the
 /// part of the increment after touching makes shear: F_s = -c k_s dd_s with
 /// c = overlap / |dd_n|. Disk 2 approaches obliquely (normal and tangential velocity).
 #[test]
@@ -342,7 +346,8 @@ fn increments_use_the_step_dt_when_a_search_changes_it() {
 // Parallel bond
 // ------------------------------------------------------------------------------------------
 
-/// Parallel-bond geometry and stiffness (pfc-models.md section 2): R_bar = lambda min(R),
+/// Parallel-bond geometry and stiffness (docs/reference/contact-models.md, linear parallel bond):
+/// R_bar = lambda min(R),
 /// A = 2 R_bar, I = (2/3) R_bar^3, k_bar_n = E_bar/(R1 + R2), k_bar_s = k_bar_n/kappa_bar.
 /// Normal response: pushed together the contact has stiffness k_n + k_bar_n A, pulled apart
 /// only the bond resists (F = -k_bar_n A dx, the linear part carries no tension).
@@ -668,7 +673,8 @@ fn pbond_shear_failure_with_friction_angle() {
 // Smooth joint
 // ------------------------------------------------------------------------------------------
 
-/// Smooth-joint stiffness (pfc-models.md section 3): totals k_n A and k_s A with the joint
+/// Smooth-joint stiffness (docs/reference/contact-models.md, smooth joint): totals k_n A and k_s A
+/// with the joint
 /// area A = 2 sj_rmul min(R). Joint normal along the centre line; pushed along it F_n = k_n A
 /// closure, then translated along the joint F_s = -k_s A slip. The joint replaces the ball
 /// contact (no linear contact) and adds no moment: each disk's torque is exactly the lever arm
@@ -890,7 +896,8 @@ fn sjoint_tension_failure() {
 /// sigma = F_n/A (compression positive). The joint breaks at the first step with
 /// |F_s*| >= tau_c A, and in that same step the unbonded law applies: F_s = sj_fric F_n
 /// (Coulomb with the residual friction, not sj_fa). That the unbonded law acts in the failure
-/// step is unconfirmed for PFC; this is the "natural reading" of pfc-models.md section 3. It then slides at sj_fric F_n,
+/// step is unconfirmed for PFC; this is the "natural reading" of docs/reference/contact-models.md,
+/// smooth joint. It then slides at sj_fric F_n,
 /// dissipating sj_fric F_n du per step of slip du. The event energy is what the failure
 /// released: (F_s*^2 - (mu F_n)^2) / (2 k_s A).
 #[test]
@@ -965,12 +972,14 @@ fn sjoint_shear_failure_then_coulomb_sliding() {
     assert!(e.take_events().is_empty());
 }
 
-/// Dilation while sliding (pfc-models.md section 3 item 4): an unbonded joint under normal
+/// Dilation while sliding (docs/reference/contact-models.md, smooth joint, item 4): an unbonded
+/// joint under normal
 /// compression, sheared at constant rate, slides at mu F_n and its normal force rises each
 /// sliding step by (|F_s*| - mu F_n)(k_n/k_s) tan(psi), with F_s* = F_s + k_s A du the trial
 /// shear force and F_n the value before the step. The rise is kept (gap shifted) when
 /// shearing stops, and normal unloading then starts from the dilated force (with the same
-/// slip-dilation rule while mu F_n drops below the held shear force: pfc-models.md ties
+/// slip-dilation rule while mu F_n drops below the held shear force:
+/// docs/reference/contact-models.md ties
 /// dilation to any slip increment, whatever drives it).
 #[test]
 fn sjoint_dilation_while_sliding() {
@@ -1036,7 +1045,8 @@ fn sjoint_dilation_while_sliding() {
     assert!(e.joint_state[0].fn_ < fn_dilated - 0.5 * kn_a * 1e-7);
 }
 
-/// Gap-based normal law (pfc-models.md section 3 item 5, the recommended reading of an
+/// Gap-based normal law (docs/reference/contact-models.md, smooth joint, item 5, the recommended
+/// reading of an
 /// inferred point; PFC's sj_gap/sj_un suggest it): an unbonded joint compressed, then
 /// opened well past its zero-force point, then reclosed, carries F_n = k_n A max(0, closure)
 /// at every step, with the closure measured from the position where it was installed: it

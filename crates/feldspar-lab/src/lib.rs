@@ -1,7 +1,8 @@
 //! # feldspar-lab: laboratory tests on specimens
 //!
 //! Uniaxial compression (UCS) and Brazilian (BTS) tests as fistPkg's `ct.fis` and `dc.fis`
-//! run them (pfc-models.md sections 5.2 and 5.3), crack records (section 6), and the mapping
+//! run them (docs/reference/grain-structure-and-genesis.md), crack records (same page), and the
+//! mapping
 //! from a job configuration to specimen parameters.
 //!
 //! A test is a serialisable state machine, [`LabTest`]: the caller advances it in chunks of

@@ -1,4 +1,5 @@
-//! UCS and Brazilian tests as resumable state machines (pfc-models.md sections 5.2, 5.3).
+//! UCS and Brazilian tests as resumable state machines
+//! (docs/reference/grain-structure-and-genesis.md, tests).
 //!
 //! **UCS** (fistPkg `ct.fis`, unconfined): the specimen between two frictionless platens (wall
 //! segments 1.5 W wide, linear contacts with E* = `platen_emod`), no lateral walls. *Seating*:
@@ -52,7 +53,8 @@ pub enum ModulusMethod {
 /// crack), the circles', which average a few hundred interior particles, by up to 1.4 %.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum LateralStrain {
-    /// fistPkg's measurement circles (pfc-models.md section 5.2: lateral and volumetric strains
+    /// fistPkg's measurement circles (docs/reference/grain-structure-and-genesis.md, compression
+    /// test: lateral and volumetric strains
     /// come from three measurement circles along the long axis). Three circles of radius
     /// r = min(W/4, h_0/8) centred on the specimen's vertical axis at 1/4, 1/2 and 3/4 of the
     /// platen spacing h_0 (fistPkg's inset factors are not known; this is the largest radius

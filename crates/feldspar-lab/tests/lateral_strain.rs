@@ -1,5 +1,6 @@
 //! Poisson's ratio of the verification lattice (the `lattice-ucs` example at a fifth of its size,
-//! 20 disks across, loaded 20x faster; verification.md: Kn/Ks = 2.5 gives nu = 3/17) measured in
+//! 20 disks across, loaded 20x faster; docs/reference/closed-forms.md: Kn/Ks = 2.5 gives nu = 3/17)
+//! measured in
 //! a UCS test by both lateral-strain methods. With the circles, nu is -eps_xx/eps_yy inside the
 //! specimen; dividing their eps_xx by the platen strain instead gave 0.168, 5 % low, because the
 //! platen contacts add 4.4 % to the platen strain.

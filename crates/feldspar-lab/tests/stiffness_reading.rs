@@ -1,4 +1,5 @@
-//! Settles the two readings of the smooth-joint stiffness factors (pfc-models.md section 4)
+//! Settles the two readings of the smooth-joint stiffness factors
+//! (docs/reference/grain-structure-and-genesis.md)
 //! with an elastic test: with factors f_n = f_s = 1, a grain boundary should be as stiff as the
 //! grain interior, so the Young's modulus of a grain-based specimen should equal that of the same
 //! packing bonded throughout by parallel bonds. Reading B (factor times bond + linear stiffness
@@ -85,7 +86,8 @@ fn reading_b_keeps_the_modulus_continuous_at_unit_factors() {
 
 /// The decision of the default (A), at the study's resolution: R_min 0.1 mm, the 40 x 80 mm
 /// specimen, 3-5 mm grains, the study's factors 0.5 and 0.8. The study's model has E = 49.7 GPa
-/// (alashan-granite.md); reading A must come closer to it than B. Measured 2026-12-18 (seed 1,
+/// (docs/reference/alashan-granite.md); reading A must come closer to it than B. Measured
+/// 2026-12-18 (seed 1,
 /// 0.04 m/s to 5e-4 strain, secant): 62.9 GPa without grains, 58.3 with B, 53.9 with A; this
 /// test (unbreakable contacts, linear fit to 3e-4): A 54.0 GPa, B 58.7 GPa. Three to five
 /// minutes: `cargo test --release -p feldspar-lab --test stiffness_reading -- --ignored`.

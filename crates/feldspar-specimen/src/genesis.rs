@@ -1,4 +1,5 @@
-//! Bonded-material genesis in the manner of PFC (fistPkg25 `mpMake`, pfc-models.md section 5.1).
+//! Bonded-material genesis in the manner of PFC (fistPkg25 `mpMake`,
+//! docs/reference/grain-structure-and-genesis.md, genesis).
 //!
 //! 1. **Vessel and grain cloud.** Radii are drawn from the [`RadiusDistribution`] (uniform in
 //!    [R_min, R_max], or PFC `ball distribute` bins of given area fractions) until the disks

@@ -1,7 +1,8 @@
 //! # Grain structure: polygonal grains that tile a specimen
 //!
 //! Pure 2D geometry, independent of the DEM engine: this module builds the polygonal grains of a
-//! grain-based model (GBM, `shared/reference/pfc-models.md` section 4) and answers the questions
+//! grain-based model (GBM, `docs/reference/grain-structure-and-genesis.md`) and answers the
+//! questions
 //! the overlay needs (which grain holds a point, what is the normal of the boundary between two
 //! grains). All lengths are in metres; points are `[x, y]`.
 //!
@@ -16,7 +17,8 @@
 //!   to the convex domain);
 //! * for two disks that do not overlap, the power line lies between them, so each cell contains
 //!   (almost all of) its disk and **cell sizes follow the grain-size distribution** of the disks,
-//!   like Potyondy's disk-packing dual (pfc-models.md section 4), which Voronoi cells of the
+//!   like Potyondy's disk-packing dual (docs/reference/grain-structure-and-genesis.md), which
+//! Voronoi cells of the
 //!   centres do not do for mixed sizes;
 //! * the boundary between cells `a` and `b` is a straight segment of the line
 //!   `|p - x_a|^2 - r_a^2 = |p - x_b|^2 - r_b^2`, which is **perpendicular to `x_b - x_a`**, so the

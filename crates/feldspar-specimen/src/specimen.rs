@@ -1,5 +1,5 @@
 //! Specimens: the bonded base material with a grain structure laid over it
-//! (pfc-models.md sections 4 and 5.1).
+//! (docs/reference/grain-structure-and-genesis.md).
 //!
 //! * **Rectangle**: packed in a vessel of the specimen's size by [`crate::genesis`].
 //! * **Disk** (Brazilian test): cut from a packed square block of side D, keeping the particles
@@ -16,7 +16,8 @@
 //! grain get that mineral's parallel bond, pairs across a boundary a bonded smooth joint whose
 //! normal is the normal of that boundary. The vessel walls are removed afterwards.
 //!
-//! Smooth-joint stiffness factors (pfc-models.md section 4, "SJM stiffness factor"): reading
+//! Smooth-joint stiffness factors (docs/reference/grain-structure-and-genesis.md, stiffness
+//! factors): reading
 //! **A** sj_kn = f_n k_bar_n, sj_ks = f_s k_bar_s with k_bar_n = E_bar*/(R_1 + R_2)
 //! the parallel-bond stiffness that contact would have inside a grain (the two minerals'
 //! E_bar* and kappa_bar* averaged); reading **B** takes the whole bonded contact's stiffness

@@ -1,4 +1,5 @@
-//! Linear contact model (PFC `linear`, pfc-models.md section 1), with the deformability method.
+//! Linear contact model (PFC `linear`, docs/reference/contact-models.md, linear model), with the
+//! deformability method.
 //!
 //! * k_n = A E* / L with A = 2 R_bar t (t = 1), R_bar = min(R_1, R_2), L = R_1 + R_2;
 //!   k_s = k_n / kappa*. For equal radii k_n = E*.

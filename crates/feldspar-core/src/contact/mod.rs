@@ -2,7 +2,8 @@
 //! a pure force-displacement function on the two bodies' kinematics, so that it can be tested on
 //! two bodies and run in a tight loop over a flat vector of contacts.
 //!
-//! Conventions (pfc-models.md section 0): contact normal n_c = (x_2 - x_1)/d from end 1 to end 2;
+//! Conventions (docs/reference/contact-models.md, kinematics and signs):
+//! contact normal n_c = (x_2 - x_1)/d from end 1 to end 2;
 //! tangent t = (-n_y, n_x); gap g_c = d - (R_1 + R_2); contact point
 //! x_c = x_1 + (R_1 + g_c/2) n_c; normal force F_n positive in compression; force on end 2 is
 //! F_n n + F_s t and on end 1 its opposite; each end also receives the lever-arm moment
@@ -126,7 +127,8 @@ pub struct Geometry {
 }
 
 impl Pair {
-    /// Contact geometry and relative contact-point velocity (pfc-models.md section 0).
+    /// Contact geometry and relative contact-point velocity (docs/reference/contact-models.md,
+    /// kinematics and signs).
     #[inline(always)]
     pub fn geometry(&self) -> Geometry {
         let d = sub(self.x2, self.x1);

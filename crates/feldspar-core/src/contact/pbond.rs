@@ -1,4 +1,5 @@
-//! Linear parallel bond (PFC `linearpbond`, pfc-models.md section 2).
+//! Linear parallel bond (PFC `linearpbond`, docs/reference/contact-models.md, linear parallel
+//! bond).
 //!
 //! The linear model of [`super::linear`] in parallel with an elastic cement patch of radius
 //! R_bar = lambda min(R_1, R_2) (`pb_rmul`), area A = 2 R_bar t and second moment
@@ -148,7 +149,8 @@ impl BondClass {
 
     /// Coefficients of a bond of this class with reference gap `rgap` between disks of radii
     /// `r1`, `r2`: R_bar = lambda min(R), A = 2 R_bar, I = (2/3) R_bar^3, k_bar_n = E_bar* /
-    /// (R_1 + R_2), k_bar_s = k_bar_n / kappa_bar* (pfc-models.md section 2), and the linear
+    /// (R_1 + R_2), k_bar_s = k_bar_n / kappa_bar* (docs/reference/contact-models.md, linear
+    /// parallel bond), and the linear
     /// part by the deformability method.
     ///
     /// No division: the bond's stored q = 1 / ((R_1 + R_2) min(R)) ([`radius_reciprocal`])

@@ -1,4 +1,4 @@
-//! Smooth joint (PFC `smoothjoint`, pfc-models.md section 3).
+//! Smooth joint (PFC `smoothjoint`, docs/reference/contact-models.md, smooth joint).
 //!
 //! A planar interface with a joint normal n_j fixed in global axes (flipped at installation so
 //! that n_j . n_c >= 0, as YADE JCFpm does), independent of the centre line of the two disks.
@@ -8,7 +8,8 @@
 //!
 //! The relative displacement of the contact point is decomposed on (n_j, t_j):
 //! dd_n = dd . n_j (opening positive), dd_s = dd . t_j. Normal law, gap based (our decision,
-//! recommended by pfc-models.md section 3 item 5): the joint gap g_j accumulates dd_n and
+//! recommended by docs/reference/contact-models.md, smooth joint, gap bookkeeping): the joint gap
+//! g_j accumulates dd_n and
 //! F_n = -k_n A g_j, so a reopened joint recloses where it opened. Shear is incremental:
 //! F_s* = F_s - k_s A dd_s.
 //!
@@ -19,7 +20,8 @@
 //!   sliding the joint dilates: g_j <- g_j - du_slip tan(psi), du_slip = (|F_s*| - mu F_n)/(k_s A),
 //!   which is the seed paper's F_n <- F_n + (|F_s*| - mu F_n)(k_n/k_s) tan(psi) (`sj_da` = psi).
 //!
-//! Kinematics ([`JointKinematics`], an open point of pfc-models.md: section 3 says only that
+//! Kinematics ([`JointKinematics`], an open point of docs/reference/contact-models.md, smooth
+//! joint: it says only that
 //! PFC's force acts at the contact point, with lever-arm moments on the disks, and that YADE's
 //! re-implementation applies none). [`JointKinematics::ContactPoint`], the default, is PFC's
 //! reading: dd is the relative displacement of the contact point, rotations included, and the

@@ -1,4 +1,4 @@
-//! Particle-wall linear contact (pfc-models.md section 1, ball-facet case).
+//! Particle-wall linear contact (docs/reference/contact-models.md, linear model, ball-facet case).
 //!
 //! The wall is end 1 and the particle end 2: n = (x_ball - q)/|x_ball - q| with q the closest
 //! point of the segment; gap g = |x_ball - q| - R; contact point x_c = x_ball - (R + g/2) n.

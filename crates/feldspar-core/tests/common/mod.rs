@@ -69,7 +69,8 @@ pub fn assert_close(what: &str, got: f64, want: f64, rel: f64, abs: f64) {
     );
 }
 
-/// Contact point of two disks, x_c = x_1 + (R_1 + g_c/2) n_c (pfc-models.md section 0), and
+/// Contact point of two disks, x_c = x_1 + (R_1 + g_c/2) n_c (docs/reference/contact-models.md,
+/// kinematics and signs), and
 /// the contact normal n_c.
 pub fn contact_point(x1: [f64; 2], r1: f64, x2: [f64; 2], r2: f64) -> ([f64; 2], [f64; 2]) {
     let d = [x2[0] - x1[0], x2[1] - x1[1]];
