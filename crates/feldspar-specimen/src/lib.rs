@@ -5,4 +5,6 @@ pub mod fire;
 pub mod genesis;
 pub mod specimen;
 
-pub use specimen::{build, Specimen, SpecimenParams, SpecimenReport, SpecimenShape};
+pub use specimen::{
+    build, build_with_grains, Specimen, SpecimenParams, SpecimenReport, SpecimenShape,
+};

@@ -475,8 +475,38 @@ fn check(params: &SpecimenParams) -> Result<(), SpecimenError> {
     Ok(())
 }
 
-/// Build a specimen.
+/// Build a specimen: the packing (or lattice), the grain structure of `params.grains` over
+/// it, and the bonds.
 pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
+    build_over(params, None)
+}
+
+/// Build a specimen over a given grain structure (a bicrystal, a map traced from a thin
+/// section...) instead of one drawn from `params.grains`: each particle takes the grain whose
+/// polygon holds its centre ([`GrainStructure::locate`]), and the overlay and bonding are
+/// those of [`build`]. The structure should tile the specimen; its grains' `mineral` fields
+/// index `params.minerals`.
+pub fn build_with_grains(
+    params: &SpecimenParams,
+    grains: GrainStructure,
+) -> Result<Specimen, SpecimenError> {
+    let n = params.minerals.len();
+    if let Some(g) = grains.grains.iter().find(|g| g.mineral >= n) {
+        return Err(SpecimenError::Param {
+            key: format!("grains[{}].mineral", g.id),
+            msg: format!(
+                "{} is not a mineral index; {n} minerals are given",
+                g.mineral
+            ),
+        });
+    }
+    build_over(params, Some(grains))
+}
+
+fn build_over(
+    params: &SpecimenParams,
+    given: Option<GrainStructure>,
+) -> Result<Specimen, SpecimenError> {
     check(params)?;
     let mut engine;
     let mut packing = None;
@@ -545,8 +575,16 @@ pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
     let n = engine.particles.len();
     let mut grain_of = vec![u32::MAX; n];
     let mut mineral_of = vec![0u16; n];
-    let grains = match params.grains {
-        Some((dmin, dmax)) => {
+    let grains = match (given, params.grains) {
+        (Some(gs), _) => {
+            for i in 0..n {
+                let g = gs.locate(engine.particles.x[i]);
+                grain_of[i] = g as u32;
+                mineral_of[i] = gs.grains[g].mineral as u16;
+            }
+            Some(gs)
+        }
+        (None, Some((dmin, dmax))) => {
             let domain = match params.shape {
                 SpecimenShape::Disk { diameter } => Domain::Disk {
                     cx: diameter / 2.0,
@@ -591,7 +629,7 @@ pub fn build(params: &SpecimenParams) -> Result<Specimen, SpecimenError> {
             }
             Some(gs)
         }
-        None => {
+        (None, None) => {
             // no grain structure: minerals drawn per particle by fraction
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(params.seed ^ 0x51);
             for m in mineral_of.iter_mut() {
