@@ -376,6 +376,7 @@ fn specimen_only(
         rmin_mm: config.specimen.rmin * 1e3,
         shape: format!("{:?}", config.specimen.shape).to_lowercase(),
         schedule: None,
+        moduli_gpa: None,
     };
     outputs::write_summary(out, &summary)?;
     Ok(summary)

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use feldspar_config::{Config, Resolution, Shape};
 use feldspar_core::Engine;
-use feldspar_lab::{Crack, CrackLocation, CrackMode, LabTest, TestKind};
+use feldspar_lab::{Crack, CrackLocation, CrackMode, LabTest, ModulusMethod, TestKind};
 use feldspar_report::csv::{Cell, CsvTable};
 use feldspar_report::plots::{self, colours, Crack2, MineralMap, PlotAxes, Rose, Series};
 use feldspar_report::vtk::{write_particles_vtu, write_segments_vtp, Field};
@@ -77,6 +77,22 @@ pub struct Summary {
     /// Where the adaptive schedule changed speed; absent at a constant rate.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub schedule: Option<ScheduleSummary>,
+    /// UCS: Young's modulus read by each method of `test.modulus_method`, GPa, whichever the
+    /// run used for `youngs_modulus_gpa` (how E is read is one of the sensitivities of
+    /// docs/fidelity.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moduli_gpa: Option<ModuliSummary>,
+}
+
+/// Young's modulus by each reading of the pre-peak curve ([`Summary::moduli_gpa`]), GPa.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ModuliSummary {
+    /// Secant from the origin to 50 % of the peak.
+    pub secant50: Option<f64>,
+    /// Least-squares slope over 40-60 % of the peak.
+    pub tangent50: Option<f64>,
+    /// Least-squares slope over 10-50 % of the peak (the linear part of the curve).
+    pub linear_fit: Option<f64>,
 }
 
 /// Where the adaptive schedule changed speed ([`Summary::schedule`]).
@@ -445,6 +461,18 @@ pub fn summary(lab: &LabTest, info: &RunInfo) -> Summary {
             loading_rate_stress_mpa: s.rate_reached.map(|(_, stress)| stress / 1e6),
             moduli_read_stress_mpa: r.modulus_read.map(|(_, stress)| stress / 1e6),
             moduli_read_speed: r.modulus_read_speed,
+        }),
+        moduli_gpa: (r.kind == TestKind::Ucs).then(|| {
+            let read = |m: ModulusMethod| {
+                feldspar_lab::test::modulus(&lab.curve, r.peak_stress, r.strain_at_peak, m)
+                    .0
+                    .map(|e| e / 1e9)
+            };
+            ModuliSummary {
+                secant50: read(ModulusMethod::Secant50),
+                tangent50: read(ModulusMethod::Tangent50),
+                linear_fit: read(ModulusMethod::LinearFit),
+            }
         }),
     }
 }
