@@ -2,8 +2,8 @@
 //!
 //! With no arguments it runs the main job (the Alashan granite UCS and Brazilian tests at quick
 //! resolution, see [`demo`]); the subcommands run one job from a TOML file (`run`), build a
-//! specimen (`specimen`), print the built-in example jobs (`example`) and time the engine
-//! (`bench`). Exit codes: 0 done, 1 runtime failure, 2 bad input (job file, flags, refused
+//! specimen (`specimen`), print the built-in example jobs (`example`), time the engine
+//! (`bench`) and run studies of many runs (`study`). Exit codes: 0 done, 1 runtime failure, 2 bad input (job file, flags, refused
 //! output folder), 130 interrupted after writing a checkpoint.
 
 mod bench;
@@ -13,6 +13,7 @@ mod error;
 mod job;
 mod outputs;
 mod progress;
+mod study;
 
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -48,6 +49,7 @@ Examples:
   feldspar run --resume feldspar-out/ucs     continue an interrupted run
   feldspar specimen ucs.toml                 build and look at a specimen only
   feldspar bench --particles 5000 --json     time the engine
+  feldspar study example:alashan-grain-size-quick --out gs   a study: cases x tests x seeds
 
 Exit codes: 0 done, 1 runtime failure (e.g. numerical instability), 2 bad input (job file,
 flags, refused output folder), 130 interrupted (a checkpoint was written; see `run --resume`).";
@@ -87,6 +89,8 @@ enum Command {
     /// Time the engine on a standard bonded specimen.
     #[command(long_about = BENCH_ABOUT, after_help = BENCH_AFTER)]
     Bench(BenchArgs),
+    /// Run a study: cases x tests x seeds of base jobs, resumable, with tables and a report.
+    Study(study::StudyArgs),
 }
 
 const DEMO_ABOUT: &str = "\
@@ -656,6 +660,7 @@ fn main() -> ExitCode {
         Some(Command::Specimen(a)) => cmd_specimen(a),
         Some(Command::Example(a)) => cmd_example(a),
         Some(Command::Bench(a)) => cmd_bench(a),
+        Some(Command::Study(a)) => study::run(a, &Signals::install()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

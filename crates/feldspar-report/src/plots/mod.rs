@@ -1,5 +1,5 @@
-//! PNG figures: stress–strain curves, general line plots, mineral maps and
-//! crack-orientation rose diagrams.
+//! PNG figures: stress–strain curves, general line plots, mineral maps,
+//! crack-orientation rose diagrams, and a study's error-bar and stacked-bar charts.
 //!
 //! Everything is rendered into an in-memory RGB buffer (plotters' bitmap
 //! backend plus, for the mineral map, a small anti-aliased rasteriser of our
@@ -7,6 +7,7 @@
 //! Text uses DejaVu Sans, embedded in the binary, so no system fonts are
 //! needed.
 
+mod bars;
 mod line;
 mod map;
 mod raster;
@@ -15,6 +16,7 @@ mod text;
 
 pub mod colours;
 
+pub use bars::{error_bars, stacked_bars, ErrorSeries, StackedBars, XAxis};
 pub use line::{line_plot, stress_strain, PlotAxes, Series};
 pub use map::{mineral_map, mineral_map_sized, Crack2, MineralMap, DEFAULT_MAP_LONG_SIDE_PX};
 pub use rose::{rose_diagrams, Rose};
