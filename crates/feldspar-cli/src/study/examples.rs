@@ -9,7 +9,7 @@ static STUDIES: [(&str, &str, &str); 2] = [
     ),
     (
         "alashan-grain-size-quick",
-        "the coarser series C-E at rmin 0.2 mm, 2 seeds, UCS + BTS: a small version (see its header)",
+        "series D and E at rmin 0.3 mm, 4 seeds, UCS + BTS: a small version (its header says what it gives up)",
         include_str!("examples/alashan-grain-size-quick.toml"),
     ),
 ];

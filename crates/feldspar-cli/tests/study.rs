@@ -1,0 +1,507 @@
+//! End-to-end tests of `feldspar study` on tiny specimens (a few hundred particles, about a
+//! second per run).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, Instant};
+
+use base64::Engine as _;
+
+const BIN: &str = env!("CARGO_BIN_EXE_feldspar");
+
+/// A 10 x 20 mm Alashan granite specimen at quick resolution with 2-3 mm grains (about 220
+/// particles), as in cli.rs.
+const TINY_UCS: &str = r#"
+seed = 1
+material = "alashan-granite"
+
+[specimen]
+resolution = "quick"
+width = "10 mm"
+height = "20 mm"
+
+[grains]
+min_diameter = "2 mm"
+max_diameter = "3 mm"
+"#;
+
+/// Its Brazilian twin: a 12 mm disk.
+const TINY_BTS: &str = r#"
+seed = 1
+material = "alashan-granite"
+
+[specimen]
+resolution = "quick"
+shape = "disk"
+diameter = "12 mm"
+
+[grains]
+min_diameter = "2 mm"
+max_diameter = "3 mm"
+
+[test]
+kind = "bts"
+"#;
+
+/// Two cases (grain sizes), both tests, one seed: four runs.
+const TINY_STUDY: &str = r#"
+name = "tiny"
+tests = ["ucs", "bts"]
+seeds = [1]
+
+[base]
+ucs = "ucs.toml"
+bts = "bts.toml"
+
+[[case]]
+name = "fine"
+set = { "grains.max_diameter" = "2.5 mm" }
+
+[[case]]
+name = "coarse"
+set = { "grains.min_diameter" = "2.5 mm", "grains.max_diameter" = "3.5 mm" }
+
+[reference]
+source = "made-up values"
+ucs_mpa = { fine = 80.0, coarse = 90.0 }
+bts_mpa = { fine = 15.0, coarse = 20.0 }
+"#;
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// A fresh folder under the system temp dir, removed when the test passes.
+struct TestDir(PathBuf);
+
+impl TestDir {
+    fn new(tag: &str) -> TestDir {
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let p = std::env::temp_dir().join(format!(
+            "feldspar-study-test-{}-{n}-{tag}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        TestDir(p)
+    }
+
+    fn path(&self) -> &Path {
+        &self.0
+    }
+
+    fn join(&self, p: &str) -> PathBuf {
+        self.0.join(p)
+    }
+
+    fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.0.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    /// The tiny base jobs and `study` as s.toml.
+    fn with_study(tag: &str, study: &str) -> TestDir {
+        let d = TestDir::new(tag);
+        d.write("ucs.toml", TINY_UCS);
+        d.write("bts.toml", TINY_BTS);
+        d.write("s.toml", study);
+        d
+    }
+}
+
+impl Drop for TestDir {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+fn feldspar(dir: &Path, args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .output()
+        .expect("the feldspar binary runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+#[track_caller]
+fn assert_code(o: &Output, code: i32) {
+    assert_eq!(
+        o.status.code(),
+        Some(code),
+        "stdout:\n{}\nstderr:\n{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// The run folders of a study folder, sorted.
+fn run_dirs(out: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(out.join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    v.sort();
+    v
+}
+
+/// study.csv without its wall_seconds column (the one value that differs between equal runs).
+fn csv_without_wall(p: &Path) -> Vec<String> {
+    let t = read(p);
+    let rows: Vec<&str> = t.lines().collect();
+    let k = rows[0]
+        .split(',')
+        .position(|h| h == "wall_seconds")
+        .unwrap();
+    rows.iter()
+        .map(|l| {
+            l.split(',')
+                .enumerate()
+                .filter(|(i, _)| *i != k)
+                .map(|(_, c)| c)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect()
+}
+
+/// How many sessions of `feldspar run` a run folder has seen (its log's headers).
+fn sessions(run: &Path) -> usize {
+    read(&run.join("run.log"))
+        .lines()
+        .filter(|l| l.starts_with("--- feldspar study:"))
+        .count()
+}
+
+#[test]
+fn a_study_runs_collects_and_keeps_finished_runs() {
+    let d = TestDir::with_study("resume", TINY_STUDY);
+    let o = feldspar(
+        d.path(),
+        &["study", "s.toml", "--out", "out", "--jobs", "2"],
+    );
+    assert_code(&o, 0);
+    let stdout = text(&o.stdout);
+    assert!(
+        stdout.contains("fine") && stdout.contains("coarse"),
+        "{stdout}"
+    );
+    let out = d.join("out");
+    let runs = run_dirs(&out);
+    assert_eq!(runs.len(), 4);
+    for r in &runs {
+        assert!(r.join("summary.json").exists(), "{}", r.display());
+        assert!(!r.join("checkpoint.bin").exists());
+        assert_eq!(sessions(r), 1);
+    }
+    let csv = read(&out.join("study.csv"));
+    let head = csv.lines().next().unwrap();
+    assert!(head.starts_with("run,case,test,seed,grains.max_diameter,grains.min_diameter,status,ucs_mpa,bts_mpa,youngs_modulus_gpa,poisson_ratio,ucs_bts_ratio,strain_at_peak,intragrain_tensile,intragrain_shear,intergrain_tensile,intergrain_shear,cracks_total,steps,wall_seconds"), "{head}");
+    assert_eq!(csv.lines().count(), 5);
+    assert!(csv.lines().skip(1).all(|l| l.contains(",done,")), "{csv}");
+    let groups = read(&out.join("groups.csv"));
+    assert!(groups
+        .lines()
+        .next()
+        .unwrap()
+        .contains("ucs_mpa_mean,ucs_mpa_std,ucs_mpa_n"));
+    assert_eq!(groups.lines().count(), 5, "two cases x two tests");
+
+    // a finished run loses its summary: only that run runs again
+    let redo = runs
+        .iter()
+        .find(|r| {
+            r.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("coarse-bts")
+        })
+        .unwrap()
+        .clone();
+    let kept: Vec<(PathBuf, String)> = runs
+        .iter()
+        .filter(|r| **r != redo)
+        .map(|r| (r.clone(), read(&r.join("summary.json"))))
+        .collect();
+    std::fs::remove_file(redo.join("summary.json")).unwrap();
+    let o = feldspar(d.path(), &["study", "s.toml", "--out", "out", "--quiet"]);
+    assert_code(&o, 0);
+    assert!(
+        text(&o.stdout).contains("1 finished (0 resumed from checkpoints), 3 kept"),
+        "{}",
+        text(&o.stdout)
+    );
+    assert_eq!(sessions(&redo), 2);
+    for (r, s) in &kept {
+        assert_eq!(sessions(r), 1, "{} ran again", r.display());
+        assert_eq!(&read(&r.join("summary.json")), s);
+    }
+    // the same results (runs are deterministic); only the rerun's wall time differs
+    let again = read(&out.join("study.csv"));
+    let first = d.write("first.csv", &csv);
+    assert_eq!(
+        csv_without_wall(&first),
+        csv_without_wall(&out.join("study.csv"))
+    );
+
+    // status
+    let o = feldspar(d.path(), &["study", "status", "out"]);
+    assert_code(&o, 0);
+    let s = text(&o.stdout);
+    assert!(
+        s.contains("4 runs: 4 done, 0 running, 0 failed, 0 pending, 0 stale"),
+        "{s}"
+    );
+
+    // the report: every figure as a data URI, both tables, the study file, the reference
+    let html = read(&out.join("report.html"));
+    let figures: Vec<PathBuf> = std::fs::read_dir(out.join("figures"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    for want in ["ucs.png", "bts.png", "ucs_bts.png", "cracks.png"] {
+        assert!(out.join("figures").join(want).exists(), "{want}");
+    }
+    for f in &figures {
+        let name = f.file_name().unwrap().to_string_lossy().into_owned();
+        let b64 = base64::engine::general_purpose::STANDARD.encode(std::fs::read(f).unwrap());
+        assert!(
+            html.contains(&format!(
+                "alt=\"{name}\" src=\"data:image/png;base64,{b64}\""
+            )),
+            "{name} is not embedded"
+        );
+    }
+    assert_eq!(
+        html.matches("data:image/png;base64,").count(),
+        figures.len()
+    );
+    assert!(html.contains("<table id=\"groups\">") && html.contains("<table id=\"runs\">"));
+    for r in &runs {
+        let name = r.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(
+            html.contains(&format!("<td class=\"t\">{name}</td>")),
+            "{name}"
+        );
+    }
+    assert!(html.contains("made-up values") && html.contains("<pre id=\"study-file\">"));
+    assert!(html.contains(env!("CARGO_PKG_VERSION")));
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "self-contained"
+    );
+
+    // collect again from the folder alone
+    std::fs::remove_file(out.join("report.html")).unwrap();
+    let o = feldspar(d.path(), &["study", "collect", "out", "--quiet"]);
+    assert_code(&o, 0);
+    assert!(out.join("report.html").exists());
+    assert_eq!(read(&out.join("study.csv")), again);
+}
+
+#[test]
+fn an_interrupted_study_resumes_its_runs_from_their_checkpoints() {
+    // slow platens so that each run lasts a few seconds
+    let study = "name = \"slow\"\nbase = \"ucs.toml\"\nseeds = [1, 2]\nset = { \"test.loading_rate\" = \"0.005 m/s\" }\n";
+    let d = TestDir::with_study("interrupt", study);
+    let mut child = Command::new(BIN)
+        .args(["study", "s.toml", "--out", "out", "--jobs", "2", "--quiet"])
+        .current_dir(d.path())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    // wait until both runs have checkpointed (after their specimens), then stop the study
+    let t0 = Instant::now();
+    loop {
+        let ready = d.join("out/runs").exists()
+            && run_dirs(&d.join("out"))
+                .iter()
+                .all(|r| r.join("checkpoint.bin").exists());
+        if ready || t0.elapsed() > Duration::from_secs(60) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // SAFETY: signalling our own child.
+    unsafe {
+        libc::kill(child.id() as i32, libc::SIGTERM);
+    }
+    let status = child.wait().unwrap();
+    let out = d.join("out");
+    let interrupted: Vec<PathBuf> = run_dirs(&out)
+        .into_iter()
+        .filter(|r| !r.join("summary.json").exists())
+        .collect();
+    if status.code() == Some(130) {
+        assert!(!interrupted.is_empty());
+        for r in &interrupted {
+            assert!(r.join("checkpoint.bin").exists(), "{}", r.display());
+        }
+        let o = feldspar(d.path(), &["study", "status", "out"]);
+        assert!(
+            text(&o.stdout).contains("checkpoint: resumes"),
+            "{}",
+            text(&o.stdout)
+        );
+    } else {
+        // the machine was fast enough to finish first; the rest still holds
+        assert_eq!(status.code(), Some(0));
+    }
+    let o = feldspar(d.path(), &["study", "s.toml", "--out", "out", "--quiet"]);
+    assert_code(&o, 0);
+    for r in &interrupted {
+        assert!(
+            read(&r.join("run.log")).contains("resuming"),
+            "{}",
+            r.display()
+        );
+    }
+    // the same numbers as a study that was never interrupted
+    let o = feldspar(d.path(), &["study", "s.toml", "--out", "ref", "--quiet"]);
+    assert_code(&o, 0);
+    assert_eq!(
+        csv_without_wall(&out.join("study.csv")),
+        csv_without_wall(&d.join("ref/study.csv"))
+    );
+}
+
+#[test]
+fn a_failed_run_is_recorded_the_rest_go_on_and_edits_make_runs_stale() {
+    // the "crush" case crushes the specimen (platens at 200 m/s): the engine stops with exit 1
+    let study = r#"
+base = "ucs.toml"
+[[case]]
+name = "ok"
+[[case]]
+name = "crush"
+set = { "test.loading_rate" = 200, "test.stop_fraction" = 0.001, "test.max_strain" = 0.5 }
+"#;
+    let d = TestDir::with_study("fail", study);
+    let o = feldspar(d.path(), &["study", "s.toml", "--out", "out", "--quiet"]);
+    assert_code(&o, 1);
+    assert!(
+        text(&o.stderr).contains("1 run(s) failed"),
+        "{}",
+        text(&o.stderr)
+    );
+    let o = feldspar(d.path(), &["study", "status", "out"]);
+    let s = text(&o.stdout);
+    assert!(
+        s.contains("1 done, 0 running, 1 failed, 0 pending, 0 stale"),
+        "{s}"
+    );
+    assert!(s.contains("exit code 1: the test stopped"), "{s}");
+    let csv = read(&d.join("out/study.csv"));
+    let crush = csv.lines().find(|l| l.starts_with("crush-")).unwrap();
+    assert!(
+        crush.contains(",failed,") && crush.contains("loading rate"),
+        "{crush}"
+    );
+
+    // a rerun keeps the failure (runs are deterministic) and runs nothing
+    let o = feldspar(d.path(), &["study", "s.toml", "--out", "out", "--quiet"]);
+    assert_code(&o, 1);
+    assert!(
+        text(&o.stdout).contains("0 finished"),
+        "{}",
+        text(&o.stdout)
+    );
+
+    // edit the study: the crushed run's inputs change, its folder is stale and not collected
+    d.write("s.toml", &study.replace("200", "0.05"));
+    let o = feldspar(d.path(), &["study", "s.toml", "--out", "out", "--quiet"]);
+    assert_code(&o, 0);
+    let o = feldspar(d.path(), &["study", "status", "out"]);
+    let s = text(&o.stdout);
+    assert!(
+        s.contains("2 done, 0 running, 0 failed, 0 pending, 1 stale"),
+        "{s}"
+    );
+    let csv = read(&d.join("out/study.csv"));
+    assert_eq!(csv.lines().count(), 3);
+    assert!(!csv.contains(",failed,"), "{csv}");
+}
+
+#[test]
+fn bad_studies_exit_2_before_anything_runs() {
+    let cases: [(&str, &[&str]); 5] = [
+        (
+            "base = \"ucs.toml\"\nseed = [1]\n",
+            &["s.toml", "unknown field `seed`"],
+        ),
+        (
+            "base = \"ucs.toml\"\ntests = [\"bts\"]\n",
+            &["key tests", "no base job runs \"bts\""],
+        ),
+        (
+            "base = \"ucs.toml\"\n[[case]]\nname = \"A\"\nset = { \"grains.preset\" = \"F\" }\n",
+            &["case \"A\"", "grains.preset", "\"E\""],
+        ),
+        (
+            "base = \"nope.toml\"\n",
+            &["key base", "cannot read the job file"],
+        ),
+        (
+            "base = \"ucs.toml\"\nrealizations = 0\n",
+            &["key realizations", "1 to 10000", "line 2"],
+        ),
+    ];
+    for (study, wants) in cases {
+        let d = TestDir::with_study("bad", study);
+        let o = feldspar(d.path(), &["study", "s.toml", "--out", "out"]);
+        assert_code(&o, 2);
+        let e = text(&o.stderr);
+        assert!(
+            e.starts_with("error: ") && e.trim_end().lines().count() == 1,
+            "{e}"
+        );
+        for w in wants {
+            assert!(e.contains(w), "{w:?} not in {e}");
+        }
+        assert!(!d.join("out").exists(), "nothing written for {study}");
+    }
+}
+
+#[test]
+fn built_in_studies_list_print_and_validate() {
+    let d = TestDir::new("examples");
+    let o = feldspar(d.path(), &["study", "example"]);
+    assert_code(&o, 0);
+    let list = text(&o.stdout);
+    assert!(list.contains("alashan-grain-size ") && list.contains("alashan-grain-size-quick"));
+    let o = feldspar(d.path(), &["study", "example", "alashan-grain-size"]);
+    assert_code(&o, 0);
+    d.write("gs.toml", &text(&o.stdout));
+    let o = feldspar(d.path(), &["study", "gs.toml", "--dry-run"]);
+    assert_code(&o, 0);
+    let s = text(&o.stdout);
+    assert!(
+        s.contains("40 runs (5 cases x 2 tests x seeds), all valid"),
+        "{s}"
+    );
+    assert!(
+        s.contains("runs/A-ucs-s1-") && s.contains("runs/E-bts-s4-"),
+        "{s}"
+    );
+    let o = feldspar(
+        d.path(),
+        &["study", "example:alashan-grain-size-quick", "--dry-run"],
+    );
+    assert_code(&o, 0);
+    assert!(text(&o.stdout).contains("all valid"));
+    let o = feldspar(d.path(), &["study", "example", "nope"]);
+    assert_code(&o, 2);
+    assert!(!d.join("feldspar-out").exists());
+}
