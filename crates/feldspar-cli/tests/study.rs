@@ -325,10 +325,10 @@ fn an_interrupted_study_resumes_its_runs_from_their_checkpoints() {
     // wait until both runs have checkpointed (after their specimens), then stop the study
     let t0 = Instant::now();
     loop {
-        let ready = d.join("out/runs").exists()
-            && run_dirs(&d.join("out"))
-                .iter()
-                .all(|r| r.join("checkpoint.bin").exists());
+        let ready = d.join("out/runs").exists() && {
+            let runs = run_dirs(&d.join("out"));
+            runs.len() == 2 && runs.iter().all(|r| r.join("checkpoint.bin").exists())
+        };
         if ready || t0.elapsed() > Duration::from_secs(60) {
             break;
         }

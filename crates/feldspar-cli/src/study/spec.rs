@@ -717,8 +717,8 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Study, 
     })
 }
 
-/// The cartesian product of the grid's values (one empty point without a grid), the first key
-/// varying slowest.
+/// The cartesian product of the grid's values (one empty point without a grid); the keys in
+/// alphabetical order (a TOML table's order), the first varying slowest.
 fn grid_points(grid: &[(String, Vec<String>)]) -> Vec<Vec<(String, String)>> {
     let mut points: Vec<Vec<(String, String)>> = vec![Vec::new()];
     for (k, values) in grid {
@@ -812,12 +812,16 @@ mod tests {
         .unwrap();
         assert_eq!(s.cases.len(), 6);
         assert_eq!(s.runs.len(), 12);
-        assert_eq!(s.cases[0].name, "pb_emod=50 GPa+kratio=2.0");
+        // keys in alphabetical order, the first varying slowest
+        assert_eq!(s.cases[0].name, "kratio=2.0+pb_emod=50 GPa");
+        assert_eq!(s.cases[1].name, "kratio=2.0+pb_emod=60 GPa");
+        assert_eq!(s.cases[5].name, "kratio=3.0+pb_emod=60 GPa");
         assert_eq!(s.runs[0].seed, 1);
         assert_eq!(s.runs[1].seed, 2);
         assert!(s.runs[0]
             .dir
-            .starts_with("pb_emod_50_GPa_kratio_2.0-ucs-s1-"));
+            .starts_with("kratio_2.0_pb_emod_50_GPa-ucs-s1-"));
+        assert_eq!(s.runs[0].config.minerals["quartz"].kratio, 2.0);
     }
 
     #[test]
