@@ -5,7 +5,8 @@
 //! * [`state`]: the study folder, which is the whole state (plan, run folders, locks);
 //! * [`runner`]: runs as child processes of this binary, `jobs` at a time;
 //! * [`collect`]: `study.csv`, `groups.csv` and the summary table;
-//! * [`report`]: the figures and `report.html`.
+//! * [`report`]: the figures and `report.html`;
+//! * [`slurm`]: the study as a Slurm job array (`feldspar study submit`).
 //!
 //! The format, the folder layout and the resume rules are in `docs/studies.md`.
 
@@ -13,6 +14,7 @@ pub mod collect;
 pub mod examples;
 pub mod report;
 pub mod runner;
+pub mod slurm;
 pub mod spec;
 pub mod state;
 
@@ -62,7 +64,8 @@ Examples:
   feldspar study example:alashan-grain-size-quick --out quick
   feldspar study s.toml --dry-run                          check it and list its runs
   feldspar study status grain-size
-  feldspar study collect grain-size";
+  feldspar study collect grain-size
+  feldspar study submit s.toml --slurm --out /scratch/gs -- --time=24:00:00 --partition=long";
 
 /// `feldspar study`.
 #[derive(Args, Debug)]
@@ -124,7 +127,58 @@ enum StudyCommand {
         #[arg(value_name = "NAME")]
         name: Option<String>,
     },
+    /// Submit the study to Slurm: a job array of one task per unfinished run (each resumes
+    /// from its checkpoint), then a job that collects them.
+    #[command(after_help = SUBMIT_AFTER)]
+    Submit {
+        /// The study file (TOML), or example:NAME.
+        #[arg(value_name = "STUDY.toml")]
+        study: String,
+        /// Submit to Slurm with sbatch (the only scheduler so far).
+        #[arg(long, required = true)]
+        slurm: bool,
+        /// The study folder [default: ./feldspar-out/NAME]; it must be on a file system the
+        /// nodes see.
+        #[arg(long, value_name = "DIR")]
+        out: Option<PathBuf>,
+        /// Threads (and Slurm CPUs) per task.
+        #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+        threads: u16,
+        /// Put failed runs in the array too.
+        #[arg(long)]
+        retry_failed: bool,
+        /// Write the task list and the scripts (DIR/slurm/) but do not call sbatch.
+        #[arg(long)]
+        no_submit: bool,
+        /// Options for sbatch, after `--` (e.g. -- --time=24:00:00 --partition=long).
+        #[arg(last = true, value_name = "SBATCH OPTIONS")]
+        sbatch: Vec<String>,
+    },
+    /// One array task of `submit`: runs line INDEX of DIR/slurm/runs.txt.
+    #[command(hide = true)]
+    Task {
+        /// The study folder.
+        #[arg(value_name = "DIR")]
+        dir: PathBuf,
+        /// The task index ($SLURM_ARRAY_TASK_ID).
+        #[arg(value_name = "INDEX")]
+        index: usize,
+        /// Threads of the run.
+        #[arg(long, value_name = "N", default_value_t = 1, value_parser = clap::value_parser!(u16).range(1..))]
+        threads: u16,
+    },
 }
+
+const SUBMIT_AFTER: &str = "\
+Writes DIR/slurm/runs.txt (the unfinished runs, one per line), DIR/slurm/array.sh (the job
+array: task i runs line i; `#SBATCH --signal=B:TERM@120` lets a run write its checkpoint before
+the time limit) and DIR/slurm/collect.sh (after the array, `feldspar study collect DIR`), and
+submits both with sbatch. Submit the same command again after a time limit or a node failure:
+finished runs are left out, the others resume from their checkpoints.
+
+Examples:
+  feldspar study submit s.toml --slurm --out /scratch/gs -- --time=12:00:00
+  feldspar study submit s.toml --slurm --no-submit     write the scripts only";
 
 /// Runs `feldspar study ...`.
 pub fn run(a: StudyArgs, signals: &Signals) -> Result<(), CliError> {
@@ -139,6 +193,20 @@ pub fn run(a: StudyArgs, signals: &Signals) -> Result<(), CliError> {
             Ok(())
         }
         Some(StudyCommand::Example { name }) => example(name),
+        Some(StudyCommand::Submit {
+            study,
+            slurm: _,
+            out,
+            threads,
+            retry_failed,
+            no_submit,
+            sbatch,
+        }) => submit(&study, out, threads, retry_failed, no_submit, &sbatch),
+        Some(StudyCommand::Task {
+            dir,
+            index,
+            threads,
+        }) => task(&dir, index, threads, signals),
         None => {
             let source = a
                 .study
@@ -185,6 +253,119 @@ pub fn collect_all(dir: &Path) -> Result<collect::Collected, CliError> {
     Ok(c)
 }
 
+fn default_out(study: &spec::Study) -> PathBuf {
+    Path::new("feldspar-out").join(spec::folder_safe(&study.name))
+}
+
+/// Makes `out` the study's folder: refuses a folder of something else and one that a live
+/// study holds, then writes the copy of the study file, the plan and each run's `job.toml`.
+/// The returned lock is held until dropped.
+fn prepare_folder(out: &Path, study: &spec::Study) -> Result<state::StudyLock, CliError> {
+    if out.exists() && !out.join(state::PLAN_FILE).exists() {
+        let non_empty = std::fs::read_dir(out)
+            .map_err(|e| io_error(out, e))?
+            .next()
+            .is_some();
+        if non_empty {
+            return Err(CliError::Input(format!(
+                "{} is not empty and is not a study folder (no {}); choose another --out",
+                out.display(),
+                state::PLAN_FILE
+            )));
+        }
+    }
+    std::fs::create_dir_all(runs_dir(out)).map_err(|e| io_error(out, e))?;
+    let lock = state::lock_study(out)?;
+    feldspar_report::atomic::write_atomic(&out.join(STUDY_COPY), study.text.as_bytes())?;
+    Plan::of(study).save(out)?;
+    runner::prepare_runs(out, study)?;
+    Ok(lock)
+}
+
+fn submit(
+    source: &str,
+    out: Option<PathBuf>,
+    threads: u16,
+    retry_failed: bool,
+    no_submit: bool,
+    extra: &[String],
+) -> Result<(), CliError> {
+    let study = spec::load(source)?;
+    let out = out.unwrap_or_else(|| default_out(&study));
+    let lock = prepare_folder(&out, &study)?;
+    drop(lock);
+    let s = slurm::submit(&out, usize::from(threads), retry_failed, extra, no_submit)?;
+    println!(
+        "study {}: {} of {} runs to run; scripts {} and {}",
+        study.name,
+        s.tasks,
+        study.runs.len(),
+        s.array.display(),
+        s.collect.display()
+    );
+    match &s.jobs {
+        None => {
+            println!("not submitted (--no-submit); submit with:");
+            if s.tasks > 0 {
+                println!(
+                    "  id=$(sbatch --parsable {}) && sbatch --dependency=afterany:$id {}",
+                    s.array.display(),
+                    s.collect.display()
+                );
+            } else {
+                println!("  sbatch {}", s.collect.display());
+            }
+        }
+        Some((array, collect)) => {
+            if !array.is_empty() {
+                println!(
+                    "submitted job array {array} ({} tasks) and collect job {collect} (after it)",
+                    s.tasks
+                );
+                println!(
+                    "follow with: squeue -j {array},{collect}   and   feldspar study status {}",
+                    out.display()
+                );
+            } else {
+                println!("every run is finished; submitted collect job {collect}");
+            }
+            println!(
+                "after a time limit or a failure, submit the same command again: unfinished runs resume from their checkpoints"
+            );
+        }
+    }
+    Ok(())
+}
+
+fn task(dir: &Path, index: usize, threads: u16, signals: &Signals) -> Result<(), CliError> {
+    let plan = Plan::load(dir)?;
+    let run = slurm::task_run(dir, index)?;
+    if !runs_dir(dir).join(&run).join(state::JOB_FILE).exists() {
+        return Err(CliError::Input(format!(
+            "{}: no run folder {run} with its {}",
+            dir.display(),
+            state::JOB_FILE
+        )));
+    }
+    let opts = runner::RunnerOptions {
+        jobs: 1,
+        threads: usize::from(threads),
+        progress: true,
+        retry_failed: false,
+        checkpoint_interval: None,
+    };
+    let o = runner::run_all(dir, &plan.name, std::slice::from_ref(&run), &opts, signals)?;
+    if o.interrupted || o.unfinished > 0 {
+        return Err(CliError::Interrupted(format!(
+            "{run}: checkpoint written; submit the study again to continue"
+        )));
+    }
+    if o.failed > 0 {
+        return Err(CliError::Runtime(format!("{run} failed; see its run.log")));
+    }
+    Ok(())
+}
+
 fn run_study(source: &str, a: &StudyArgs, signals: &Signals) -> Result<(), CliError> {
     let study = spec::load(source)?;
     if a.dry_run {
@@ -200,29 +381,8 @@ fn run_study(source: &str, a: &StudyArgs, signals: &Signals) -> Result<(), CliEr
         }
         return Ok(());
     }
-    let out = a
-        .out
-        .clone()
-        .unwrap_or_else(|| Path::new("feldspar-out").join(spec::folder_safe(&study.name)));
-    if out.exists() && !out.join(state::PLAN_FILE).exists() {
-        let non_empty = std::fs::read_dir(&out)
-            .map_err(|e| io_error(&out, e))?
-            .next()
-            .is_some();
-        if non_empty {
-            return Err(CliError::Input(format!(
-                "{} is not empty and is not a study folder (no {}); choose another --out",
-                out.display(),
-                state::PLAN_FILE
-            )));
-        }
-    }
-    std::fs::create_dir_all(runs_dir(&out)).map_err(|e| io_error(&out, e))?;
-    let _lock = state::lock_study(&out)?;
-    feldspar_report::atomic::write_atomic(&out.join(STUDY_COPY), study.text.as_bytes())?;
-    let plan = Plan::of(&study);
-    plan.save(&out)?;
-    runner::prepare_runs(&out, &study)?;
+    let out = a.out.clone().unwrap_or_else(|| default_out(&study));
+    let _lock = prepare_folder(&out, &study)?;
 
     let cores = std::thread::available_parallelism().map_or(1, usize::from);
     let threads = a.threads.map_or(DEFAULT_THREADS, usize::from);
@@ -234,7 +394,8 @@ fn run_study(source: &str, a: &StudyArgs, signals: &Signals) -> Result<(), CliEr
         retry_failed: a.retry_failed,
         checkpoint_interval: a.checkpoint_interval,
     };
-    let outcome = runner::run_all(&out, &study, &opts, signals)?;
+    let dirs: Vec<String> = study.runs.iter().map(|r| r.dir.clone()).collect();
+    let outcome = runner::run_all(&out, &study.name, &dirs, &opts, signals)?;
     let c = collect_all(&out)?;
     print!("{}", collect::summary_table(&c));
     println!(
@@ -242,9 +403,8 @@ fn run_study(source: &str, a: &StudyArgs, signals: &Signals) -> Result<(), CliEr
         outcome.finished, outcome.resumed, outcome.kept, outcome.failed, outcome.unfinished
     );
     println!(
-        "Results: {} ({}, {}, {})",
+        "Results: {} (study.csv, groups.csv, {}, {})",
         out.display(),
-        "study.csv, groups.csv",
         report::REPORT_FILE,
         report::FIGURES_DIR
     );

@@ -62,6 +62,14 @@ fn nan(v: Option<f64>) -> f64 {
 pub fn figures(dir: &Path, c: &Collected) -> Result<Vec<Figure>, CliError> {
     let fig_dir = dir.join(FIGURES_DIR);
     std::fs::create_dir_all(&fig_dir).map_err(|e| io_error(&fig_dir, e))?;
+    // the folder holds exactly the figures of this report (a case may have lost its runs)
+    if let Ok(entries) = std::fs::read_dir(&fig_dir) {
+        for e in entries.flatten() {
+            if e.path().extension().is_some_and(|x| x == "png") {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
+    }
     let (axis, xs) = x_axis(c);
     let ncase = c.plan.cases.len();
     let has = |t: &str| c.plan.tests.iter().any(|x| x == t);

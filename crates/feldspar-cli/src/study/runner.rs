@@ -210,22 +210,24 @@ fn one_line(s: &str) -> String {
     }
 }
 
-/// Runs every unfinished run of the study (the plan and the run folders are in place).
+/// Runs every unfinished run of `dirs` (folder names under `runs/`, each with its `job.toml`)
+/// of the study `name` in `study_dir`.
 pub fn run_all(
     study_dir: &Path,
-    study: &Study,
+    name: &str,
+    dirs: &[String],
     opts: &RunnerOptions,
     signals: &Signals,
 ) -> Result<Outcome, CliError> {
     let exe = std::env::current_exe()
         .map_err(|e| CliError::Runtime(format!("cannot find the feldspar binary: {e}")))?;
     let runs = runs_dir(study_dir);
-    let total = study.runs.len();
+    let total = dirs.len();
     let mut out = Outcome::default();
     let mut queue: VecDeque<usize> = VecDeque::new();
     let mut elsewhere: Vec<usize> = Vec::new();
-    for (i, r) in study.runs.iter().enumerate() {
-        let dir = runs.join(&r.dir);
+    for (i, r) in dirs.iter().enumerate() {
+        let dir = runs.join(r);
         match run_state(&dir) {
             RunState::Done(_) => out.kept += 1,
             RunState::Running(_) => elsewhere.push(i),
@@ -263,7 +265,7 @@ pub fn run_all(
     if opts.progress {
         say(format!(
             "study {}: {total} runs, {} finished before, {} to run, {} at a time with {} thread(s) each{}",
-            study.name,
+            name,
             out.kept,
             queue.len() + elsewhere.len(),
             opts.jobs,
@@ -295,7 +297,7 @@ pub fn run_all(
         }
         // runs another process was working on: queue them once it has let go
         elsewhere.retain(|&i| {
-            let dir = runs.join(&study.runs[i].dir);
+            let dir = runs.join(&dirs[i]);
             match run_state(&dir) {
                 RunState::Running(_) => true,
                 RunState::Done(_) => {
@@ -312,8 +314,8 @@ pub fn run_all(
         });
         while !forwarded && active.len() < opts.jobs {
             let Some(i) = queue.pop_front() else { break };
-            let r = &study.runs[i];
-            let dir = runs.join(&r.dir);
+            let r = &dirs[i];
+            let dir = runs.join(r);
             let resume = dir.join(CHECKPOINT_FILE).exists();
             let mut child = spawn(&exe, &dir, resume, opts)?;
             if resume {
@@ -321,14 +323,14 @@ pub fn run_all(
             }
             let bar = multi.add(ProgressBar::new_spinner());
             bar.set_style(run_style.clone());
-            bar.set_prefix(r.dir.clone());
+            bar.set_prefix(r.clone());
             bar.set_message(if resume { "resuming" } else { "starting" });
             if plain {
                 eprintln!(
                     "[{}/{total}] {} {}",
                     done_count + active.len() + 1,
                     if resume { "resuming" } else { "starting" },
-                    r.dir
+                    r
                 );
             }
             let stdout = child.stdout.take().expect("piped stdout");
@@ -381,8 +383,8 @@ pub fn run_all(
             }
             a.bar.finish_and_clear();
             multi.remove(&a.bar);
-            let r = &study.runs[a.index];
-            let dir = runs.join(&r.dir);
+            let r = &dirs[a.index];
+            let dir = runs.join(r);
             let _ = std::fs::remove_file(dir.join(RUN_LOCK));
             let secs = a.started.elapsed().as_secs_f64();
             #[cfg(unix)]
@@ -404,19 +406,19 @@ pub fn run_all(
                     };
                     say(format!(
                         "[{done_count}/{total}] done {} ({what}, {secs:.1} s)",
-                        r.dir
+                        r
                     ));
                 }
                 Some(130) => {
                     out.unfinished += 1;
                     say(format!(
                         "stopped {} (checkpoint written; it resumes next time)",
-                        r.dir
+                        r
                     ));
                 }
                 None if forwarded => {
                     out.unfinished += 1;
-                    say(format!("stopped {} by a signal", r.dir));
+                    say(format!("stopped {} by a signal", r));
                 }
                 code => {
                     let log = std::fs::read_to_string(dir.join(LOG_FILE)).unwrap_or_default();
@@ -435,7 +437,7 @@ pub fn run_all(
                     out.failed += 1;
                     say(format!(
                         "failed {} (exit code {}): {}; the log is {}",
-                        r.dir,
+                        r,
                         code.map_or("none".to_string(), |c| c.to_string()),
                         one_line(&f.error),
                         dir.join(LOG_FILE).display()
