@@ -505,3 +505,79 @@ fn built_in_studies_list_print_and_validate() {
     assert_code(&o, 2);
     assert!(!d.join("feldspar-out").exists());
 }
+
+#[test]
+fn submit_writes_a_job_array_of_the_unfinished_runs_and_calls_sbatch() {
+    let study = "name = \"sub\"\nbase = \"ucs.toml\"\nseeds = [1, 2]\n";
+    let d = TestDir::with_study("slurm", study);
+    // a stand-in sbatch that records its arguments and answers with a job id
+    let bin = d.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    let fake = bin.join("sbatch");
+    std::fs::write(
+        &fake,
+        format!(
+            "#!/bin/sh\necho \"$@\" >> '{}'\necho 4242\n",
+            d.join("sbatch.log").display()
+        ),
+    )
+    .unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let path = format!(
+        "{}:{}",
+        bin.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
+    let submit = |extra: &[&str]| {
+        let mut args = vec!["study", "submit", "s.toml", "--slurm", "--out", "out"];
+        args.extend_from_slice(extra);
+        Command::new(BIN)
+            .args(&args)
+            .current_dir(d.path())
+            .env("PATH", &path)
+            .stdin(Stdio::null())
+            .output()
+            .unwrap()
+    };
+    let o = submit(&["--", "--time=1:00:00"]);
+    assert_code(&o, 0);
+    let s = text(&o.stdout);
+    assert!(
+        s.contains("2 of 2 runs to run") && s.contains("squeue -j 4242"),
+        "{s}"
+    );
+    let array = read(&d.join("out/slurm/array.sh"));
+    assert!(array.contains("#SBATCH --array=0-1\n"), "{array}");
+    let log = read(&d.join("sbatch.log"));
+    let calls: Vec<&str> = log.lines().collect();
+    assert_eq!(calls.len(), 2, "{log}");
+    assert!(calls[0].starts_with("--parsable --time=1:00:00 ") && calls[0].ends_with("array.sh"));
+    assert!(calls[1].contains("--dependency=afterany:4242") && calls[1].ends_with("collect.sh"));
+
+    // what task 1 runs is line 1 of the list; run it as Slurm would, then resubmit: one left
+    let tasks = read(&d.join("out/slurm/runs.txt"));
+    let second = tasks.lines().nth(1).unwrap().to_string();
+    let o = feldspar(d.path(), &["study", "task", "out", "1"]);
+    assert_code(&o, 0);
+    assert!(d
+        .join("out/runs")
+        .join(&second)
+        .join("summary.json")
+        .exists());
+    let o = feldspar(d.path(), &["study", "task", "out", "2"]);
+    assert_code(&o, 2);
+    let o = submit(&["--no-submit"]);
+    assert_code(&o, 0);
+    assert!(
+        text(&o.stdout).contains("1 of 2 runs to run"),
+        "{}",
+        text(&o.stdout)
+    );
+    assert!(read(&d.join("out/slurm/array.sh")).contains("#SBATCH --array=0-0\n"));
+    assert_eq!(
+        read(&d.join("sbatch.log")).lines().count(),
+        2,
+        "--no-submit calls nothing"
+    );
+}
