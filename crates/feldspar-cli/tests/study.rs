@@ -503,6 +503,19 @@ fn built_in_studies_list_print_and_validate() {
     assert!(text(&o.stdout).contains("all valid"));
     let o = feldspar(d.path(), &["study", "example", "nope"]);
     assert_code(&o, 2);
+    let o = feldspar(d.path(), &["study", "--help"]);
+    assert_code(&o, 0);
+    let h = text(&o.stdout);
+    for w in [
+        "study.csv",
+        "groups.csv",
+        "report.html",
+        "resume",
+        "stale",
+        "Examples",
+    ] {
+        assert!(h.contains(w), "`feldspar study --help` lacks {w:?}:\n{h}");
+    }
     assert!(!d.join("feldspar-out").exists());
 }
 
