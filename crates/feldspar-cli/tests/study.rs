@@ -594,3 +594,64 @@ fn submit_writes_a_job_array_of_the_unfinished_runs_and_calls_sbatch() {
         "--no-submit calls nothing"
     );
 }
+
+/// Linux: the runs get SIGTERM when the study dies (PR_SET_PDEATHSIG), even by SIGKILL: none
+/// is left running, and the study picks them up again from their checkpoints.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_study_killed_with_sigkill_leaves_no_orphans_and_resumes() {
+    let study = "name = \"slow\"\nbase = \"ucs.toml\"\nseeds = [1, 2]\nset = { \"test.loading_rate\" = \"0.005 m/s\" }\n";
+    let d = TestDir::with_study("sigkill", study);
+    let mut child = Command::new(BIN)
+        .args(["study", "s.toml", "--out", "out", "--jobs", "2", "--quiet"])
+        .current_dir(d.path())
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    let mut pids: Vec<(u32, String)> = Vec::new();
+    while t0.elapsed() < Duration::from_secs(60) {
+        let runs = if d.join("out/runs").exists() {
+            run_dirs(&d.join("out"))
+        } else {
+            Vec::new()
+        };
+        if runs.len() == 2 && runs.iter().all(|r| r.join("checkpoint.bin").exists()) {
+            pids = runs
+                .iter()
+                .filter_map(|r| {
+                    let pid = std::fs::read_to_string(r.join(".running")).ok()?;
+                    Some((
+                        pid.trim().parse().ok()?,
+                        r.file_name()?.to_string_lossy().into_owned(),
+                    ))
+                })
+                .collect();
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(pids.len(), 2, "both runs started");
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // each run notices its parent's death and stops (with a checkpoint, or at once when the
+    // kernel repeats the signal as the study's threads exit)
+    let alive = |(pid, name): &(u32, String)| {
+        std::fs::read(format!("/proc/{pid}/cmdline"))
+            .is_ok_and(|c| String::from_utf8_lossy(&c).contains(name.as_str()))
+    };
+    let t0 = Instant::now();
+    while pids.iter().any(alive) && t0.elapsed() < Duration::from_secs(20) {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    assert!(!pids.iter().any(alive), "a run outlived its study");
+    let o = feldspar(d.path(), &["study", "s.toml", "--out", "out", "--quiet"]);
+    assert_code(&o, 0);
+    assert!(
+        text(&o.stdout).contains("2 finished (2 resumed from checkpoints)"),
+        "{}",
+        text(&o.stdout)
+    );
+}
