@@ -655,3 +655,68 @@ fn a_study_killed_with_sigkill_leaves_no_orphans_and_resumes() {
         text(&o.stdout)
     );
 }
+
+/// The first of `names` that is on PATH.
+fn find_program(names: &[&str]) -> Option<String> {
+    names
+        .iter()
+        .find(|n| {
+            Command::new("sh")
+                .args(["-c", &format!("command -v {n}")])
+                .stdout(Stdio::null())
+                .status()
+                .is_ok_and(|s| s.success())
+        })
+        .map(|n| n.to_string())
+}
+
+/// report.html as a browser draws it: a headless Chromium screenshot of the page shows the
+/// figures (their colours) and the tables. Needs Debian's `chromium` (.ci/run installs it);
+/// without one the test says so and checks nothing.
+#[test]
+fn the_report_renders_in_headless_chromium() {
+    let Some(browser) = find_program(&["chromium", "chromium-browser", "google-chrome"]) else {
+        eprintln!("skipped: no chromium on PATH (apt-get install chromium)");
+        return;
+    };
+    let d = TestDir::with_study("chromium", TINY_STUDY);
+    let o = feldspar(d.path(), &["study", "s.toml", "--out", "out", "--quiet"]);
+    assert_code(&o, 0);
+    let report = d.join("out/report.html");
+    let shot = d.join("shot.png");
+    let profile = d.join("profile");
+    let o = Command::new(&browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+            "--window-size=1300,4000",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(format!("--screenshot={}", shot.display()))
+        .arg(format!("file://{}", report.display()))
+        .stdin(Stdio::null())
+        .output()
+        .unwrap();
+    assert!(shot.exists(), "no screenshot: {}", text(&o.stderr));
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&shot).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let px = info.color_type.samples();
+    let pixels: Vec<[u8; 3]> = buf[..info.buffer_size()]
+        .chunks(px)
+        .map(|c| [c[0], c[1], c[2]])
+        .collect();
+    let near = |c: [u8; 3], tol: i32| {
+        pixels.iter().any(|p| {
+            (0..3).all(|k| (i32::from(p[k]) - i32::from(c[k])).abs() <= tol)
+        })
+    };
+    // the plots' first series colour, and the crack colours of the stacked bars
+    assert!(near([31, 119, 180], 12), "no error-bar plot in the screenshot");
+    assert!(near([220, 20, 20], 40) || near([215, 25, 28], 40), "no crack bars in the screenshot");
+    let dark = pixels.iter().filter(|p| p.iter().all(|&v| v < 90)).count();
+    assert!(dark > 5_000, "no text or table lines drawn ({dark} dark pixels)");
+}
