@@ -710,13 +710,22 @@ fn the_report_renders_in_headless_chromium() {
         .map(|c| [c[0], c[1], c[2]])
         .collect();
     let near = |c: [u8; 3], tol: i32| {
-        pixels.iter().any(|p| {
-            (0..3).all(|k| (i32::from(p[k]) - i32::from(c[k])).abs() <= tol)
-        })
+        pixels
+            .iter()
+            .any(|p| (0..3).all(|k| (i32::from(p[k]) - i32::from(c[k])).abs() <= tol))
     };
     // the plots' first series colour, and the crack colours of the stacked bars
-    assert!(near([31, 119, 180], 12), "no error-bar plot in the screenshot");
-    assert!(near([220, 20, 20], 40) || near([215, 25, 28], 40), "no crack bars in the screenshot");
+    assert!(
+        near([31, 119, 180], 12),
+        "no error-bar plot in the screenshot"
+    );
+    assert!(
+        near([220, 20, 20], 40) || near([215, 25, 28], 40),
+        "no crack bars in the screenshot"
+    );
     let dark = pixels.iter().filter(|p| p.iter().all(|&v| v < 90)).count();
-    assert!(dark > 5_000, "no text or table lines drawn ({dark} dark pixels)");
+    assert!(
+        dark > 5_000,
+        "no text or table lines drawn ({dark} dark pixels)"
+    );
 }
