@@ -17,7 +17,7 @@ use crate::progress::{Progress, ProgressMode};
 
 /// Result files a run writes; a fresh run removes them first so that no file of an older run
 /// is left beside the new ones.
-pub const RESULT_FILES: [&str; 15] = [
+pub const RESULT_FILES: [&str; 16] = [
     SUMMARY_FILE,
     CHECKPOINT_FILE,
     "config.toml",
@@ -33,6 +33,7 @@ pub const RESULT_FILES: [&str; 15] = [
     "cracks.vtp",
     "minerals.png",
     "grain_sizes.png",
+    "grain_sizes.csv",
 ];
 
 /// SIGINT and SIGTERM as a flag that the job polls between chunks of steps. A second signal
@@ -232,6 +233,7 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
             })?;
             outputs::write_config(out, &config)?;
             outputs::write_specimen_json(&out.join("specimen.json"), &lab.specimen, &config)?;
+            outputs::write_grain_sizes(&out.join("grain_sizes.csv"), &lab.specimen)?;
             if config.output.vtk {
                 outputs::write_particles(&out.join("particles_start.vtu"), &lab.specimen)?;
             }

@@ -129,6 +129,7 @@ Files written in the output folder (default ./feldspar-out/<job file stem>):
                         last: a folder with summary.json holds a finished run.
   config.toml           the configuration as run, every value spelled out
   specimen.json         the specimen report (particles, porosity, grains, minerals, contacts)
+  grain_sizes.csv       one row per grain: grain, mineral, equivalent_diameter_mm
   curve.csv             time, step, axial_strain, lateral_strain, axial_stress_mpa, cracks and
                         the energy terms (boundary_work, strain_energy, kinetic_energy,
                         friction, damping, bond_break; J per m of thickness), then

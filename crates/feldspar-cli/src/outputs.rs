@@ -778,6 +778,25 @@ pub fn write_specimen_files(
     Ok(())
 }
 
+/// `grain_sizes.csv`: one row per grain of the specimen (grain, mineral,
+/// equivalent_diameter_mm, the diameter sqrt(4A/pi) of its cell); nothing without grains. A
+/// study pools these into its grain-size distributions.
+pub fn write_grain_sizes(path: &Path, specimen: &Specimen) -> Result<(), CliError> {
+    let Some(g) = &specimen.grains else {
+        return Ok(());
+    };
+    let mut t = CsvTable::new(["grain", "mineral", "equivalent_diameter_mm"]);
+    for (k, (gr, d)) in g.grains.iter().zip(g.equivalent_diameters()).enumerate() {
+        let mineral = specimen
+            .minerals
+            .get(gr.mineral)
+            .map_or(String::new(), |m| m.name.clone());
+        t.push_row([Cell::from(k), Cell::from(mineral), Cell::from(d * 1e3)]);
+    }
+    t.write(path)?;
+    Ok(())
+}
+
 /// A cumulative distribution (%) of `values`.
 fn cumulative(label: &str, mut values: Vec<f64>) -> Series {
     values.sort_by(f64::total_cmp);

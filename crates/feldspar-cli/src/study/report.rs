@@ -5,7 +5,9 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use base64::Engine as _;
-use feldspar_report::plots::{colours, error_bars, stacked_bars, ErrorSeries, StackedBars, XAxis};
+use feldspar_report::plots::{
+    colours, error_bars, line_plot, stacked_bars, ErrorSeries, PlotAxes, Series, StackedBars, XAxis,
+};
 
 use crate::error::{io_error, CliError};
 
@@ -207,6 +209,53 @@ pub fn figures(dir: &Path, c: &Collected) -> Result<Vec<Figure>, CliError> {
         path,
         caption: "Mean number of cracks of each type per case and test".into(),
     });
+    // grain sizes: each case's grains, pooled over its finished runs (their grain_sizes.csv)
+    let runs_root = runs_dir(dir);
+    let mut series = Vec::new();
+    for (ci, case) in c.plan.cases.iter().enumerate() {
+        let mut d: Vec<f64> = Vec::new();
+        let mut n_runs = 0;
+        for r in c
+            .rows
+            .iter()
+            .filter(|r| r.run.case_index == ci && r.status == "done")
+        {
+            let v = grain_diameters(&runs_root.join(&r.run.dir).join("grain_sizes.csv"));
+            if !v.is_empty() {
+                n_runs += 1;
+                d.extend(v);
+            }
+        }
+        if d.is_empty() {
+            continue;
+        }
+        d.sort_by(f64::total_cmp);
+        let n = d.len() as f64;
+        let y = (1..=d.len()).map(|i| 100.0 * i as f64 / n).collect();
+        series.push(Series::new(
+            format!("{} ({} grains of {n_runs} specimens)", case.name, d.len()),
+            d,
+            y,
+        ));
+    }
+    if !series.is_empty() {
+        let path = fig_dir.join("grain_sizes.png");
+        line_plot(
+            &path,
+            "Grain sizes per case",
+            &PlotAxes::new(
+                "equivalent grain diameter sqrt(4A/pi) (mm)",
+                "cumulative fraction of grains (%)",
+            ),
+            &series,
+        )?;
+        out.push(Figure {
+            path,
+            caption: "Cumulative distribution of the grains' equivalent diameters per case, \
+                      pooled over the case's finished runs (UCS and Brazilian specimens)"
+                .into(),
+        });
+    }
     // rose diagrams: the first finished run of each case and test already drew one
     let runs = runs_dir(dir);
     for (ci, case) in c.plan.cases.iter().enumerate() {
@@ -237,6 +286,23 @@ pub fn figures(dir: &Path, c: &Collected) -> Result<Vec<Figure>, CliError> {
         }
     }
     Ok(out)
+}
+
+/// The `equivalent_diameter_mm` column of a run's `grain_sizes.csv` (empty if it has none).
+fn grain_diameters(path: &Path) -> Vec<f64> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Vec::new();
+    };
+    let mut lines = text.lines();
+    let Some(k) = lines
+        .next()
+        .and_then(|h| h.split(',').position(|c| c == "equivalent_diameter_mm"))
+    else {
+        return Vec::new();
+    };
+    lines
+        .filter_map(|l| l.split(',').nth(k)?.parse::<f64>().ok())
+        .collect()
 }
 
 fn esc(s: &str) -> String {
