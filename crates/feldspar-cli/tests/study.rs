@@ -269,7 +269,13 @@ fn a_study_runs_collects_and_keeps_finished_runs() {
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
-    for want in ["ucs.png", "bts.png", "ucs_bts.png", "cracks.png", "grain_sizes.png"] {
+    for want in [
+        "ucs.png",
+        "bts.png",
+        "ucs_bts.png",
+        "cracks.png",
+        "grain_sizes.png",
+    ] {
         assert!(out.join("figures").join(want).exists(), "{want}");
     }
     for f in &figures {
