@@ -199,6 +199,39 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, before[start..].chars().count() + 1)
 }
 
+/// The dotted key (`tests`, `case.name`, ...) written last at or before byte `offset` of a
+/// study file: the key whose value a parse error at `offset` is about.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    fn walk(t: &toml_edit::Table, prefix: &str, out: &mut Vec<(usize, String)>) {
+        for (k, item) in t.iter() {
+            let path = if prefix.is_empty() {
+                k.to_string()
+            } else {
+                format!("{prefix}.{k}")
+            };
+            if let Some(r) = t.key(k).and_then(|key| key.span()) {
+                out.push((r.start, path.clone()));
+            }
+            match item {
+                toml_edit::Item::Table(sub) => walk(sub, &path, out),
+                toml_edit::Item::ArrayOfTables(a) => {
+                    for sub in a.iter() {
+                        walk(sub, &path, out);
+                    }
+                }
+                _ => {}
+            }
+        }
+    }
+    let doc = toml_edit::ImDocument::parse(text).ok()?;
+    let mut keys = Vec::new();
+    walk(doc.as_table(), "", &mut keys);
+    keys.into_iter()
+        .filter(|(start, _)| *start <= offset)
+        .max_by_key(|(start, _)| *start)
+        .map(|(_, k)| k)
+}
+
 /// The text of a built-in example job, if `name` is one.
 fn example_job(name: &str) -> Option<&'static str> {
     feldspar_config::examples()
@@ -290,8 +323,24 @@ pub fn load(source: &str) -> Result<Study, CliError> {
 pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Study, CliError> {
     let e = Errors { origin, text };
     let raw: RawStudy = toml::from_str(text).map_err(|err| {
-        let message = err.message().lines().next().unwrap_or("").trim().to_string();
-        e.at("", format!("{message} (a study file has the keys name, description, base, tests, seeds, realizations, set, [[case]], [grid], [reference])"), err.span())
+        let message = err
+            .message()
+            .lines()
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_string();
+        let key = err
+            .span()
+            .and_then(|r| key_at(text, r.start))
+            .unwrap_or_default();
+        let hint = if message.contains("expected one of") {
+            ""
+        } else {
+            " (a study file has the keys name, description, base, tests, seeds, realizations, \
+             set, [[case]], [grid], [reference])"
+        };
+        e.at(&key, format!("{message}{hint}"), err.span())
     })?;
 
     let name = raw
@@ -845,6 +894,10 @@ mod tests {
             e.starts_with("error: s.toml: ") && e.contains("sede"),
             "{e}"
         );
+        let e = err("base = \"example:alashan-ucs\"\ntests = \"ucs\"\n");
+        assert!(e.contains("key tests: ") && e.contains("line 2"), "{e}");
+        let e = err("base = \"example:alashan-ucs\"\n[[case]]\nname = 3\n");
+        assert!(e.contains("key case.name: "), "{e}");
         let e = err("base = \"example:alashan-ucs\"\n[[case]]\nname = \"a b\"\n");
         assert!(
             e.contains("case.name") && e.contains("letters, digits"),
