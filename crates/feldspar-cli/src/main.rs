@@ -90,6 +90,7 @@ enum Command {
     #[command(long_about = BENCH_ABOUT, after_help = BENCH_AFTER)]
     Bench(BenchArgs),
     /// Run a study: cases x tests x seeds of base jobs, resumable, with tables and a report.
+    #[command(long_about = study::STUDY_ABOUT, after_help = study::STUDY_AFTER)]
     Study(study::StudyArgs),
 }
 

@@ -36,7 +36,8 @@ pub const STUDY_COPY: &str = "study.toml";
 /// runs one thread per run and as many runs at once as there are cores.
 pub const DEFAULT_THREADS: usize = 1;
 
-const STUDY_ABOUT: &str = "\
+/// The long help of `feldspar study`.
+pub const STUDY_ABOUT: &str = "\
 Runs a study: the runs of one or two base jobs for every case, test and seed of a study file
 (TOML; `feldspar study example` lists the built-in ones, `feldspar study example NAME` prints
 one). Every run is resolved and checked before any starts; a bad study file prints one line
@@ -56,7 +57,8 @@ DIR/report.html (one self-contained page), and a summary table.
 Exit codes: 0 all runs done, 1 some runs failed, 2 bad input, 130 interrupted (run the same
 command again to continue).";
 
-const STUDY_AFTER: &str = "\
+/// The examples under `feldspar study --help`.
+pub const STUDY_AFTER: &str = "\
 Examples:
   feldspar study example                                   list the built-in studies
   feldspar study example alashan-grain-size-quick > s.toml
@@ -69,12 +71,7 @@ Examples:
 
 /// `feldspar study`.
 #[derive(Args, Debug)]
-#[command(
-    long_about = STUDY_ABOUT,
-    after_help = STUDY_AFTER,
-    args_conflicts_with_subcommands = true,
-    subcommand_negates_reqs = true
-)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
 pub struct StudyArgs {
     #[command(subcommand)]
     command: Option<StudyCommand>,
