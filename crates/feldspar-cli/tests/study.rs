@@ -518,6 +518,7 @@ fn built_in_studies_list_print_and_validate() {
         "report.html",
         "resume",
         "stale",
+        "Exit codes",
         "Examples",
     ] {
         assert!(h.contains(w), "`feldspar study --help` lacks {w:?}:\n{h}");
