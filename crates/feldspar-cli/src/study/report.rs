@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 
 use base64::Engine as _;
 use feldspar_report::plots::{
-    colours, error_bars, line_plot, stacked_bars, ErrorSeries, PlotAxes, Series, StackedBars, XAxis,
+    colours, error_bars, line_plot, rose_diagrams, stacked_bars, ErrorSeries, PlotAxes, Rose,
+    Series, StackedBars, XAxis,
 };
 
 use crate::error::{io_error, CliError};
@@ -256,33 +257,46 @@ pub fn figures(dir: &Path, c: &Collected) -> Result<Vec<Figure>, CliError> {
                 .into(),
         });
     }
-    // rose diagrams: the first finished run of each case and test already drew one
-    let runs = runs_dir(dir);
+    // rose diagrams per case and test: the cracks of all its finished runs (their cracks.csv)
     for (ci, case) in c.plan.cases.iter().enumerate() {
         for t in &c.plan.tests {
-            let first = c
+            let done: Vec<_> = c
                 .rows
                 .iter()
-                .find(|r| r.run.case_index == ci && &r.run.test == t && r.status == "done");
-            if let Some(r) = first {
-                let src = runs.join(&r.run.dir).join("rose.png");
-                if let Ok(bytes) = std::fs::read(&src) {
-                    let path = fig_dir.join(format!(
-                        "rose-{}-{t}.png",
-                        super::spec::folder_safe(&case.name)
-                    ));
-                    feldspar_report::atomic::write_atomic(&path, &bytes)?;
-                    out.push(Figure {
-                        path,
-                        caption: format!(
-                            "Crack orientations, case {} {} (seed {}; from its run folder)",
-                            case.name,
-                            t.to_uppercase(),
-                            r.run.seed
-                        ),
-                    });
+                .filter(|r| r.run.case_index == ci && &r.run.test == t && r.status == "done")
+                .collect();
+            if done.is_empty() {
+                continue;
+            }
+            let mut roses: Vec<Rose> = colours::CRACK_TYPES
+                .iter()
+                .map(|(name, colour)| Rose {
+                    title: name.to_string(),
+                    angles_deg: Vec::new(),
+                    bin_deg: 10.0,
+                    colour: *colour,
+                })
+                .collect();
+            for r in &done {
+                for (k, a) in crack_angles(&runs_root.join(&r.run.dir).join("cracks.csv")) {
+                    roses[k].angles_deg.push(a);
                 }
             }
+            let path = fig_dir.join(format!(
+                "rose-{}-{t}.png",
+                super::spec::folder_safe(&case.name)
+            ));
+            rose_diagrams(&path, &roses)?;
+            out.push(Figure {
+                path,
+                caption: format!(
+                    "Crack orientations by type, case {} {}, the cracks of its {} finished runs \
+                     together",
+                    case.name,
+                    t.to_uppercase(),
+                    done.len()
+                ),
+            });
         }
     }
     Ok(out)
@@ -302,6 +316,37 @@ fn grain_diameters(path: &Path) -> Vec<f64> {
     };
     lines
         .filter_map(|l| l.split(',').nth(k)?.parse::<f64>().ok())
+        .collect()
+}
+
+/// (crack type in `colours::CRACK_TYPES` order, inclination in degrees) of every crack in a
+/// run's `cracks.csv` (empty if it has none).
+fn crack_angles(path: &Path) -> Vec<(usize, f64)> {
+    let Ok(text) = std::fs::read_to_string(path) else {
+        return Vec::new();
+    };
+    let mut lines = text.lines();
+    let Some(head) = lines.next() else {
+        return Vec::new();
+    };
+    let col = |name: &str| head.split(',').position(|c| c == name);
+    let (Some(ia), Some(im), Some(il)) = (col("inclination_deg"), col("mode"), col("location"))
+    else {
+        return Vec::new();
+    };
+    lines
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let a = f.get(ia)?.parse::<f64>().ok()?;
+            let k = match (*f.get(il)?, *f.get(im)?) {
+                ("intragrain", "tensile") => 0,
+                ("intragrain", "shear") => 1,
+                ("intergrain", "tensile") => 2,
+                ("intergrain", "shear") => 3,
+                _ => return None,
+            };
+            Some((k, a))
+        })
         .collect()
 }
 
