@@ -171,7 +171,10 @@ Files written in the output folder (default ./feldspar-out/<job file stem>-speci
   specimen.json    particles, porosity, coordination_number, grains, mean_grain_diameter_mm,
                    mineral_fractions (target and achieved per mineral), contacts
                    (parallel_bond, smooth_joint, linear), radius range, packing details
-                   (steps, pressure, floaters, relaxation: fire or local_damping)
+                   (steps, pressure, floaters, relaxation: fire or local_damping),
+                   joint_normals (joints whose crossed-edge normal differs from the site
+                   direction, histograms of the angle between the two and of
+                   |n_joint . n_contact| under each, boundary contacts within one mineral)
   minerals.png     mineral map with the grain boundaries
   grain_sizes.png  cumulative distribution of the grains' equivalent diameters (mm), in all
                    and per mineral
@@ -584,6 +587,14 @@ fn cmd_specimen(a: SpecimenArgs) -> Result<(), CliError> {
                 "  contacts               {} parallel bonds, {} smooth joints, {} linear",
                 r.contacts.parallel_bond, r.contacts.smooth_joint, r.contacts.linear
             );
+            let jn = &r.joint_normals;
+            if r.grains > 0 {
+                println!(
+                    "  joint normals          {} of {} along a crossed grain edge other than \
+                     the grains' site direction; {} boundary contacts join grains of one mineral",
+                    jn.changed, jn.joints, jn.same_mineral_boundaries
+                );
+            }
             for m in &r.mineral_fractions {
                 println!(
                     "  {:<22} target {:5.1} %, achieved {:5.1} %",
