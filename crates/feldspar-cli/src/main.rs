@@ -120,7 +120,8 @@ anything is written. Results are identical for any --threads.
 
 Files written in the output folder (default ./feldspar-out/<job file stem>):
   summary.json          the results: test, peak_stress_mpa, strain_at_peak, youngs_modulus_gpa
-                        and poisson_ratio (UCS), tensile_strength_mpa (BTS), cracks by type,
+                        and poisson_ratio (UCS; moduli_gpa: E by each test.modulus_method),
+                        tensile_strength_mpa (BTS), cracks by type,
                         particles, contacts, steps, wall_seconds, seed, threads, version,
                         stop_reason, platen_velocity, resolution, and with the adaptive
                         schedule: where it slowed down (slowdown_step, slowdown_stress_mpa),
