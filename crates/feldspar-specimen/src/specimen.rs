@@ -334,7 +334,7 @@ pub enum SpecimenError {
 
 /// Magic header of saved specimen files, with the layout version: bump the number whenever a
 /// serialised struct of the engine or the specimen changes, so old files get a clear error.
-const MAGIC: &[u8; 8] = b"FSPEC011";
+pub const MAGIC: &[u8; 8] = b"FSPEC011";
 
 impl Specimen {
     /// Specimen area (m^2): W H, or pi D^2 / 4.

@@ -134,7 +134,7 @@ proptest! {
 
     #[test]
     fn arbitrary_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
-        let mut b = b"FSPEC011".to_vec();
+        let mut b = MAGIC.to_vec();
         b.extend_from_slice(&bytes);
         let _ = try_load(&b);
         let _ = try_load(&bytes);

@@ -228,7 +228,7 @@ fn same_seed_same_specimen_and_save_load() {
     assert_eq!(l.engine.state_hash(), a.engine.state_hash());
     assert_eq!(l.engine.bonds, a.engine.bonds);
     // garbage is a clear error, not a panic
-    std::fs::write(&f, b"FSPEC011garbage").unwrap();
+    std::fs::write(&f, [MAGIC.as_slice(), b"garbage"].concat()).unwrap();
     assert!(Specimen::load(&f).is_err());
     std::fs::write(&f, b"hello").unwrap();
     let msg = Specimen::load(&f).unwrap_err().to_string();
