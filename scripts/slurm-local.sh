@@ -59,7 +59,8 @@ free_port() {
     echo "$p"
 }
 
-# fail: print MESSAGE and the logs' tails, stop what started, exit 1
+# fail DIR MESSAGE: print MESSAGE and the logs' tails and exit 1 (start's EXIT trap stops what
+# started)
 fail() {
     local dir=$1
     shift
@@ -69,18 +70,34 @@ fail() {
         echo "--- $l" >&2
         tail -n 20 "$l" >&2
     done
-    stop "$dir"
     exit 1
 }
 
-# wait up to $2 tenths of a second for the command "$3..." to print a line matching $1
+# the folder that `start` is bringing up: on any failure or signal before the node is idle,
+# the EXIT trap stops the daemons started so far
+STARTING=
+on_exit() {
+    local rc=$?
+    if [ -n "$STARTING" ] && [ "$rc" -ne 0 ]; then
+        stop "$STARTING"
+    fi
+}
+trap on_exit EXIT
+trap 'exit 130' INT TERM
+trap 'exit 141' PIPE
+
+# wait_for PATTERN SECONDS PID COMMAND...: until COMMAND prints a line matching PATTERN; fails
+# after SECONDS, or as soon as the daemon PID has exited
 wait_for() {
-    local want=$1 tenths=$2 i
-    shift 2
-    for i in $(seq "$tenths"); do
+    local want=$1 secs=$2 pid=$3
+    shift 3
+    local end=$((SECONDS + secs))
+    while [ "$SECONDS" -lt "$end" ]; do
         if "$@" 2>/dev/null | grep -qE -- "$want"; then
             return 0
         fi
+        # gone, or a zombie (an empty command line)
+        [ -n "$({ tr -d '\0' < "/proc/$pid/cmdline"; } 2>/dev/null)" ] || return 1
         sleep 0.1
     done
     return 1
@@ -102,6 +119,7 @@ start() {
             exit 1
         fi
     done
+    STARTING=$dir
     mkdir -p "$dir/pids" "$dir/log" "$dir/state" "$dir/spool" "$dir/munge"
     chmod 700 "$dir/munge"
     local host
@@ -116,15 +134,9 @@ start() {
         --pid-file="$dir/munge/munged.pid" --log-file="$dir/log/munged.log" \
         --seed-file="$dir/munge/munged.seed" < /dev/null > "$dir/log/munged.out" 2>&1 &
     echo $! > "$(pidfile "$dir" munged)"
-    local i ok=
-    for i in $(seq 100); do
-        if munge -n -S "$sock" 2>/dev/null | unmunge -S "$sock" >/dev/null 2>&1; then
-            ok=1
-            break
-        fi
-        sleep 0.1
-    done
-    [ -n "$ok" ] || fail "$dir" "munged did not answer on $sock within 10 s"
+    munge_ok() { munge -n -S "$sock" | unmunge -S "$sock"; }
+    wait_for "STATUS: *Success" 30 "$(cat "$(pidfile "$dir" munged)")" munge_ok ||
+        fail "$dir" "munged did not answer on $sock within 30 s (or it exited)"
 
     local ctld_port slurmd_port
     ctld_port=$(free_port 16817)
@@ -166,12 +178,15 @@ EOF
 
     slurmctld -D -f "$conf" < /dev/null > "$dir/log/slurmctld.out" 2>&1 &
     echo $! > "$(pidfile "$dir" slurmctld)"
-    wait_for "is UP" 300 scontrol ping || fail "$dir" "slurmctld not UP within 30 s"
+    wait_for "is UP" 30 "$(cat "$(pidfile "$dir" slurmctld)")" scontrol ping ||
+        fail "$dir" "slurmctld not UP within 30 s (or it exited)"
 
     slurmd -D -f "$conf" -N "$host" < /dev/null > "$dir/log/slurmd.out" 2>&1 &
     echo $! > "$(pidfile "$dir" slurmd)"
-    wait_for "^idle" 300 sinfo -h -N -o %T || fail "$dir" "node $host not idle within 30 s"
+    wait_for "^idle" 30 "$(cat "$(pidfile "$dir" slurmd)")" sinfo -h -N -o %T ||
+        fail "$dir" "node $host not idle within 30 s (or slurmd exited)"
 
+    STARTING=
     printf 'export SLURM_CONF=%q\nexport PATH=/usr/sbin:"$PATH"\n' "$conf" > "$dir/env.sh"
     echo "export SLURM_CONF=$conf"
 }

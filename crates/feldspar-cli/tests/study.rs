@@ -8,65 +8,10 @@ use std::time::{Duration, Instant};
 
 use base64::Engine as _;
 
+mod common;
+use common::{csv_without_wall, SLOW_STUDY, TINY_BTS, TINY_STUDY, TINY_UCS};
+
 const BIN: &str = env!("CARGO_BIN_EXE_feldspar");
-
-/// A 10 x 20 mm Alashan granite specimen at quick resolution with 2-3 mm grains (about 220
-/// particles), as in cli.rs.
-const TINY_UCS: &str = r#"
-seed = 1
-material = "alashan-granite"
-
-[specimen]
-resolution = "quick"
-width = "10 mm"
-height = "20 mm"
-
-[grains]
-min_diameter = "2 mm"
-max_diameter = "3 mm"
-"#;
-
-/// Its Brazilian twin: a 12 mm disk.
-const TINY_BTS: &str = r#"
-seed = 1
-material = "alashan-granite"
-
-[specimen]
-resolution = "quick"
-shape = "disk"
-diameter = "12 mm"
-
-[grains]
-min_diameter = "2 mm"
-max_diameter = "3 mm"
-
-[test]
-kind = "bts"
-"#;
-
-/// Two cases (grain sizes), both tests, one seed: four runs.
-const TINY_STUDY: &str = r#"
-name = "tiny"
-tests = ["ucs", "bts"]
-seeds = [1]
-
-[base]
-ucs = "ucs.toml"
-bts = "bts.toml"
-
-[[case]]
-name = "fine"
-set = { "grains.max_diameter" = "2.5 mm" }
-
-[[case]]
-name = "coarse"
-set = { "grains.min_diameter" = "2.5 mm", "grains.max_diameter" = "3.5 mm" }
-
-[reference]
-source = "made-up values"
-ucs_mpa = { fine = 80.0, coarse = 90.0 }
-bts_mpa = { fine = 15.0, coarse = 20.0 }
-"#;
 
 static COUNTER: AtomicU64 = AtomicU64::new(0);
 
@@ -153,26 +98,6 @@ fn run_dirs(out: &Path) -> Vec<PathBuf> {
         .collect();
     v.sort();
     v
-}
-
-/// study.csv without its wall_seconds column (the one value that differs between equal runs).
-fn csv_without_wall(p: &Path) -> Vec<String> {
-    let t = read(p);
-    let rows: Vec<&str> = t.lines().collect();
-    let k = rows[0]
-        .split(',')
-        .position(|h| h == "wall_seconds")
-        .unwrap();
-    rows.iter()
-        .map(|l| {
-            l.split(',')
-                .enumerate()
-                .filter(|(i, _)| *i != k)
-                .map(|(_, c)| c)
-                .collect::<Vec<_>>()
-                .join(",")
-        })
-        .collect()
 }
 
 /// How many sessions of `feldspar run` a run folder has seen (its log's headers).
@@ -318,8 +243,7 @@ fn a_study_runs_collects_and_keeps_finished_runs() {
 #[test]
 fn an_interrupted_study_resumes_its_runs_from_their_checkpoints() {
     // slow platens so that each run lasts a few seconds
-    let study = "name = \"slow\"\nbase = \"ucs.toml\"\nseeds = [1, 2]\nset = { \"test.loading_rate\" = \"0.005 m/s\" }\n";
-    let d = TestDir::with_study("interrupt", study);
+    let d = TestDir::with_study("interrupt", SLOW_STUDY);
     let mut child = Command::new(BIN)
         .args(["study", "s.toml", "--out", "out", "--jobs", "2", "--quiet"])
         .current_dir(d.path())
@@ -607,8 +531,7 @@ fn submit_writes_a_job_array_of_the_unfinished_runs_and_calls_sbatch() {
 #[cfg(target_os = "linux")]
 #[test]
 fn a_study_killed_with_sigkill_leaves_no_orphans_and_resumes() {
-    let study = "name = \"slow\"\nbase = \"ucs.toml\"\nseeds = [1, 2]\nset = { \"test.loading_rate\" = \"0.005 m/s\" }\n";
-    let d = TestDir::with_study("sigkill", study);
+    let d = TestDir::with_study("sigkill", SLOW_STUDY);
     let mut child = Command::new(BIN)
         .args(["study", "s.toml", "--out", "out", "--jobs", "2", "--quiet"])
         .current_dir(d.path())
