@@ -1,9 +1,10 @@
 //! `feldspar study submit --slurm` against a real Slurm: `scripts/slurm-local.sh` brings up a
 //! single-node cluster on localhost (munged, slurmctld and slurmd in a temporary folder), the
 //! tiny study of tests/study.rs runs as a job array plus its collect job, and its study.csv
-//! must equal that of the same study run by `feldspar study` on this machine. Then a task is
-//! stopped mid-way as Slurm does before a time limit (SIGTERM to its batch shell) and the
-//! resubmitted study resumes it from its checkpoint, again to the same study.csv.
+//! must equal that of the same study run by `feldspar study` on this machine. Then the two
+//! tasks of a slower study are stopped mid-way, one as Slurm does before a time limit (SIGTERM
+//! to its batch shell), one by `scancel`, and the resubmitted study resumes both from their
+//! checkpoints, again to the study.csv of `feldspar study`.
 //!
 //! Runs only where Slurm is installed (`slurmctld` on PATH or in /usr/sbin; Debian's munge,
 //! slurmctld, slurmd and slurm-client, which .ci/run installs) and as root; elsewhere it says
@@ -261,15 +262,14 @@ fn assert_done(c: &Cluster, job: &str, tasks: usize) {
 }
 
 #[test]
-fn a_study_runs_as_a_slurm_job_array_and_resumes_a_stopped_task() {
+fn a_study_runs_as_a_slurm_job_array_and_resumes_its_stopped_tasks() {
     if let Some(why) = why_skip() {
         eprintln!("skipped: {why}");
         return;
     }
-    let work = Work(std::env::temp_dir().join(format!(
-        "feldspar-study-slurm-test-{}",
-        std::process::id()
-    )));
+    let work = Work(
+        std::env::temp_dir().join(format!("feldspar-study-slurm-test-{}", std::process::id())),
+    );
     let d = work.0.clone();
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
@@ -289,7 +289,10 @@ fn a_study_runs_as_a_slurm_job_array_and_resumes_a_stopped_task() {
     assert_done(&c, &array, 4);
     assert_done(&c, &collect, 1);
     for i in 0..4 {
-        assert!(d.join(format!("slurm/slurm/task-{i}.out")).exists(), "task {i}");
+        assert!(
+            d.join(format!("slurm/slurm/task-{i}.out")).exists(),
+            "task {i}"
+        );
     }
     assert!(d.join("slurm/report.html").exists());
     let o = feldspar(&d, &["study", "status", "slurm"]);
@@ -300,28 +303,34 @@ fn a_study_runs_as_a_slurm_job_array_and_resumes_a_stopped_task() {
         "{s}"
     );
     // the same numbers as `feldspar study` here
+    let t0 = Instant::now();
     let o = feldspar(&d, &["study", "s.toml", "--out", "local", "--quiet"]);
+    eprintln!(
+        "the same study by `feldspar study`: {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
     assert_code(&o, 0);
     assert_eq!(
         csv_without_wall(&d.join("slurm/study.csv")),
         csv_without_wall(&d.join("local/study.csv"))
     );
 
-    // a study of two slow runs: task 0 gets SIGTERM in its batch shell (what
-    // `--signal=B:TERM@120` does before a time limit) once it has a checkpoint
+    // a study of two slow runs, both stopped mid-way once they have a checkpoint: task 0 by
+    // SIGTERM to its batch shell (what `--signal=B:TERM@120` does before a time limit), task 1
+    // by `scancel` (SIGTERM to every process of the task, SIGKILL after KillWait)
     std::fs::write(d.join("s.toml"), SLOW_STUDY).unwrap();
-    let (array, collect, _) = submit(&c, &d, "slow");
-    let first = read(&d.join("slow/slurm/runs.txt"))
-        .lines()
-        .next()
-        .unwrap()
-        .to_string();
-    let run = d.join("slow/runs").join(&first);
     let t0 = Instant::now();
-    while !run.join("checkpoint.bin").exists() {
+    let (array, collect, _) = submit(&c, &d, "slow");
+    let runs: Vec<PathBuf> = read(&d.join("slow/slurm/runs.txt"))
+        .lines()
+        .map(|l| d.join("slow/runs").join(l))
+        .collect();
+    assert_eq!(runs.len(), 2);
+    while !runs.iter().all(|r| r.join("checkpoint.bin").exists()) {
         assert!(
             t0.elapsed() < JOB_TIMEOUT,
-            "{first} wrote no checkpoint\n{}",
+            "the runs wrote no checkpoints: {:?}\n{}",
+            c.states(&array),
             c.logs()
         );
         std::thread::sleep(Duration::from_millis(20));
@@ -330,39 +339,62 @@ fn a_study_runs_as_a_slurm_job_array_and_resumes_a_stopped_task() {
         "scancel",
         &["--batch", "--signal=TERM", &format!("{array}_0")],
     );
+    c.client("scancel", &[&format!("{array}_1")]);
     c.wait(&[&array, &collect]);
     let states = c.states(&array);
-    assert_eq!(states.len(), 2, "{states:?}");
-    assert!(
-        !run.join("summary.json").exists(),
-        "{first} finished before the signal reached it: {states:?}"
+    eprintln!(
+        "2 tasks stopped mid-way in {:.1} s: {states:?}",
+        t0.elapsed().as_secs_f64()
     );
-    // the stopped task exits with 130 (checkpoint written), the other finishes
-    assert_eq!(
-        (states[0].1.as_str(), states[0].2.as_str()),
-        ("FAILED", "130:0"),
-        "{states:?}"
-    );
-    assert_eq!(
-        (states[1].1.as_str(), states[1].2.as_str()),
-        ("COMPLETED", "0:0"),
-        "{states:?}"
-    );
-    assert!(run.join("checkpoint.bin").exists());
+    for r in &runs {
+        assert!(
+            !r.join("summary.json").exists(),
+            "{} finished before it was stopped: {states:?}",
+            r.display()
+        );
+        assert!(r.join("checkpoint.bin").exists(), "{}", r.display());
+    }
+    // task 0 exits with 130 (feldspar's code for a run stopped with its checkpoint written),
+    // task 1 is cancelled
+    let got: Vec<(&str, &str)> = states
+        .iter()
+        .map(|(_, s, e)| (s.as_str(), e.as_str()))
+        .collect();
+    assert_eq!(got.len(), 2, "{states:?}");
+    assert_eq!(got[0], ("FAILED", "130:0"), "{states:?}");
+    assert_eq!(got[1].0, "CANCELLED", "{states:?}");
+    assert_done(&c, &collect, 1);
     let o = feldspar(&d, &["study", "status", "slow"]);
     let s = text(&o.stdout);
-    assert!(s.contains("2 runs: 1 done, 0 running, 0 failed, 1 pending"), "{s}");
-    assert!(s.contains("checkpoint: resumes"), "{s}");
-
-    // submitted again: one task, resumed from the checkpoint
-    let (array, collect, printed) = submit(&c, &d, "slow");
-    assert!(printed.contains("1 of 2 runs to run"), "{printed}");
-    c.wait(&[&array, &collect]);
-    assert_done(&c, &array, 1);
-    assert_done(&c, &collect, 1);
     assert!(
-        read(&run.join("run.log")).contains("resuming"),
-        "{first} did not resume"
+        s.contains("2 runs: 0 done, 0 running, 0 failed, 2 pending"),
+        "{s}"
+    );
+    assert_eq!(s.matches("checkpoint: resumes").count(), 2, "{s}");
+
+    // submitted again: both resume from their checkpoints and finish
+    let t0 = Instant::now();
+    let (array, collect, printed) = submit(&c, &d, "slow");
+    assert!(printed.contains("2 of 2 runs to run"), "{printed}");
+    c.wait(&[&array, &collect]);
+    eprintln!(
+        "resubmitted: 2 tasks resumed and collected in {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
+    assert_done(&c, &array, 2);
+    assert_done(&c, &collect, 1);
+    for r in &runs {
+        assert!(
+            read(&r.join("run.log")).contains("resuming"),
+            "{} did not resume",
+            r.display()
+        );
+    }
+    let o = feldspar(&d, &["study", "status", "slow"]);
+    let s = text(&o.stdout);
+    assert!(
+        s.contains("2 runs: 2 done, 0 running, 0 failed, 0 pending, 0 stale"),
+        "{s}"
     );
     let o = feldspar(&d, &["study", "s.toml", "--out", "slow-local", "--quiet"]);
     assert_code(&o, 0);

@@ -84,4 +84,3 @@ pub fn csv_without_wall(p: &Path) -> Vec<String> {
         })
         .collect()
 }
-
