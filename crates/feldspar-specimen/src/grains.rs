@@ -18,8 +18,7 @@
 //! * for two disks that do not overlap, the power line lies between them, so each cell contains
 //!   (almost all of) its disk and **cell sizes follow the grain-size distribution** of the disks,
 //!   like Potyondy's disk-packing dual (docs/reference/grain-structure-and-genesis.md), which
-//! Voronoi cells of the
-//!   centres do not do for mixed sizes;
+//!   Voronoi cells of the centres do not do for mixed sizes;
 //! * the boundary between cells `a` and `b` is a straight segment of the line
 //!   `|p - x_a|^2 - r_a^2 = |p - x_b|^2 - r_b^2`, which is **perpendicular to `x_b - x_a`**, so the
 //!   boundary normal is exactly `unit(x_b - x_a)` ([`GrainStructure::boundary_normal`]) for two
