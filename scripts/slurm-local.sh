@@ -127,6 +127,9 @@ start() {
 
     # munged with a key of our own
     local key="$dir/munge/munge.key" sock="$dir/munge/munge.socket"
+    if [ "${#sock}" -gt 100 ]; then
+        fail "$dir" "$sock: too long for a Unix socket (108 bytes at most); use a shorter DIR"
+    fi
     rm -f "$key"
     head -c 1024 /dev/urandom > "$key"
     chmod 0400 "$key"
