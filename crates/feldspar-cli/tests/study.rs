@@ -309,7 +309,8 @@ fn an_interrupted_study_resumes_its_runs_from_their_checkpoints() {
 
 #[test]
 fn a_failed_run_is_recorded_the_rest_go_on_and_edits_make_runs_stale() {
-    // the "crush" case crushes the specimen (platens at 200 m/s): the engine stops with exit 1
+    // the "crush" case crushes the specimen (platens at 200 m/s): seating cannot settle, and
+    // the run stops with exit 1 and an error that names the loading rate
     let study = r#"
 base = "ucs.toml"
 [[case]]
@@ -336,7 +337,7 @@ set = { "test.loading_rate" = 200, "test.stop_fraction" = 0.001, "test.max_strai
     let csv = read(&d.join("out/study.csv"));
     let crush = csv.lines().find(|l| l.starts_with("crush-")).unwrap();
     assert!(
-        crush.contains(",failed,") && crush.contains("loading rate"),
+        crush.contains(",failed,") && crush.contains("test.loading_rate"),
         "{crush}"
     );
 

@@ -306,7 +306,7 @@ pub enum LabError {
         work: f64,
     },
     /// The seating servo did not bring the platens to the seating stress at rest.
-    #[error("seating did not settle in {steps} steps: the axial stress is {stress_mpa:.4} MPa against a seating stress of {target_mpa:.4} MPa and the mean unbalanced-force ratio {ratio:.2e} (limit {SEATING_FORCE_RATIO:.0e}); lower test.platen_emod or raise test.seating_stress")]
+    #[error("seating did not settle in {steps} steps: the axial stress is {stress_mpa:.4} MPa against a seating stress of {target_mpa:.4} MPa and the mean unbalanced-force ratio {ratio:.2e} (limit {SEATING_FORCE_RATIO:.0e}); the platens approach at the loading speed: lower test.loading_rate or test.platen_emod, or raise test.seating_stress")]
     SeatingUnsettled {
         /// Steps spent seating.
         steps: u64,
