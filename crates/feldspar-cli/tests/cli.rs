@@ -833,7 +833,8 @@ fn bench_is_thread_independent_and_caches_its_specimen() {
 fn engine_failure_exits_1_and_keeps_the_checkpoint() {
     let d = TestDir::new("fail");
     let job = d.write("tiny.toml", TINY_UCS);
-    // platens at 200 m/s crush the tiny specimen: the overlap limit stops the engine
+    // platens at 200 m/s crush the tiny specimen as they touch it: seating cannot bring it to
+    // rest, and the run stops with an error that names the loading rate
     let o = feldspar(
         d.path(),
         &[
@@ -853,7 +854,7 @@ fn engine_failure_exits_1_and_keeps_the_checkpoint() {
     assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
     let err = text(&o.stderr);
     assert!(err.starts_with("error: "), "{err}");
-    assert!(err.contains("loading rate"), "says what to change: {err}");
+    assert!(err.contains("test.loading_rate"), "says what to change: {err}");
     assert!(err.contains("checkpoint"), "{err}");
     assert!(d.join("fail/checkpoint.bin").exists());
     assert!(!d.join("fail/summary.json").exists());
