@@ -4,15 +4,15 @@
 //! (4 v + v) T in a ramp of duration T. A strain ramp sets T = strain h0 / (5 v): the closure
 //! during the ramp must be strain h0, whatever the time step. A step ramp lasts N dt, so its
 //! closure follows the time step. On the small verification lattice, the slow-down is started
-//! by hand as soon as loading begins (the lattice's bonds do not break).
+//! by hand as soon as the platens have reached the fast speed (the lattice's bonds do not break).
 
 mod common;
 
 use feldspar_lab::{specimen_params, test_params, LabTest, Phase, SlowdownRamp};
 
 /// The small lattice with the adaptive schedule, `ramp` and the time-step safety factor
-/// `safety`, seated, with the slow-down started by hand at the start of loading (what the
-/// first crack would do).
+/// `safety`, seated and accelerated to the fast speed, with the slow-down started by hand then
+/// (what the first crack would do).
 fn slowing_lattice(ramp: &str, safety: f64) -> LabTest {
     let c = common::small_lattice(&[
         "test.adaptive_rate=true".to_string(),
@@ -26,6 +26,14 @@ fn slowing_lattice(ramp: &str, safety: f64) -> LabTest {
     let mut t = LabTest::new(spec, tp).unwrap();
     while t.phase == Phase::Seating {
         t.advance(1).unwrap();
+    }
+    // loading starts from rest and accelerates to the fast speed
+    assert_eq!(t.platen_speed(), 0.0, "at rest after seating");
+    let mut last = 0.0;
+    while t.platen_speed() < 4.0 * v {
+        t.advance(1).unwrap();
+        assert!(t.platen_speed() >= last, "accelerating");
+        last = t.platen_speed();
     }
     assert_eq!(t.platen_speed(), 4.0 * v, "fast until the slow-down");
     t.slowdown_step = Some(t.specimen.engine.step);
