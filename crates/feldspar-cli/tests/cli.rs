@@ -854,7 +854,10 @@ fn engine_failure_exits_1_and_keeps_the_checkpoint() {
     assert_eq!(o.status.code(), Some(1), "{}", text(&o.stderr));
     let err = text(&o.stderr);
     assert!(err.starts_with("error: "), "{err}");
-    assert!(err.contains("test.loading_rate"), "says what to change: {err}");
+    assert!(
+        err.contains("test.loading_rate"),
+        "says what to change: {err}"
+    );
     assert!(err.contains("checkpoint"), "{err}");
     assert!(d.join("fail/checkpoint.bin").exists());
     assert!(!d.join("fail/summary.json").exists());

@@ -333,8 +333,8 @@ pub enum LabError {
 }
 
 /// Loading accelerates the platens from rest to the loading speed over this many times the
-/// time a stress wave takes to cross the specimen (h0 / c, c the largest P-wave speed
-/// sqrt(E*/rho) of its materials): two round trips of the wave, a few thousand steps, over
+/// time a stress wave takes to cross the specimen (h0 / c, c the scale of the wave speed,
+/// `LabTest::wave_speed`): two round trips of the wave, a few thousand steps, over
 /// which the platens close by a strain of about 1e-5 at the usual rates.
 pub const LOADING_ACCELERATION_TRANSITS: f64 = 4.0;
 
@@ -675,25 +675,29 @@ impl LabTest {
         self.set_platen_speed(v_a * f);
     }
 
-    /// The largest P-wave speed sqrt(E*/rho) of the specimen's linear materials (m/s), an
-    /// estimate of the speed of a stress wave through it.
+    /// The scale of the speed of a stress wave through the specimen (m/s), sqrt(E / rho) with
+    /// E the largest contact modulus (E* of a linear material, E_bar* of a bond; a bonded
+    /// material's own modulus is of that order) and rho the smallest density.
     fn wave_speed(&self) -> f64 {
         let e = &self.specimen.engine;
-        let mut rho = vec![f64::INFINITY; e.materials.len()];
-        for (i, &m) in e.particles.material.iter().enumerate() {
-            let r = e.particles.r[i];
-            let d = e.particles.mass[i] / (std::f64::consts::PI * r * r);
-            if let Some(slot) = rho.get_mut(m as usize) {
-                *slot = slot.min(d);
-            }
-        }
-        e.materials
+        let rho = (0..e.particles.len())
+            .map(|i| {
+                let r = e.particles.r[i];
+                e.particles.mass[i] / (std::f64::consts::PI * r * r)
+            })
+            .filter(|d| d.is_finite() && *d > 0.0)
+            .fold(f64::INFINITY, f64::min);
+        let modulus = e
+            .materials
             .iter()
-            .zip(&rho)
-            .filter(|(_, r)| r.is_finite() && **r > 0.0)
-            .map(|(m, r)| (m.emod / r).sqrt())
-            .fold(0.0, f64::max)
-            .max(f64::MIN_POSITIVE)
+            .map(|m| m.emod)
+            .chain(e.bond_classes.iter().map(|c| c.bond.pb_emod))
+            .fold(0.0, f64::max);
+        if rho.is_finite() && modulus > 0.0 {
+            (modulus / rho).sqrt()
+        } else {
+            f64::INFINITY
+        }
     }
 
     fn set_platen_speed(&mut self, v: f64) {
