@@ -198,7 +198,8 @@ fn alashan_smooth_joint() -> SmoothJointConfig {
         sj_ks_factor: 0.8,
         // reading A (since 2026-12-18; B before): at the study's resolution (R_min 0.1 mm,
         // 7 % of the contacts on boundaries) A comes closer to the study's model in E, UCS and
-        // the intragrain share of the cracks than B (README, "Which stiffness reading"), and
+        // the intragrain share of the cracks than B (docs/fidelity.md, "Which stiffness
+        // reading"), and
         // docs/reference/grain-structure-and-genesis.md calls it the most plausible. B keeps E
         // continuous at unit
         // factors (feldspar-lab/tests/stiffness_reading.rs) and matched the study's E only at
@@ -460,7 +461,8 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         }
         (Some(v), None) => LoadingRate::PlatenVelocity(v.0),
         (None, Some(r)) => LoadingRate::StrainRate(r.0),
-        // defaults from the loading-rate convergence study (README): UCS results at 0.02 m/s
+        // defaults from the loading-rate convergence study (docs/loading-rate.md): UCS results
+        // at 0.02 m/s
         // with the adaptive schedule are within 1.1 % of a constant 0.005 m/s; the Brazilian
         // test needs 0.01 m/s at a constant rate (0.9 % from 0.005 m/s)
         (None, None) => {
@@ -493,8 +495,8 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
                      test.adaptive_ramp_steps, not both",
                 ))
             }
-            // UCS: the ramp ends before E and nu are read at half the peak (README, loading-rate
-            // convergence); BTS: the quick disk's 5,000 steps at the eigenvalue step
+            // UCS: the ramp ends before E and nu are read at half the peak
+            // (docs/loading-rate.md); BTS: the quick disk's 5,000 steps at the eigenvalue step
             (None, None) if kind == TestKind::Bts => AdaptiveRamp::Strain(2e-4),
             (None, None) => AdaptiveRamp::Strain(4e-4),
             (Some(q), None) if q.0.is_finite() && (0.0..=1.0).contains(&q.0) => {

@@ -326,7 +326,7 @@ pub struct SmoothJointConfig {
     pub sj_ks_factor: f64,
     /// Reading of the stiffness factors. Default `A` (since 2026-12-18; `B` before for the
     /// alashan-granite preset): the closer of the two to the study's model at its resolution
-    /// (README, "Which stiffness reading"); `B` keeps E continuous at unit factors
+    /// (docs/fidelity.md, "Which stiffness reading"); `B` keeps E continuous at unit factors
     /// (feldspar-lab/tests/stiffness_reading.rs).
     pub stiffness_reading: StiffnessReading,
     /// Bond tensile strength (`sj_ten`), Pa, >= 0; infinite = unbreakable in tension.
@@ -342,7 +342,7 @@ pub struct SmoothJointConfig {
     /// Radius multiplier (`sj_rmul`), > 0.
     pub sj_rmul: f64,
     /// Which relative motion the joints see. Default `contact_point` (PFC's reading);
-    /// `centres` is YADE JCFpm's (README, "Where the strength goes").
+    /// `centres` is YADE JCFpm's (docs/fidelity.md, "Where the strength goes").
     pub kinematics: JointKinematics,
     /// How a joint's normal is chosen. Default `crossed_edge` (since 2026-12-23): the normal of
     /// the grain edge the contact's centre line crosses, nearest the contact point (PFC's rule);
@@ -422,7 +422,7 @@ pub enum AdaptiveRamp {
     /// scale. Default 4e-4 for UCS: the first crack comes at about 0.2 of the peak and E and
     /// nu are read at 0.5 of it, 4.9-5.3e-4 of strain later on the quick and paper Alashan
     /// specimens, so the platens reach the loading rate before the reading (an 8e-4 ramp read
-    /// nu 2.3 % low; README, loading-rate convergence). `summary.json` gives the platen speed
+    /// nu 2.3 % low; docs/loading-rate.md). `summary.json` gives the platen speed
     /// where E and nu were read (`schedule.moduli_read_speed`). Default 2e-4 for the Brazilian
     /// test, whose first cracks come close to its peak: the quick disk's 5,000 steps at the
     /// eigenvalue step, the default before 2026-12-17.
@@ -461,7 +461,7 @@ pub enum DampingVelocity {
     /// motion, and the stable step stays the undamped 2 / sqrt(lambda_max), 1.30x longer at
     /// damping 0.7. E and nu come out the same in about 1.3x fewer steps, and the quick
     /// strengths within path noise; the paper-resolution UCS peaks came out 0-4 % above the
-    /// half-step ones on seed 1 and 0.8 % below on seed 2 (README, loading-rate convergence),
+    /// half-step ones on seed 1 and 0.8 % below on seed 2 (docs/loading-rate.md),
     /// so until more realizations settle it, it is for runs compared among themselves.
     Predicted,
 }
@@ -488,7 +488,7 @@ pub struct TestConfig {
     /// Which test. Default `Ucs`.
     pub kind: TestKind,
     /// Platen speed or strain rate. Default `PlatenVelocity(0.02)` for UCS (0.02 m/s with the
-    /// adaptive schedule, within 1.1 % of a constant 0.005 m/s in the README's convergence
+    /// adaptive schedule, within 1.1 % of a constant 0.005 m/s in the convergence
     /// study) and `PlatenVelocity(0.01)` for the Brazilian test (the study's 0.01 m/s).
     pub loading_rate: LoadingRate,
     /// Seating stress the platens are servoed to before loading, Pa, >= 0. Default 1e5
@@ -508,8 +508,8 @@ pub struct TestConfig {
     /// How Young's modulus is measured. Default `Secant50`.
     pub modulus_method: ModulusMethod,
     /// Whether the platens move 4x faster until the first crack and then slow down to the
-    /// loading rate over the ramp [`TestConfig::adaptive_ramp`]. Default true (README,
-    /// loading-rate convergence).
+    /// loading rate over the ramp [`TestConfig::adaptive_ramp`]. Default true
+    /// (docs/loading-rate.md).
     pub adaptive_rate: bool,
     /// Length of the adaptive schedule's slow-down ramp: `test.adaptive_ramp_strain` (the
     /// default) or `test.adaptive_ramp_steps`.
@@ -539,7 +539,7 @@ pub struct NumericsConfig {
     /// critical step by about 1.37x and 4 by about 1.57x (then the translations set it). The
     /// statics do not change, but the slower rotational response moves the dynamic results as a
     /// faster rate would (the paper-resolution UCS at 0.01 m/s: +4 % at 2, where 0.0025-0.01 m/s
-    /// spread by 1.5 %); README, loading-rate convergence.
+    /// spread by 1.5 %); docs/loading-rate.md.
     pub rotational_inertia_scale: f64,
     /// Verlet-list skin as a fraction of `rmin`, > 0. Default 0.5.
     pub skin: f64,
@@ -552,7 +552,7 @@ pub struct NumericsConfig {
     /// again. The trajectories are bit-identical with any value (`feldspar_core`'s
     /// `Engine::sleeping_linear`); it only saves work. On the paper-resolution UCS specimen
     /// 0.05 leaves 23,814 of its 31,336 open candidates asleep at the start (0.1: 19,477), for
-    /// about 200 refreshes in the main job's UCS test (README, Benchmarks).
+    /// about 200 refreshes in the main job's UCS test (docs/benchmarks.md).
     pub active_skin: f64,
     /// Whether energy terms (strain, kinetic, damping, friction, bond) are tracked. Default true.
     pub energy: bool,

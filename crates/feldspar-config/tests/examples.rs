@@ -68,7 +68,7 @@ fn default_config_is_the_study() {
     );
     assert_eq!((j.sj_da, j.sj_rmul), (0.0, 1.0));
     assert_eq!(c.test.kind, TestKind::Ucs);
-    // the converged rate of the README's study (the study itself quotes 0.01 m/s)
+    // the converged rate of docs/loading-rate.md (the study itself quotes 0.01 m/s)
     assert_eq!(c.test.loading_rate, LoadingRate::PlatenVelocity(0.02));
     assert!(c.test.adaptive_rate);
     assert_eq!(c.test.platen_emod, 60e9, "largest mineral emod");

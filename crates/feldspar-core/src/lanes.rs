@@ -1086,7 +1086,7 @@ impl BondClassLanes {
 /// Without `wide` (AVX2, or plain) one loop body runs lanes h and h + 4, so that the two
 /// four-lane halves' square roots and divisions are in flight together (with one half after
 /// the other, the one-thread bench on an AMD EPYC host ran 1.06x slower in two alternating
-/// rounds; README Benchmarks).
+/// rounds; docs/benchmarks.md).
 #[inline(always)]
 fn bond_lanes(
     pair: &PairLanes,
@@ -1819,7 +1819,7 @@ pub(crate) const FIXED_INC: usize = 6;
 
 /// Fewest particles for which the motion pass sums with a fixed trip count on the AVX2 path
 /// ([`resultants_fixed_avx`]; the AVX-512 path always does, [`resultants_fixed_avx512`]).
-/// Measured on the development machine (README, Benchmarks) with the grain-based specimens of
+/// Measured on the development machine (docs/benchmarks.md) with the grain-based specimens of
 /// `bench_core` on 2 threads, the AVX version (five loads per incidence) against the loop over
 /// the list: 3 % faster at 14,204 and 56,722 particles, but 5 % slower at 7,253 and 6 % at
 /// 3,553, where the loop's exits are predicted well enough and the padded reads cost more than

@@ -7,7 +7,8 @@
 //! `0.01a2000`.
 //! `paper` after the test kind uses the paper-resolution specimen (rmin 0.1 mm):
 //! `... -- ucs paper 0.08a 0.04a`; `local` packs the specimen with local damping instead of
-//! FIRE (`specimen.packing_relaxation = "local_damping"`, the genesis of the README's tables
+//! FIRE (`specimen.packing_relaxation = "local_damping"`, the genesis of the tables of
+//! docs/loading-rate.md
 //! measured before 2026-12-16): `... -- ucs local 0.02a`, `... -- ucs paper local 0.02a`.
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();

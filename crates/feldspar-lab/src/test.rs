@@ -47,8 +47,8 @@ pub enum ModulusMethod {
 /// How the lateral strain of a UCS test is measured.
 ///
 /// Decided with tests: on the verification lattice (`tests/lateral_strain.rs`) both methods
-/// come within 1 % of the closed form; on four quick realizations (README, loading-rate
-/// convergence) the outermost-particle Poisson's ratio of the default schedule missed that of
+/// come within 1 % of the closed form; on four quick realizations (docs/loading-rate.md)
+/// the outermost-particle Poisson's ratio of the default schedule missed that of
 /// a 4x slower rate by up to 7.7 % (its width lagged by 10 % already at 10 MPa, before any
 /// crack), the circles', which average a few hundred interior particles, by up to 1.4 %.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -198,7 +198,7 @@ pub struct TestParams {
     /// by this factor (>= 1; 1 = the disks' own m R^2 / 2), which lengthens the critical time
     /// step where the rotations set it (`numerics.rotational_inertia_scale`). The statics do
     /// not depend on it, but the slower rotational response moves the dynamic results as a
-    /// higher loading rate would (README, loading-rate convergence).
+    /// higher loading rate would (docs/loading-rate.md).
     #[serde(default = "one")]
     pub inertia_scale: f64,
 }
@@ -217,8 +217,8 @@ pub enum SlowdownRamp {
     /// or inertia scale.
     Strain(f64),
     /// Over this many steps. Its physical length is the step count times the time step, so it
-    /// changes with the resolution, the time-step method and the safety factor (README,
-    /// loading-rate convergence).
+    /// changes with the resolution, the time-step method and the safety factor
+    /// (docs/loading-rate.md).
     Steps(u64),
 }
 
@@ -387,8 +387,8 @@ pub struct TestResult {
     pub modulus_read: Option<(u64, f64)>,
     /// Platen speed over the loading rate at that point ([`LabTest::speed_factor_at`]): 1 when
     /// E and nu were read at the loading rate; above 1 they were read in the fast phase or the
-    /// ramp and carry its rate effect (a lagging lateral strain reads nu low; README,
-    /// loading-rate convergence).
+    /// ramp and carry its rate effect (a lagging lateral strain reads nu low;
+    /// docs/loading-rate.md).
     pub modulus_read_speed: Option<f64>,
 }
 

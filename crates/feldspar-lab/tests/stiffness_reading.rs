@@ -7,7 +7,7 @@
 //! every boundary softer by the missing linear spring.
 //!
 //! Continuity is a property of B, not the study's choice: the default is A since 2026-12-18,
-//! because at the study's resolution A comes closer to the study's model (README, "Which
+//! because at the study's resolution A comes closer to the study's model (docs/fidelity.md, "Which
 //! stiffness reading"). This test keeps both readings what their names say.
 
 use feldspar_lab::{LabTest, LateralStrain, ModulusMethod, TestKind, TestParams};

@@ -25,7 +25,7 @@
 //! E_bar* and kappa_bar* averaged); reading **B** takes the whole bonded contact's stiffness
 //! per bond area, sj_kn = f_n (k_bar_n + k_n/A_bar), sj_ks = f_s (k_bar_s + k_s/A_bar).
 //! Feldspar's configurations default to A, the closer of the two to the study's model at its
-//! resolution (E, UCS and the intragrain share of the cracks; README, "Which stiffness
+//! resolution (E, UCS and the intragrain share of the cracks; docs/fidelity.md, "Which stiffness
 //! reading"); B keeps the modulus continuous at unit factors
 //! (`feldspar-lab/tests/stiffness_reading.rs`).
 

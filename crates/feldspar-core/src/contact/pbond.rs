@@ -46,7 +46,7 @@ pub enum BondStatus {
 /// (Radii do not change after bonding.) q is stored rather than divided out in every step
 /// because the vector divider is the bond kernel's busiest unit: the law still divides three
 /// times per bond (1 / |d|, the activation fraction and the slip), and most blocks of eight
-/// bonds need all three (README, Benchmarks).
+/// bonds need all three (docs/benchmarks.md).
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
 pub struct BondProps {
     /// End 1.
