@@ -7,6 +7,7 @@
 //! output folder), 130 interrupted after writing a checkpoint.
 
 mod bench;
+mod calibrate;
 mod checkpoint;
 mod demo;
 mod error;
@@ -92,6 +93,9 @@ enum Command {
     /// Run a study: cases x tests x seeds of base jobs, resumable, with tables and a report.
     #[command(long_about = study::STUDY_ABOUT, after_help = study::STUDY_AFTER)]
     Study(study::StudyArgs),
+    /// Calibrate micro-parameters to laboratory values: targets, bounds, stages, automatically.
+    #[command(long_about = calibrate::CALIBRATE_ABOUT, after_help = calibrate::CALIBRATE_AFTER)]
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 const DEMO_ABOUT: &str = "\
@@ -675,6 +679,7 @@ fn main() -> ExitCode {
         Some(Command::Example(a)) => cmd_example(a),
         Some(Command::Bench(a)) => cmd_bench(a),
         Some(Command::Study(a)) => study::run(a, &Signals::install()),
+        Some(Command::Calibrate(a)) => calibrate::run(a, &Signals::install()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

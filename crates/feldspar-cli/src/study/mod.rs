@@ -351,7 +351,13 @@ fn task(dir: &Path, index: usize, threads: u16, signals: &Signals) -> Result<(),
         retry_failed: false,
         checkpoint_interval: None,
     };
-    let o = runner::run_all(dir, &plan.name, std::slice::from_ref(&run), &opts, signals)?;
+    let o = runner::run_all(
+        dir,
+        &format!("study {}", plan.name),
+        std::slice::from_ref(&run),
+        &opts,
+        signals,
+    )?;
     if o.interrupted || o.unfinished > 0 {
         return Err(CliError::Interrupted(format!(
             "{run}: checkpoint written; submit the study again to continue"
@@ -392,7 +398,13 @@ fn run_study(source: &str, a: &StudyArgs, signals: &Signals) -> Result<(), CliEr
         checkpoint_interval: a.checkpoint_interval,
     };
     let dirs: Vec<String> = study.runs.iter().map(|r| r.dir.clone()).collect();
-    let outcome = runner::run_all(&out, &study.name, &dirs, &opts, signals)?;
+    let outcome = runner::run_all(
+        &out,
+        &format!("study {}", study.name),
+        &dirs,
+        &opts,
+        signals,
+    )?;
     let c = collect_all(&out)?;
     print!("{}", collect::summary_table(&c));
     println!(

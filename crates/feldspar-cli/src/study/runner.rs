@@ -190,13 +190,18 @@ fn spawn(exe: &Path, dir: &Path, resume: bool, opts: &RunnerOptions) -> Result<C
 pub fn prepare_runs(study_dir: &Path, study: &Study) -> Result<(), CliError> {
     let runs = runs_dir(study_dir);
     for r in &study.runs {
-        let dir = runs.join(&r.dir);
-        std::fs::create_dir_all(&dir).map_err(|e| io_error(&dir, e))?;
-        let job = dir.join(JOB_FILE);
-        let text = r.config.to_toml_string();
-        if std::fs::read_to_string(&job).ok().as_deref() != Some(text.as_str()) {
-            feldspar_report::atomic::write_atomic(&job, text.as_bytes())?;
-        }
+        write_job(&runs.join(&r.dir), &r.config)?;
+    }
+    Ok(())
+}
+
+/// Creates the run folder `dir` and writes its `job.toml` where it is missing or differs.
+pub fn write_job(dir: &Path, config: &feldspar_config::Config) -> Result<(), CliError> {
+    std::fs::create_dir_all(dir).map_err(|e| io_error(dir, e))?;
+    let job = dir.join(JOB_FILE);
+    let text = config.to_toml_string();
+    if std::fs::read_to_string(&job).ok().as_deref() != Some(text.as_str()) {
+        feldspar_report::atomic::write_atomic(&job, text.as_bytes())?;
     }
     Ok(())
 }
@@ -211,7 +216,7 @@ fn one_line(s: &str) -> String {
 }
 
 /// Runs every unfinished run of `dirs` (folder names under `runs/`, each with its `job.toml`)
-/// of the study `name` in `study_dir`.
+/// in `study_dir`; `name` (e.g. "study NAME") heads its progress lines.
 pub fn run_all(
     study_dir: &Path,
     name: &str,
@@ -264,7 +269,7 @@ pub fn run_all(
     };
     if opts.progress {
         say(format!(
-            "study {}: {total} runs, {} finished before, {} to run, {} at a time with {} thread(s) each{}",
+            "{}: {total} runs, {} finished before, {} to run, {} at a time with {} thread(s) each{}",
             name,
             out.kept,
             queue.len() + elsewhere.len(),

@@ -163,13 +163,16 @@ struct RawCase {
 }
 
 /// Formats study-file errors as the job files do: `FILE: key KEY: MESSAGE (line L, column C)`.
-struct Errors<'a> {
-    origin: &'a str,
-    text: &'a str,
+pub(crate) struct Errors<'a> {
+    /// The file as named in messages.
+    pub origin: &'a str,
+    /// Its text.
+    pub text: &'a str,
 }
 
 impl Errors<'_> {
-    fn at(
+    /// An input error about `key`, at `span` of the file when known.
+    pub(crate) fn at(
         &self,
         key: &str,
         message: impl AsRef<str>,
@@ -201,7 +204,7 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 
 /// The dotted key (`tests`, `case.name`, ...) written last at or before byte `offset` of a
 /// study file: the key whose value a parse error at `offset` is about.
-fn key_at(text: &str, offset: usize) -> Option<String> {
+pub(crate) fn key_at(text: &str, offset: usize) -> Option<String> {
     fn walk(t: &toml_edit::Table, prefix: &str, out: &mut Vec<(usize, String)>) {
         for (k, item) in t.iter() {
             let path = if prefix.is_empty() {
@@ -233,14 +236,15 @@ fn key_at(text: &str, offset: usize) -> Option<String> {
 }
 
 /// The text of a built-in example job, if `name` is one.
-fn example_job(name: &str) -> Option<&'static str> {
+pub(crate) fn example_job(name: &str) -> Option<&'static str> {
     feldspar_config::examples()
         .iter()
         .find(|(n, _, _)| *n == name)
         .map(|(_, _, t)| *t)
 }
 
-fn example_names() -> String {
+/// The built-in examples as `example:NAME`, comma-separated.
+pub(crate) fn example_names() -> String {
     feldspar_config::examples()
         .iter()
         .map(|(n, _, _)| format!("{EXAMPLE_PREFIX}{n}"))
