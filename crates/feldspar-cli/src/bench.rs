@@ -151,9 +151,9 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
     };
     let computed_contacts =
         windows.iter().map(|w| w.1).sum::<f64>() / (windows.len() as u64 * steps).max(1) as f64;
-    let particles = e.particles.len();
+    let particles = e.particles().len();
     let contacts = e.contact_count();
-    let bonds = e.bonds.len();
+    let bonds = e.bonds().len();
     let threads = rayon::current_num_threads();
     let steps_per_second = o.steps as f64 / seconds.max(1e-12);
     let hash = e.state_hash();
@@ -170,7 +170,7 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
             "bonds": bonds,
             "intact_bonds": e.intact_bonds(),
             "grains": o.grains,
-            "joints": e.joints.len(),
+            "joints": e.joints().len(),
             "steps": o.steps,
             "warmup_steps": o.warmup,
             "seconds": seconds,
@@ -198,7 +198,7 @@ pub fn run(o: &BenchOptions) -> Result<(), CliError> {
         println!("  particles                 {particles}");
         println!(
             "  contacts                  {contacts} ({bonds} parallel bonds, {} smooth joints; {computed_contacts:.0} computed per step, the others open candidates asleep)",
-            e.joints.len()
+            e.joints().len()
         );
         println!("  threads                   {threads}");
         println!(

@@ -153,7 +153,7 @@ pub fn make_specimen(config: &Config, loaded: Option<Specimen>) -> Result<Specim
     let params = specimen_params(config);
     match loaded {
         Some(mut s) => {
-            s.engine.settings = params.settings;
+            s.engine.set_settings(params.settings);
             s.engine.invalidate();
             Ok(s)
         }
@@ -276,7 +276,7 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
         progress.note(&format!(
             "{}: resuming at step {} from {} (written by feldspar {v})",
             test_label(config.test.kind),
-            lab.specimen.engine.step,
+            lab.specimen.engine.steps(),
             CHECKPOINT_FILE
         ));
     }
@@ -284,9 +284,9 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
     let interval = Duration::from_secs_f64(config.output.checkpoint_interval.clamp(1e-3, 1e9));
     let mut last_checkpoint = Instant::now();
     let mut chunk: u64 = 100;
-    let mut last_good_step = lab.specimen.engine.step;
+    let mut last_good_step = lab.specimen.engine.steps();
     while lab.phase != Phase::Done {
-        let now = lab.specimen.engine.step;
+        let now = lab.specimen.engine.steps();
         let mut n = chunk;
         if let Some(stop) = opts.stop_after_steps {
             if now >= stop {
@@ -305,7 +305,7 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
                     "the test stopped at step {}: {e}\n  the last checkpoint (step {last_good_step}) \
                      is kept in {}; runs are deterministic, so resuming would fail the same way: \
                      change the configuration as suggested and start again with --force",
-                    lab.specimen.engine.step,
+                    lab.specimen.engine.steps(),
                     out.join(CHECKPOINT_FILE).display()
                 )));
             }
@@ -321,13 +321,13 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
             checkpoint::save(out, &config, &lab, wall(&t0))?;
             return Err(interrupted(
                 out,
-                lab.specimen.engine.step,
+                lab.specimen.engine.steps(),
                 "signal received",
             ));
         }
         if lab.phase != Phase::Done && last_checkpoint.elapsed() >= interval {
             checkpoint::save(out, &config, &lab, wall(&t0))?;
-            last_good_step = lab.specimen.engine.step;
+            last_good_step = lab.specimen.engine.steps();
             last_checkpoint = Instant::now();
         }
     }
@@ -365,7 +365,7 @@ fn specimen_only(
         tensile_strength_mpa: None,
         peak_force_n_per_m: None,
         cracks: outputs::crack_summary(&[]),
-        particles: specimen.engine.particles.len(),
+        particles: specimen.engine.particles().len(),
         contacts: specimen.engine.contact_count(),
         steps: 0,
         wall_seconds: t0.elapsed().as_secs_f64(),

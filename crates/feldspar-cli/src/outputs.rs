@@ -195,11 +195,11 @@ fn crack_segment(c: &Crack) -> [[f64; 2]; 2] {
 /// (the particle-scale version of Potyondy and Cundall's measurement stress; t = 1 m),
 /// symmetrised.
 pub fn particle_stress(e: &Engine) -> Vec<[f64; 3]> {
-    let p = &e.particles;
+    let p = &e.particles();
     let n = p.len();
     let mut s = vec![[0.0f64; 4]; n];
     let slots = e.slots();
-    let expected = e.bonds.len() + e.joints.len() + e.linear.len() + e.wall_contacts.len();
+    let expected = e.bonds().len() + e.joints().len() + e.linear().len() + e.wall_contacts().len();
     if slots.len() != expected {
         return vec![[0.0; 3]; n];
     }
@@ -210,11 +210,11 @@ pub fn particle_stress(e: &Engine) -> Vec<[f64; 3]> {
         s[k][3] += l[1] * f[1];
     };
     let ends = e
-        .bonds
+        .bonds()
         .iter()
         .map(|c| (c.i, c.j))
-        .chain(e.joints.iter().map(|c| (c.i, c.j)))
-        .chain(e.linear.iter().map(|c| (c.i, c.j)));
+        .chain(e.joints().iter().map(|c| (c.i, c.j)))
+        .chain(e.linear().iter().map(|c| (c.i, c.j)));
     let mut k = 0;
     for (i, j) in ends {
         let f = slots[k].f();
@@ -236,14 +236,14 @@ pub fn particle_stress(e: &Engine) -> Vec<[f64; 3]> {
         add(i, [li * nrm[0], li * nrm[1]], [-f[0], -f[1]]);
         add(j, [-lj * nrm[0], -lj * nrm[1]], f);
     }
-    for c in &e.wall_contacts {
+    for c in e.wall_contacts() {
         let f = slots[k].f();
         k += 1;
         if f == [0.0; 2] {
             continue;
         }
         let i = c.p as usize;
-        let q = e.walls[c.wall as usize].closest_point(p.x[i]);
+        let q = e.walls()[c.wall as usize].closest_point(p.x[i]);
         let d = [p.x[i][0] - q[0], p.x[i][1] - q[1]];
         let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
         if dist == 0.0 {
@@ -268,7 +268,7 @@ pub fn particle_stress(e: &Engine) -> Vec<[f64; 3]> {
 /// (|sum of contact force magnitudes| / 2R).
 pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError> {
     let e = &specimen.engine;
-    let p = &e.particles;
+    let p = &e.particles();
     let n = p.len();
     let x: Vec<f64> = p.x.iter().map(|v| v[0]).collect();
     let y: Vec<f64> = p.x.iter().map(|v| v[1]).collect();
@@ -290,12 +290,12 @@ pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError>
     let mut fsum = vec![0.0f64; n];
     let slots = e.slots();
     let ends = e
-        .bonds
+        .bonds()
         .iter()
         .map(|c| (c.i, c.j))
-        .chain(e.joints.iter().map(|c| (c.i, c.j)))
-        .chain(e.linear.iter().map(|c| (c.i, c.j)))
-        .chain(e.wall_contacts.iter().map(|c| (u32::MAX, c.p)));
+        .chain(e.joints().iter().map(|c| (c.i, c.j)))
+        .chain(e.linear().iter().map(|c| (c.i, c.j)))
+        .chain(e.wall_contacts().iter().map(|c| (u32::MAX, c.p)));
     for (s, (a, b)) in slots.iter().zip(ends) {
         let f = s.f();
         let m = (f[0] * f[0] + f[1] * f[1]).sqrt();
@@ -330,7 +330,7 @@ pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError>
 
 /// A mineral map of the specimen in its current state, with its grain boundaries and `cracks`.
 fn specimen_map(specimen: &Specimen, cracks: &[Crack]) -> MineralMap {
-    let p = &specimen.engine.particles;
+    let p = &specimen.engine.particles();
     let mut b = [
         f64::INFINITY,
         f64::INFINITY,
@@ -442,7 +442,7 @@ pub fn summary(lab: &LabTest, info: &RunInfo) -> Summary {
         tensile_strength_mpa: ts,
         peak_force_n_per_m: r.peak_force,
         cracks: crack_summary(&lab.cracks),
-        particles: lab.specimen.engine.particles.len(),
+        particles: lab.specimen.engine.particles().len(),
         contacts: lab.specimen.engine.contact_count(),
         steps: r.steps,
         wall_seconds: info.wall_seconds,

@@ -208,49 +208,104 @@ impl ChunkAcc {
     }
 }
 
+/// The part of the particle state that callers may set between steps ([`Engine::motion_mut`]):
+/// velocities, spins and fixities, which no cache of the engine depends on, with positions,
+/// radii, masses and the resultants to read. The slices have one entry per particle and cannot change length.
+#[derive(Debug)]
+pub struct Motion<'a> {
+    /// Velocities (m/s), half a step behind the positions.
+    pub v: &'a mut [[f64; 2]],
+    /// Spins, anticlockwise positive (rad/s).
+    pub w: &'a mut [f64],
+    /// Fixity bits ([`crate::particles::FIX_TRANSLATION`], [`crate::particles::FIX_ROTATION`]).
+    pub fixity: &'a mut [u8],
+    /// Resultant contact forces ([`Particles::force`]).
+    pub force: &'a [[f64; 2]],
+    /// Resultant contact moments ([`Particles::torque`]).
+    pub torque: &'a [f64],
+    /// Positions ([`Particles::x`]).
+    pub x: &'a [[f64; 2]],
+    /// Radii ([`Particles::r`]).
+    pub r: &'a [f64],
+    /// Masses ([`Particles::mass`]).
+    pub mass: &'a [f64],
+    /// Moments of inertia ([`Particles::inertia`]).
+    pub inertia: &'a [f64],
+}
+
 /// The DEM model: particles, walls, contacts and their state, and the step.
 ///
 /// Every field that matters for the future of a run is serialisable, so a saved engine resumes
 /// bit-identically. Caches that are derived from the topology (the incidence lists) are rebuilt
 /// after loading by [`Engine::restore_caches`].
+///
+/// # Invariants
+///
+/// The state is private: callers read it through accessors ([`Engine::particles`],
+/// [`Engine::bonds`], [`Engine::linear`], [`Engine::settings`], ...) and change it only through
+/// methods that keep these invariants:
+///
+/// 1. **Topology.** The slots and the incidence lists (each particle's slots, in slot order)
+///    match the contact stores and the particles' order; the linear store holds the sleeping
+///    candidates first, then the computed ones, each run in (i, j) order
+///    ([`Engine::sleeping_linear`]). Only the engine edits the stores. A change of the
+///    particles' order or number ([`Engine::sort_spatially`], [`Engine::retain_particles`])
+///    clears the contact histories that index them and asks for a neighbour search;
+///    [`Engine::clear_walls`] drops the wall contacts with the walls.
+/// 2. **Time step.** [`Engine::dt`] comes from the masses, inertias, stiffnesses and settings of
+///    the last neighbour search, so every edit of these ([`Engine::set_settings`] when a setting
+///    changes, [`Engine::scale_inertia`], [`Engine::set_mass`], [`Engine::set_materials`],
+///    [`Engine::set_radius`], adding a particle, wall, bond or joint) asks for a search, which
+///    finds the step again.
+/// 3. **Verlet lists.** No pair outside the candidate lists can touch before the next search:
+///    particles and walls move only by the step; callers set velocities, spins and fixities
+///    ([`Engine::motion_mut`]) and wall velocities ([`Engine::set_wall_velocity`]), never
+///    positions. The one exception is [`Engine::scale_radii`] (grain scaling of the packing),
+///    whose caller asks for a search ([`Engine::invalidate`]) before the radii have grown by a
+///    fraction of the skin.
+/// 4. **Damping.** Every step is damped with [`Settings::damping`], except
+///    [`Engine::step_undamped`] (FIRE), which leaves the settings, and so the time step of a
+///    neighbour search inside it, alone.
+/// 5. **Energy.** After a step the ledger's boundary work is the sum of the walls' work;
+///    [`Engine::reset_clock`] zeroes both together with the time and the step count.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Engine {
     /// The particles.
-    pub particles: Particles,
+    pub(crate) particles: Particles,
     /// Linear contact materials referenced by [`Particles::material`].
-    pub materials: Vec<LinearMaterial>,
+    pub(crate) materials: Vec<LinearMaterial>,
     /// Rigid walls.
-    pub walls: Vec<Wall>,
+    pub(crate) walls: Vec<Wall>,
     /// Parallel-bonded contacts (intact, or broken since the last neighbour search).
-    pub bonds: Vec<BondProps>,
+    pub(crate) bonds: Vec<BondProps>,
     /// The classes that [`BondProps::class`] indexes.
-    pub bond_classes: Vec<BondClass>,
+    pub(crate) bond_classes: Vec<BondClass>,
     /// State of each parallel-bonded contact.
-    pub bond_state: Vec<BondState>,
+    pub(crate) bond_state: Vec<BondState>,
     /// Smooth-joint contacts (persistent).
-    pub joints: Vec<JointProps>,
+    pub(crate) joints: Vec<JointProps>,
     /// State of each smooth-joint contact.
-    pub joint_state: Vec<JointState>,
+    pub(crate) joint_state: Vec<JointState>,
     /// Unbonded linear contacts and candidate pairs within the skin: the sleeping candidates
     /// first ([`Engine::sleeping_linear`] of them), then the computed ones, each run sorted by
     /// (i, j).
-    pub linear: Vec<LinearContact>,
+    pub(crate) linear: Vec<LinearContact>,
     /// Particle-wall contacts and candidates, sorted by (wall, particle).
-    pub wall_contacts: Vec<WallContact>,
+    pub(crate) wall_contacts: Vec<WallContact>,
     /// Numerical settings.
-    pub settings: Settings,
+    pub(crate) settings: Settings,
     /// Time (s).
-    pub time: f64,
+    pub(crate) time: f64,
     /// Steps taken.
-    pub step: u64,
+    pub(crate) step: u64,
     /// Current time step (s).
-    pub dt: f64,
+    pub(crate) dt: f64,
     /// Energy terms.
-    pub energy: EnergyLedger,
+    pub(crate) energy: EnergyLedger,
     /// Number of neighbour searches done.
-    pub rebuilds: u64,
+    pub(crate) rebuilds: u64,
     /// Number of refreshes of the sleeping linear candidates ([`Engine::sleeping_linear`]).
-    pub linear_refreshes: u64,
+    pub(crate) linear_refreshes: u64,
     slots: Vec<Slot>,
     x_ref: Vec<[f64; 2]>,
     needs_rebuild: bool,
@@ -321,6 +376,284 @@ impl Engine {
             claims: Claims::default(),
             break_energy: Vec::new(),
         }
+    }
+
+    /// The particles (read only; see [`Engine::motion_mut`] for what callers may set).
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// Linear contact materials referenced by [`Particles::material`].
+    pub fn materials(&self) -> &[LinearMaterial] {
+        &self.materials
+    }
+
+    /// Rigid walls.
+    pub fn walls(&self) -> &[Wall] {
+        &self.walls
+    }
+
+    /// Parallel-bonded contacts (intact, or broken since the last neighbour search).
+    pub fn bonds(&self) -> &[BondProps] {
+        &self.bonds
+    }
+
+    /// The classes that [`BondProps::class`] indexes.
+    pub fn bond_classes(&self) -> &[BondClass] {
+        &self.bond_classes
+    }
+
+    /// State of each parallel-bonded contact, parallel to [`Engine::bonds`].
+    pub fn bond_state(&self) -> &[BondState] {
+        &self.bond_state
+    }
+
+    /// Smooth-joint contacts (persistent).
+    pub fn joints(&self) -> &[JointProps] {
+        &self.joints
+    }
+
+    /// State of each smooth-joint contact, parallel to [`Engine::joints`].
+    pub fn joint_state(&self) -> &[JointState] {
+        &self.joint_state
+    }
+
+    /// Unbonded linear contacts and candidate pairs within the skin: the sleeping candidates
+    /// first ([`Engine::sleeping_linear`] of them), then the computed ones, each run sorted by
+    /// (i, j); [`Engine::linear_in_order`] merges the two runs.
+    pub fn linear(&self) -> &[LinearContact] {
+        &self.linear
+    }
+
+    /// Particle-wall contacts and candidates, sorted by (wall, particle).
+    pub fn wall_contacts(&self) -> &[WallContact] {
+        &self.wall_contacts
+    }
+
+    /// Numerical settings ([`Engine::set_settings`] changes them).
+    pub fn settings(&self) -> &Settings {
+        &self.settings
+    }
+
+    /// Time (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken since the start or the last [`Engine::reset_clock`].
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+
+    /// Current time step (s), found at the last neighbour search.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// The energy ledger as the steps keep it (dissipation, boundary work), without the
+    /// kinetic and strain snapshots that [`Engine::energy`] adds.
+    pub fn ledger(&self) -> &EnergyLedger {
+        &self.energy
+    }
+
+    /// Number of neighbour searches done.
+    pub fn rebuilds(&self) -> u64 {
+        self.rebuilds
+    }
+
+    /// Number of refreshes of the sleeping linear candidates ([`Engine::sleeping_linear`]).
+    pub fn linear_refreshes(&self) -> u64 {
+        self.linear_refreshes
+    }
+
+    /// The particle state that callers may set between steps without breaking an invariant:
+    /// velocities, spins and fixities (mutable), with the resultant forces and moments to read.
+    /// Positions, radii and masses change through the engine ([`Engine::set_radius`],
+    /// [`Engine::set_mass`], ...), which knows what they invalidate.
+    pub fn motion_mut(&mut self) -> Motion<'_> {
+        let p = &mut self.particles;
+        Motion {
+            v: &mut p.v,
+            w: &mut p.w,
+            fixity: &mut p.fixity,
+            force: &p.force,
+            torque: &p.torque,
+            x: &p.x,
+            r: &p.r,
+            mass: &p.mass,
+            inertia: &p.inertia,
+        }
+    }
+
+    /// Replace the numerical settings; when any of them changes, a neighbour search (and so a
+    /// new time step and a new split of the linear store) is asked for.
+    pub fn set_settings(&mut self, settings: Settings) {
+        if settings != self.settings {
+            self.settings = settings;
+            self.needs_rebuild = true;
+        }
+    }
+
+    /// Set the velocity of wall `k` (m/s); the step moves it and accounts for the skin.
+    pub fn set_wall_velocity(&mut self, k: usize, velocity: [f64; 2]) {
+        self.walls[k].velocity = velocity;
+    }
+
+    /// Remove every wall and its contacts, and ask for a neighbour search.
+    pub fn clear_walls(&mut self) {
+        self.walls.clear();
+        self.wall_contacts.clear();
+        self.needs_rebuild = true;
+    }
+
+    /// Multiply every particle's moment of inertia by `factor` (rotational inertia scaling) and
+    /// ask for a neighbour search, since the critical time step depends on the inertias.
+    pub fn scale_inertia(&mut self, factor: f64) {
+        for i in self.particles.inertia.iter_mut() {
+            *i *= factor;
+        }
+        self.needs_rebuild = true;
+    }
+
+    /// Set the mass of particle `i` (kg per metre of thickness) and its inertia m r^2 / 2, and
+    /// ask for a neighbour search (time step).
+    pub fn set_mass(&mut self, i: usize, mass: f64) {
+        let r = self.particles.r[i];
+        self.particles.mass[i] = mass;
+        self.particles.inertia[i] = 0.5 * mass * r * r;
+        self.needs_rebuild = true;
+    }
+
+    /// Replace the linear materials and give particle `i` material `of[i]`, its mass
+    /// rho pi r^2 and inertia m r^2 / 2 from that material's density; asks for a neighbour
+    /// search (stiffnesses and time step).
+    ///
+    /// # Panics
+    ///
+    /// If `of` does not have one entry per particle or names a material that `materials`
+    /// lacks.
+    pub fn set_materials(&mut self, materials: Vec<LinearMaterial>, of: &[u16]) {
+        assert_eq!(of.len(), self.particles.len(), "one material per particle");
+        assert!(
+            of.iter().all(|&m| (m as usize) < materials.len()),
+            "a particle's material is out of range"
+        );
+        self.materials = materials;
+        let p = &mut self.particles;
+        for (i, &m) in of.iter().enumerate() {
+            p.material[i] = m;
+            let rho = self.materials[m as usize].density;
+            let r = p.r[i];
+            p.mass[i] = rho * std::f64::consts::PI * r * r;
+            p.inertia[i] = 0.5 * p.mass[i] * r * r;
+        }
+        self.needs_rebuild = true;
+    }
+
+    /// Set the radius of particle `i` keeping its density ([`Particles::set_radius`]) and ask
+    /// for a neighbour search.
+    pub fn set_radius(&mut self, i: usize, r: f64) {
+        self.particles.set_radius(i, r);
+        self.needs_rebuild = true;
+    }
+
+    /// Multiply every radius by `factor`, keeping the densities, and keep the contact lists,
+    /// their stiffnesses and the time step: the grain scaling of a packing, which grows the
+    /// radii by small factors between steps. The growth uses up the skin, so the caller asks
+    /// for a neighbour search ([`Engine::invalidate`]) before the radii have grown by a
+    /// fraction of [`Settings::skin`] (genesis does at a tenth), and bonds, which keep the
+    /// radii of their installation, should not exist yet.
+    pub fn scale_radii(&mut self, factor: f64) {
+        for i in 0..self.particles.len() {
+            let r = self.particles.r[i] * factor;
+            self.particles.set_radius(i, r);
+        }
+    }
+
+    /// Reorder the particles: new particle k is old particle `order[k]` (a permutation). The
+    /// linear and wall contact histories, which index particles, are dropped and a neighbour
+    /// search is asked for.
+    ///
+    /// # Panics
+    ///
+    /// If bonds or joints exist (their installation would be lost), or if `order` does not
+    /// have one entry per particle.
+    pub fn permute_particles(&mut self, order: &[u32]) {
+        assert!(
+            self.bonds.is_empty() && self.joints.is_empty(),
+            "particles are reordered before any bond or joint is installed"
+        );
+        assert_eq!(order.len(), self.particles.len(), "one entry per particle");
+        self.particles.permute(order);
+        self.linear.clear();
+        self.linear_far = 0;
+        self.wall_contacts.clear();
+        self.needs_rebuild = true;
+    }
+
+    /// Reorder the particles along a Morton (Z-order) curve so that neighbours in space are
+    /// neighbours in memory (and in the contact stores, which the search builds in particle
+    /// order): [`Engine::permute_particles`] with that order. Call it before installing bonds.
+    ///
+    /// # Panics
+    ///
+    /// If bonds or joints exist.
+    pub fn sort_spatially(&mut self) {
+        let p = &self.particles;
+        let n = p.len();
+        if n == 0 {
+            return;
+        }
+        let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
+        for q in &p.x {
+            for k in 0..2 {
+                lo[k] = lo[k].min(q[k]);
+                hi[k] = hi[k].max(q[k]);
+            }
+        }
+        let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-300);
+        let key = |q: &[f64; 2]| -> u64 {
+            let xi = (((q[0] - lo[0]) / span) * 65535.0) as u64;
+            let yi = (((q[1] - lo[1]) / span) * 65535.0) as u64;
+            let mut k = 0u64;
+            for b in 0..16 {
+                k |= ((xi >> b) & 1) << (2 * b);
+                k |= ((yi >> b) & 1) << (2 * b + 1);
+            }
+            k
+        };
+        let mut order: Vec<u32> = (0..n as u32).collect();
+        order.sort_by_key(|&i| (key(&p.x[i as usize]), i));
+        self.permute_particles(&order);
+    }
+
+    /// Keep only the particles for which `keep[i]` is true; every contact (bonds, joints,
+    /// linear and wall histories) is removed, as their indices change, and a neighbour search
+    /// is asked for. Returns the map old index -> new index (`u32::MAX` for removed ones).
+    pub fn retain_particles(&mut self, keep: &[bool]) -> Vec<u32> {
+        self.clear_contacts();
+        self.particles.retain(keep)
+    }
+
+    /// Start the clock again: time, step count and energy ledger (and the walls' work, whose
+    /// sum is the ledger's boundary work) to zero. The state itself is kept.
+    pub fn reset_clock(&mut self) {
+        self.time = 0.0;
+        self.step = 0;
+        self.energy = EnergyLedger::default();
+        for w in &mut self.walls {
+            w.work = 0.0;
+        }
+    }
+
+    /// One step without local damping, whatever [`Settings::damping`] (FIRE's undamped
+    /// motion); otherwise as [`Engine::step`], resultants included. The settings are not
+    /// touched, so a neighbour search inside this step finds the time step of the damped
+    /// engine.
+    pub fn step_undamped(&mut self) -> Result<(), EngineError> {
+        self.advance(0.0)?;
+        self.sync_resultants();
+        Ok(())
     }
 
     /// Add a linear contact material; returns its index for [`Particles::push`].
@@ -435,6 +768,21 @@ impl Engine {
         self.joints.len() - 1
     }
 
+    /// Set the reference gap of bond `k` (m; the linear spring is unloaded at that gap, so a
+    /// reference gap of 0 engages the overlap of the bonded disks) and ask for a neighbour
+    /// search, after which the forces are computed again from the edited bond.
+    pub fn set_bond_reference_gap(&mut self, k: usize, rgap: f64) {
+        self.bonds[k].rgap = rgap;
+        self.needs_rebuild = true;
+    }
+
+    /// Set the state of bond `k` (its forces and moment, e.g. a pre-stress that holds an
+    /// overlap) and ask for a neighbour search, after which the forces are computed again.
+    pub fn set_bond_state(&mut self, k: usize, state: BondState) {
+        self.bond_state[k] = state;
+        self.needs_rebuild = true;
+    }
+
     /// Remove all bonds, joints and contact histories (e.g. before installing the final bonds).
     pub fn clear_contacts(&mut self) {
         self.bonds.clear();
@@ -524,8 +872,13 @@ impl Engine {
     /// particles in this step; [`Engine::sync_resultants`] brings them up to date. The motion
     /// is bit-identical to that of [`Engine::step`].
     pub fn step_deferred(&mut self) -> Result<(), EngineError> {
+        self.advance(self.settings.damping)
+    }
+
+    /// [`Engine::step_deferred`] with the local damping coefficient `alpha`.
+    fn advance(&mut self, alpha: f64) -> Result<(), EngineError> {
         self.prepare()?;
-        let (max_disp, max_near) = self.motion_pass()?;
+        let (max_disp, max_near) = self.motion_pass(alpha)?;
         let dt = self.dt;
         let track = self.settings.track_energy;
         let mut wall_move: f64 = 0.0;
@@ -619,9 +972,8 @@ impl Engine {
     /// stored in [`Particles::force`] and [`Particles::torque`]), damp, integrate. Returns the
     /// largest displacement since the last neighbour search and since the last refresh of the
     /// sleeping linear candidates (0 when none sleeps).
-    fn motion_pass(&mut self) -> Result<(f64, f64), EngineError> {
+    fn motion_pass(&mut self, alpha: f64) -> Result<(f64, f64), EngineError> {
         let dt = self.dt;
-        let alpha = self.settings.damping;
         let nchunk = step_chunks(self.particles.len());
         self.acc
             .resize(self.acc.len().max(nchunk), ChunkAcc::default());

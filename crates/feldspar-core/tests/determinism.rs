@@ -52,7 +52,7 @@ fn same_state_for_any_thread_count() {
     let e0 = breaking_assembly();
     let (a, ev_a) = run(e0.clone(), 1, 500);
     assert!(ev_a.len() > 5, "bonds broke ({})", ev_a.len());
-    assert!(a.rebuilds > 2, "neighbour searches happened");
+    assert!(a.rebuilds() > 2, "neighbour searches happened");
     for threads in [2, 3, 5] {
         let (b, ev_b) = run(e0.clone(), threads, 500);
         assert_eq!(a.state_hash(), b.state_hash(), "{threads} threads");
@@ -66,14 +66,17 @@ fn same_state_for_any_thread_count() {
 #[test]
 fn same_state_for_any_thread_count_with_the_eigenvalue_step() {
     let mut e0 = breaking_assembly();
-    e0.settings.timestep_method = TimestepMethod::Eigenvalue;
+    e0.set_settings(feldspar_core::Settings {
+        timestep_method: TimestepMethod::Eigenvalue,
+        ..*e0.settings()
+    });
     e0.invalidate();
     let (a, _) = run(e0.clone(), 1, 300);
-    assert!(a.rebuilds > 2, "neighbour searches happened");
-    assert!(a.dt > 1.1 * a.critical_timestep().unwrap() * a.settings.timestep_safety);
+    assert!(a.rebuilds() > 2, "neighbour searches happened");
+    assert!(a.dt() > 1.1 * a.critical_timestep().unwrap() * a.settings().timestep_safety);
     for threads in [2, 3] {
         let (b, _) = run(e0.clone(), threads, 300);
-        assert_eq!(a.dt.to_bits(), b.dt.to_bits(), "{threads} threads");
+        assert_eq!(a.dt().to_bits(), b.dt().to_bits(), "{threads} threads");
         assert_eq!(a.state_hash(), b.state_hash(), "{threads} threads");
     }
 }
@@ -96,7 +99,7 @@ fn json_round_trip_resumes_identically() {
     assert_eq!(straight.state_hash(), resumed.state_hash());
     assert_eq!(straight.energy(), resumed.energy());
     assert_eq!(ev_straight, ev);
-    assert_eq!(straight.step, resumed.step);
+    assert_eq!(straight.steps(), resumed.steps());
 }
 
 /// Deferred stepping moves the particles exactly as `step` does: after 500 steps (and a
@@ -117,22 +120,23 @@ fn deferred_stepping_matches_step() {
     assert_eq!(a.energy(), b.energy());
     assert_eq!(ev_a, ev_b);
     assert_ne!(
-        a.particles.force, b.particles.force,
+        a.particles().force,
+        b.particles().force,
         "deferred: last step's resultants"
     );
     b.sync_resultants();
-    assert_eq!(a.particles.force, b.particles.force);
-    assert_eq!(a.particles.torque, b.particles.torque);
+    assert_eq!(a.particles().force, b.particles().force);
+    assert_eq!(a.particles().torque, b.particles().torque);
     let mut c = e0;
     in_pool(2, || c.cycle(500)).unwrap();
     assert_eq!(a.state_hash(), c.state_hash());
-    assert_eq!(a.particles.force, c.particles.force);
-    assert_eq!(a.particles.torque, c.particles.torque);
+    assert_eq!(a.particles().force, c.particles().force);
+    assert_eq!(a.particles().torque, c.particles().torque);
 }
 
 /// Positions, velocities and spins, bit for bit.
 fn motion_bits(e: &Engine) -> Vec<u64> {
-    let p = &e.particles;
+    let p = &e.particles();
     (0..p.len())
         .flat_map(|i| [p.x[i][0], p.x[i][1], p.v[i][0], p.v[i][1], p.w[i]])
         .map(f64::to_bits)
@@ -150,22 +154,28 @@ fn motion_bits(e: &Engine) -> Vec<u64> {
 #[test]
 fn sleeping_candidates_change_no_trajectory() {
     let mut all = breaking_assembly();
-    all.settings.skin = 0.2e-3;
-    all.settings.timestep_method = TimestepMethod::Eigenvalue;
+    all.set_settings(Settings {
+        skin: 0.2e-3,
+        timestep_method: TimestepMethod::Eigenvalue,
+        ..*all.settings()
+    });
     all.invalidate();
     let mut sleep = all.clone();
-    sleep.settings.active_skin = Some(0.02e-3);
+    sleep.set_settings(Settings {
+        active_skin: Some(0.02e-3),
+        ..*sleep.settings()
+    });
     let (a, ev_a) = run(all, 1, 500);
     // step by step, counting the refreshes (the sleepers change without a neighbour search)
     let (b, ev_b, most, refreshes) = in_pool(1, move || {
         let mut e = sleep;
         e.prepare().unwrap();
         let (mut events, mut most, mut refreshes) = (Vec::new(), 0, 0);
-        let mut last = (e.rebuilds, e.sleeping_linear());
+        let mut last = (e.rebuilds(), e.sleeping_linear());
         for _ in 0..500 {
             e.step().unwrap();
             events.extend(e.take_events());
-            let now = (e.rebuilds, e.sleeping_linear());
+            let now = (e.rebuilds(), e.sleeping_linear());
             if now.0 == last.0 && now.1 != last.1 {
                 refreshes += 1;
             }
@@ -175,24 +185,27 @@ fn sleeping_candidates_change_no_trajectory() {
         (e, events, most, refreshes)
     });
     assert!(
-        most > b.linear.len() / 2,
+        most > b.linear().len() / 2,
         "most open candidates slept ({most} of {})",
-        b.linear.len()
+        b.linear().len()
     );
     assert!(refreshes >= 2, "the runs were refreshed ({refreshes})");
-    assert!(a.rebuilds > 2, "neighbour searches happened");
+    assert!(a.rebuilds() > 2, "neighbour searches happened");
     assert!(ev_a.len() > 5, "bonds broke ({})", ev_a.len());
     let (ma, mb) = (motion_bits(&a), motion_bits(&b));
     let differ = ma.iter().zip(&mb).filter(|(x, y)| x != y).count();
     assert_eq!(differ, 0, "{differ} of {} motion values differ", ma.len());
-    let wall_forces = |e: &Engine| e.walls.iter().map(|w| w.force).collect::<Vec<_>>();
+    let wall_forces = |e: &Engine| e.walls().iter().map(|w| w.force).collect::<Vec<_>>();
     assert_eq!(wall_forces(&a), wall_forces(&b));
     assert!(
         wall_forces(&a).iter().any(|f| f[1] != 0.0),
         "a wall is loaded"
     );
     assert_eq!(ev_a, ev_b);
-    assert_eq!((a.rebuilds, a.dt.to_bits()), (b.rebuilds, b.dt.to_bits()));
+    assert_eq!(
+        (a.rebuilds(), a.dt().to_bits()),
+        (b.rebuilds(), b.dt().to_bits())
+    );
     // the time-step estimates sum over the linear contacts in (i, j) order, split or not
     assert!(b.sleeping_linear() > 0);
     let steps = |e: &Engine| {
@@ -204,9 +217,18 @@ fn sleeping_candidates_change_no_trajectory() {
     assert!((ea.friction - eb.friction).abs() <= 1e-12 * ea.friction.abs());
     // threads and a round trip
     let mut e0 = breaking_assembly();
-    e0.settings.skin = 0.2e-3;
-    e0.settings.timestep_method = TimestepMethod::Eigenvalue;
-    e0.settings.active_skin = Some(0.02e-3);
+    e0.set_settings(feldspar_core::Settings {
+        skin: 0.2e-3,
+        ..*e0.settings()
+    });
+    e0.set_settings(feldspar_core::Settings {
+        timestep_method: TimestepMethod::Eigenvalue,
+        ..*e0.settings()
+    });
+    e0.set_settings(feldspar_core::Settings {
+        active_skin: Some(0.02e-3),
+        ..*e0.settings()
+    });
     e0.invalidate();
     let (c, _) = run(e0.clone(), 2, 500);
     assert_eq!(b.state_hash(), c.state_hash());

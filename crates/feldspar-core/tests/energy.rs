@@ -13,8 +13,8 @@ const R: f64 = 1e-3;
 /// free particles) is the velocity at the time of the positions and forces, so that
 /// kinetic(v_n) + strain(x_n) is the energy the integrator conserves to O(dt^2).
 fn synchronised_kinetic(e: &Engine) -> f64 {
-    let p = &e.particles;
-    let h = 0.5 * e.dt;
+    let p = &e.particles();
+    let h = 0.5 * e.dt();
     let mut k = 0.0;
     for i in 0..p.len() {
         let v = [
@@ -44,7 +44,7 @@ fn undamped_run(safety: f64, steps: usize) -> (f64, f64) {
         e.add_bond(i, j, &bm);
     }
     // bonded pairs that overlap have their linear spring engaged from the start
-    assert!(e.bonds.len() > 70 && e.bonds.iter().filter(|b| b.rgap < 0.0).count() > 15);
+    assert!(e.bonds().len() > 70 && e.bonds().iter().filter(|b| b.rgap < 0.0).count() > 15);
     e.prepare().unwrap();
     random_velocities(&mut e, 9, 0.05);
     let e0 = synchronised_kinetic(&e) + e.strain_energy();
@@ -54,7 +54,7 @@ fn undamped_run(safety: f64, steps: usize) -> (f64, f64) {
         series.push(synchronised_kinetic(&e) + e.strain_energy());
     }
     assert!(
-        e.bond_state.iter().any(|s| s.lin_fn > 0.0),
+        e.bond_state().iter().any(|s| s.lin_fn > 0.0),
         "the no-tension linear parts switch on and off"
     );
     let max_dev = series
@@ -126,7 +126,7 @@ fn damped_compression_energy_ledger_balances() {
     for (i, j) in near_pairs(&e, 0.1 * R) {
         e.add_bond(i, j, &bm);
     }
-    let p = &e.particles;
+    let p = &e.particles();
     let ymin = (0..p.len())
         .map(|i| p.x[i][1] - p.r[i])
         .fold(f64::MAX, f64::min);
@@ -149,10 +149,10 @@ fn damped_compression_energy_ledger_balances() {
     let mut event_energy = 0.0;
     let mut checks = 0;
     for s in 1..=16_000u32 {
-        let f_before: Vec<[f64; 2]> = e.walls.iter().map(|w| w.force).collect();
-        let dt = e.dt; // the step's own dt (a neighbour search may set a new one for the next)
+        let f_before: Vec<[f64; 2]> = e.walls().iter().map(|w| w.force).collect();
+        let dt = e.dt(); // the step's own dt (a neighbour search may set a new one for the next)
         e.step().unwrap();
-        for (w, f0) in e.walls.iter().zip(&f_before) {
+        for (w, f0) in e.walls().iter().zip(&f_before) {
             let d = [w.velocity[0] * dt, w.velocity[1] * dt];
             work -= 0.5 * ((f0[0] + w.force[0]) * d[0] + (f0[1] + w.force[1]) * d[1]);
         }

@@ -35,7 +35,7 @@ fn swap_pair(model: Model, swapped: bool) -> (Engine, usize) {
         let ia = e.add_particle(xa, ra, m);
         (ia, e.add_particle(xb, rb, m))
     };
-    e.particles.fixity = vec![FIXED, FIXED];
+    e.motion_mut().fixity.copy_from_slice(&[FIXED, FIXED]);
     match model {
         Model::Linear => {}
         Model::Bond => {
@@ -59,10 +59,10 @@ fn swap_pair(model: Model, swapped: bool) -> (Engine, usize) {
         }
     }
     e.prepare().unwrap();
-    e.particles.v[ia] = [2e-3, -1e-3];
-    e.particles.v[ib] = [-6e-3, -2e-3];
-    e.particles.w[ia] = 2.0;
-    e.particles.w[ib] = -3.0;
+    e.motion_mut().v[ia] = [2e-3, -1e-3];
+    e.motion_mut().v[ib] = [-6e-3, -2e-3];
+    e.motion_mut().w[ia] = 2.0;
+    e.motion_mut().w[ib] = -3.0;
     (e, ia)
 }
 
@@ -82,7 +82,7 @@ fn swapping_contact_ends_mirrors_forces() {
         for _ in 0..300 {
             e1.step().unwrap();
             e2.step().unwrap();
-            let (p1, p2) = (&e1.particles, &e2.particles);
+            let (p1, p2) = (&e1.particles(), &e2.particles());
             fmax = fmax.max(norm(p1.force[a1]));
             let tol = 1e-10 * fmax.max(1e-3);
             for k in 0..2 {
@@ -148,16 +148,16 @@ fn cluster(
         }
     }
     random_velocities_mapped(&mut e, 11, 0.1, rot);
-    let n = e.particles.len();
-    let (x0, x1) = (e.particles.x[0], e.particles.x[n - 1]);
+    let n = e.particles().len();
+    let (x0, x1) = (e.particles().x[0], e.particles().x[n - 1]);
     let dir = [
         (x1[0] - x0[0]) / norm(sub(x1, x0)),
         (x1[1] - x0[1]) / norm(sub(x1, x0)),
     ];
-    e.particles.fixity[0] = FIXED;
-    e.particles.fixity[n - 1] = FIXED;
-    e.particles.v[0] = [0.3 * dir[0], 0.3 * dir[1]];
-    e.particles.v[n - 1] = [-0.3 * dir[0], -0.3 * dir[1]];
+    e.motion_mut().fixity[0] = FIXED;
+    e.motion_mut().fixity[n - 1] = FIXED;
+    e.motion_mut().v[0] = [0.3 * dir[0], 0.3 * dir[1]];
+    e.motion_mut().v[n - 1] = [-0.3 * dir[0], -0.3 * dir[1]];
     e
 }
 
@@ -177,39 +177,39 @@ fn compare_frames(
 ) {
     let mut a = cluster(&|x| x, &|v| v, damping);
     let mut b = cluster(pos, rot, damping);
-    assert_eq!(a.bonds.len(), b.bonds.len());
-    assert!(a.bonds.len() >= 20 && !a.joints.is_empty());
+    assert_eq!(a.bonds().len(), b.bonds().len());
+    assert!(a.bonds().len() >= 20 && !a.joints().is_empty());
     let mut fmax: f64 = 0.0;
     for s in 0..steps {
         a.step().unwrap();
         b.step().unwrap();
-        for f in &a.particles.force {
+        for f in &a.particles().force {
             fmax = fmax.max(norm(*f));
         }
         if s % 10 != 9 {
             continue;
         }
         let tol = rel * fmax;
-        for i in 0..a.particles.len() {
-            let fa = rot(a.particles.force[i]);
-            let fb = b.particles.force[i];
+        for i in 0..a.particles().len() {
+            let fa = rot(a.particles().force[i]);
+            let fb = b.particles().force[i];
             assert_close("rotated force x", fb[0], fa[0], 0.0, tol);
             assert_close("rotated force y", fb[1], fa[1], 0.0, tol);
             assert_close(
                 "moment",
-                b.particles.torque[i],
-                a.particles.torque[i],
+                b.particles().torque[i],
+                a.particles().torque[i],
                 0.0,
                 tol * R,
             );
         }
-        for (sa, sb) in a.bond_state.iter().zip(&b.bond_state) {
+        for (sa, sb) in a.bond_state().iter().zip(b.bond_state()) {
             assert_eq!(sa.status, sb.status);
             assert_close("bond F_n", sb.pb_fn, sa.pb_fn, 0.0, tol);
             assert_close("bond F_s", sb.pb_fs, sa.pb_fs, 0.0, tol);
             assert_close("bond M", sb.pb_m, sa.pb_m, 0.0, tol * R);
         }
-        for (sa, sb) in a.joint_state.iter().zip(&b.joint_state) {
+        for (sa, sb) in a.joint_state().iter().zip(b.joint_state()) {
             assert_eq!(sa.status, sb.status);
             assert_close("joint F_n", sb.fn_, sa.fn_, 0.0, tol);
             assert_close("joint F_s", sb.fs, sa.fs, 0.0, tol);
@@ -281,12 +281,12 @@ fn free_cluster() -> Engine {
             e.add_bond(i, j, &bm);
         }
     }
-    assert!(e.bonds.len() > 25);
+    assert!(e.bonds().len() > 25);
     assert!(
-        e.bonds.iter().any(|b| b.rgap < 0.0),
+        e.bonds().iter().any(|b| b.rgap < 0.0),
         "some bonded pairs overlap"
     );
-    e.particles.fixity = vec![FIXED; e.particles.len()];
+    e.motion_mut().fixity.fill(FIXED);
     e.prepare().unwrap();
     e
 }
@@ -298,9 +298,9 @@ fn max_slot_force(e: &Engine) -> f64 {
 
 /// Centre of the particles.
 fn centroid(e: &Engine) -> [f64; 2] {
-    let n = e.particles.len() as f64;
+    let n = e.particles().len() as f64;
     let mut c = [0.0; 2];
-    for x in &e.particles.x {
+    for x in &e.particles().x {
         c[0] += x[0] / n;
         c[1] += x[1] / n;
     }
@@ -313,9 +313,9 @@ fn strain_case(strain: f64, steps: u64) -> f64 {
     let mut e = free_cluster();
     let c = centroid(&e);
     let rate = strain / (steps as f64 * DT);
-    for i in 0..e.particles.len() {
-        let x = e.particles.x[i];
-        e.particles.v[i] = [-rate * (x[0] - c[0]), -rate * (x[1] - c[1])];
+    for i in 0..e.particles().len() {
+        let x = e.particles().x[i];
+        e.motion_mut().v[i] = [-rate * (x[0] - c[0]), -rate * (x[1] - c[1])];
     }
     e.cycle(steps).unwrap();
     max_slot_force(&e)
@@ -331,9 +331,7 @@ fn rigid_translation_leaves_forces_zero() {
     assert!(f_strain > 100.0);
     let mut e = free_cluster();
     assert_eq!(max_slot_force(&e), 0.0);
-    for v in e.particles.v.iter_mut() {
-        *v = [0.3, -0.2];
-    }
+    e.motion_mut().v.fill([0.3, -0.2]);
     for _ in 0..20 {
         e.cycle(100).unwrap();
         let f = max_slot_force(&e);
@@ -343,7 +341,7 @@ fn rigid_translation_leaves_forces_zero() {
         }
     }
     assert!(
-        e.rebuilds >= 3,
+        e.rebuilds() >= 3,
         "neighbour searches happened during the motion"
     );
 }
@@ -356,11 +354,11 @@ fn rotate_rigidly(total: f64, steps: u64) -> Engine {
     let c = centroid(&e);
     let th = total / steps as f64;
     for _ in 0..steps {
-        for i in 0..e.particles.len() {
-            let x = e.particles.x[i];
+        for i in 0..e.particles().len() {
+            let x = e.particles().x[i];
             let y = rotate(th, [x[0] - c[0], x[1] - c[1]]);
-            e.particles.v[i] = [(c[0] + y[0] - x[0]) / DT, (c[1] + y[1] - x[1]) / DT];
-            e.particles.w[i] = th / DT;
+            e.motion_mut().v[i] = [(c[0] + y[0] - x[0]) / DT, (c[1] + y[1] - x[1]) / DT];
+            e.motion_mut().w[i] = th / DT;
         }
         e.step().unwrap();
     }
@@ -389,8 +387,8 @@ fn rigid_rotation_leaves_forces_near_zero() {
     for steps in [2000u64, 4000] {
         let e = rotate_rigidly(total, steps);
         let th = total / steps as f64;
-        let p = &e.particles;
-        for (k, (b, s)) in e.bonds.iter().zip(&e.bond_state).enumerate() {
+        let p = &e.particles();
+        for (k, (b, s)) in e.bonds().iter().zip(e.bond_state()).enumerate() {
             let d = norm(sub(p.x[b.j as usize], p.x[b.i as usize]));
             let b = e.bond_coeffs(k);
             let want = -b.kbn_a * d * total * th / 2.0;

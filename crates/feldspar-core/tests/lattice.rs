@@ -79,19 +79,23 @@ fn uniaxial(c: &Case) -> Measured {
         }
     }
     assert_eq!(
-        e.bonds.len(),
+        e.bonds().len(),
         3 * n * n - 4 * n + 1,
         "all nearest-neighbour pairs bonded"
     );
     if c.prestress_overlap > 0.0 {
         // engage the linear springs: undo the reference gap (overlap delta, force kn delta)
         // and hold it with an equal bond tension, so every contact starts at zero net force
-        for k in 0..e.bonds.len() {
+        for k in 0..e.bonds().len() {
             let kn = e.bond_coeffs(k).kn;
-            let ov = -e.bonds[k].rgap;
+            let ov = -e.bonds()[k].rgap;
             assert_close("prestress overlap", ov, c.prestress_overlap, 1e-6, 0.0);
-            e.bonds[k].rgap = 0.0;
-            e.bond_state[k].pb_fn = -kn * ov;
+            e.set_bond_reference_gap(k, 0.0);
+            let held = BondState {
+                pb_fn: -kn * ov,
+                ..e.bond_state()[k]
+            };
+            e.set_bond_state(k, held);
         }
     }
     let b0 = e.bond_coeffs(0);
@@ -103,7 +107,7 @@ fn uniaxial(c: &Case) -> Measured {
     e.add_wall(Wall::new([hi, h + R], [lo, h + R], 1e9));
     e.prepare().unwrap();
     let fmax = e
-        .particles
+        .particles()
         .force
         .iter()
         .map(|f| norm(*f))
@@ -111,12 +115,12 @@ fn uniaxial(c: &Case) -> Measured {
     assert!(fmax < 1e-6, "the lattice starts in equilibrium ({fmax} N)");
     let (load, hold) = (2000u64, 1000u64);
     let strain = 1e-3;
-    let v = 0.5 * strain * h / (load as f64 * e.dt);
-    e.walls[0].velocity = [0.0, v];
-    e.walls[1].velocity = [0.0, -v];
+    let v = 0.5 * strain * h / (load as f64 * e.dt());
+    e.set_wall_velocity(0, [0.0, v]);
+    e.set_wall_velocity(1, [0.0, -v]);
     e.cycle(load).unwrap();
-    for w in e.walls.iter_mut() {
-        w.velocity = [0.0, 0.0];
+    for k in 0..e.walls().len() {
+        e.set_wall_velocity(k, [0.0, 0.0]);
     }
     e.cycle(hold).unwrap();
     assert!(
@@ -124,7 +128,7 @@ fn uniaxial(c: &Case) -> Measured {
         "equilibrium: {}",
         e.mean_force_ratio()
     );
-    let p = &e.particles;
+    let p = &e.particles();
     let row_y = |j: usize| (0..n).map(|i| p.x[idx(i, j)][1]).sum::<f64>() / n as f64;
     let axial = (row_y(n - 1) - row_y(0) - h) / h;
     // less than the platen strain: the platen-disk contacts are in series with the lattice
@@ -132,7 +136,7 @@ fn uniaxial(c: &Case) -> Measured {
         -axial > 0.85 * strain && -axial < strain,
         "axial strain {axial}"
     );
-    let sigma = 0.5 * (e.walls[0].force[1].abs() + e.walls[1].force[1].abs()) / width;
+    let sigma = 0.5 * (e.walls()[0].force[1].abs() + e.walls()[1].force[1].abs()) / width;
     let (mut w, mut w0) = (0.0, 0.0);
     let cols = 3;
     for j in 0..n {
@@ -144,7 +148,7 @@ fn uniaxial(c: &Case) -> Measured {
     }
     let lateral = (w - w0) / w0;
     if c.prestress_overlap > 0.0 {
-        let open = e.bond_state.iter().filter(|s| s.lin_fn <= 0.0).count();
+        let open = e.bond_state().iter().filter(|s| s.lin_fn <= 0.0).count();
         assert_eq!(open, 0, "every linear spring stays engaged");
     }
     Measured {

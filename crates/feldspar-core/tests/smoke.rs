@@ -31,15 +31,15 @@ fn two_bonded_disks_push() {
     };
     e.add_bond(0, 1, &bm);
     e.prepare().unwrap();
-    e.particles.v[1] = [-1e-3, 0.0];
-    e.particles.fixity[0] = 3;
-    e.particles.fixity[1] = 3;
-    let dt = e.dt;
+    e.motion_mut().v[1] = [-1e-3, 0.0];
+    e.motion_mut().fixity[0] = 3;
+    e.motion_mut().fixity[1] = 3;
+    let dt = e.dt();
     e.step().unwrap();
     let dx = 1e-3 * dt;
     let c = e.bond_coeffs(0);
     let k = c.kn + c.kbn_a;
-    let f = e.particles.force[1][0];
+    let f = e.particles().force[1][0];
     assert!((f - k * dx).abs() < 1e-9 * k * dx, "{f} vs {}", k * dx);
 }
 
@@ -67,8 +67,8 @@ fn bonds_of_one_material_share_a_class_and_keep_their_constants() {
     e.add_bond(1, 2, &bm);
     e.add_bond(0, 1, &stronger);
     // (m, m, bm) twice, (m, m2, bm), (m, m, stronger)
-    assert_eq!(e.bond_classes.len(), 3);
-    assert_eq!(e.bonds[0].class, e.bonds[1].class);
+    assert_eq!(e.bond_classes().len(), 3);
+    assert_eq!(e.bonds()[0].class, e.bonds()[1].class);
     // the derived constants are the closed forms (docs/reference/contact-models.md, linear parallel
     // bond)
     let c = e.bond_coeffs(2);

@@ -25,7 +25,7 @@ fn two_bonded_disks_match_the_closed_form() {
         e.add_bond(0, 1, &unbreakable_bond(2e9, kratio, rmul));
         e.prepare().unwrap();
         let c = e.bond_coeffs(0);
-        let (mass, inertia) = (e.particles.mass[0], e.particles.inertia[0]);
+        let (mass, inertia) = (e.particles().mass[0], e.particles().inertia[0]);
         let kn = c.kn + c.kbn_a;
         let ks = c.ks + c.kbs_a;
         let want = [
@@ -59,9 +59,9 @@ fn disk_on_a_wall_matches_the_closed_form() {
             ..Wall::new([-2.0 * R, 0.0], [2.0 * R, 0.0], 1e9)
         });
         e.prepare().unwrap();
-        assert_eq!(e.wall_contacts.len(), 1);
-        let c = e.wall_contacts[0];
-        let mass = e.particles.mass[0];
+        assert_eq!(e.wall_contacts().len(), 1);
+        let c = e.wall_contacts()[0];
+        let mass = e.particles().mass[0];
         let want = (c.kn / mass).max(3.0 * c.ks / mass);
         // the contact point sits at R + g/2 from the centre, g = -1e-4 R
         let got = e.max_frequency_squared() / LANCZOS_MARGIN;
@@ -109,15 +109,15 @@ fn blows_up_with(
     for (k, (i, j)) in near_pairs(&e, 0.1 * R).into_iter().enumerate() {
         if k % 5 == 2 {
             let d = [
-                e.particles.x[j][0] - e.particles.x[i][0],
-                e.particles.x[j][1] - e.particles.x[i][1],
+                e.particles().x[j][0] - e.particles().x[i][0],
+                e.particles().x[j][1] - e.particles().x[i][1],
             ];
             e.add_joint(i, j, rotate(0.4, d), &jm, 0.0);
         } else {
             e.add_bond(i, j, &bm);
         }
     }
-    assert!(e.bonds.len() > 60 && e.joints.len() > 15);
+    assert!(e.bonds().len() > 60 && e.joints().len() > 15);
     e.prepare().unwrap();
     let lambda = e.max_frequency_squared() / LANCZOS_MARGIN;
     let stiffening = match damping_velocity {
@@ -125,8 +125,11 @@ fn blows_up_with(
         DampingVelocity::Predicted => 1.0,
     };
     let crit = 2.0 / (stiffening * lambda).sqrt();
-    assert_close("dt", e.dt, 0.8 * crit / LANCZOS_MARGIN.sqrt(), 1e-12, 0.0);
-    e.settings.fixed_dt = Some(f * crit);
+    assert_close("dt", e.dt(), 0.8 * crit / LANCZOS_MARGIN.sqrt(), 1e-12, 0.0);
+    e.set_settings(feldspar_core::Settings {
+        fixed_dt: Some(f * crit),
+        ..*e.settings()
+    });
     e.invalidate();
     random_velocities(&mut e, 4, 1e-3);
     e.prepare().unwrap();

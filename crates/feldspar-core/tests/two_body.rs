@@ -28,7 +28,7 @@ fn pair(r1: f64, r2: f64, gap: f64, fric: f64) -> Engine {
     let m = e.add_material(material(EMOD, KRATIO, fric));
     e.add_particle([0.0, 0.0], r1, m);
     e.add_particle([r1 + r2 + gap, 0.0], r2, m);
-    e.particles.fixity = vec![FIXED, FIXED];
+    e.motion_mut().fixity.copy_from_slice(&[FIXED, FIXED]);
     e
 }
 
@@ -69,7 +69,7 @@ fn oblique_pair(normal: [f64; 2], jm: &JointMaterial) -> Engine {
     let a = 30f64.to_radians();
     e.add_particle([0.0, 0.0], R1, m);
     e.add_particle([d * a.cos(), d * a.sin()], R2, m);
-    e.particles.fixity = vec![FIXED, FIXED];
+    e.motion_mut().fixity.copy_from_slice(&[FIXED, FIXED]);
     e.add_joint(0, 1, normal, jm, 0.0);
     e.prepare().unwrap();
     e
@@ -106,8 +106,8 @@ fn check_break(
     assert_eq!((b.i, b.j), (0, 1));
     assert_eq!(b.mode, mode);
     assert_eq!(b.model, model);
-    assert_eq!(b.step, e.step);
-    let p = &e.particles;
+    assert_eq!(b.step, e.steps());
+    let p = &e.particles();
     let (xc, _) = contact_point(p.x[0], p.r[0], p.x[1], p.r[1]);
     for k in 0..2 {
         assert_close("event position", b.position[k], xc[k], 1e-12, 1e-15);
@@ -130,15 +130,15 @@ fn linear_normal_stiffness_and_no_tension() {
     let g0 = 3.5 * step;
     let mut e = pair(R1, R2, g0, FRIC);
     e.prepare().unwrap();
-    assert_eq!(e.linear.len(), 1, "one linear candidate within the skin");
+    assert_eq!(e.linear().len(), 1, "one linear candidate within the skin");
     let kn = kn_linear(R1, R2);
-    assert_close("k_n", e.linear[0].kn, kn, 1e-14, 0.0);
-    assert_close("k_s", e.linear[0].ks, kn / KRATIO, 1e-14, 0.0);
-    e.particles.v[1] = [-v, 0.0];
+    assert_close("k_n", e.linear()[0].kn, kn, 1e-14, 0.0);
+    assert_close("k_s", e.linear()[0].ks, kn / KRATIO, 1e-14, 0.0);
+    e.motion_mut().v[1] = [-v, 0.0];
     let mut touched = 0;
     for n in 1..=200u32 {
         e.step().unwrap();
-        let p = &e.particles;
+        let p = &e.particles();
         let ov = R1 + R2 - (p.x[1][0] - p.x[0][0]);
         assert_close("overlap", ov, n as f64 * step - g0, 1e-6, 1e-20);
         let f = p.force[1];
@@ -154,11 +154,11 @@ fn linear_normal_stiffness_and_no_tension() {
     }
     assert_eq!(touched, 197);
     // separate: the force follows k_n * overlap down to zero and stays zero (no tension)
-    e.particles.v[1] = [v, 0.0];
+    e.motion_mut().v[1] = [v, 0.0];
     let mut open = 0;
     for _ in 0..400 {
         e.step().unwrap();
-        let p = &e.particles;
+        let p = &e.particles();
         let ov = R1 + R2 - (p.x[1][0] - p.x[0][0]);
         let f = p.force[1][0];
         if ov < 0.0 {
@@ -169,7 +169,7 @@ fn linear_normal_stiffness_and_no_tension() {
         }
     }
     assert!(open > 150);
-    assert_eq!(e.linear[0].fn_, 0.0);
+    assert_eq!(e.linear()[0].fn_, 0.0);
 }
 
 /// Linear shear stiffness and Coulomb slip. The disks overlap by delta_0 and co-rotate at the
@@ -186,15 +186,15 @@ fn linear_shear_stiffness_and_friction_slip() {
     let ks = kn / KRATIO;
     let d = R1 + R2 - delta0;
     let fn0 = kn * delta0;
-    assert_close("initial F_n", e.particles.force[1][0], fn0, 1e-9, 0.0);
+    assert_close("initial F_n", e.particles().force[1][0], fn0, 1e-9, 0.0);
     let w = 4.0;
-    e.particles.w = vec![w, w];
+    e.motion_mut().w.copy_from_slice(&[w, w]);
     let dfs = ks * w * d * DT;
     let n_slip = steps_to_reach(FRIC * fn0, dfs);
-    let mut friction_before = e.energy.friction;
+    let mut friction_before = e.ledger().friction;
     for n in 1..=n_slip + 50 {
         e.step().unwrap();
-        let p = &e.particles;
+        let p = &e.particles();
         let want = (n as f64 * dfs).min(FRIC * fn0);
         let f = p.force[1];
         assert_close("F_n", f[0], fn0, 1e-9, 0.0);
@@ -214,8 +214,8 @@ fn linear_shear_stiffness_and_friction_slip() {
             1e-12,
             1e-18,
         );
-        let dissipated = e.energy.friction - friction_before;
-        friction_before = e.energy.friction;
+        let dissipated = e.ledger().friction - friction_before;
+        friction_before = e.ledger().friction;
         if n < n_slip {
             assert_eq!(dissipated, 0.0, "no slip below mu F_n");
         } else if n > n_slip {
@@ -229,8 +229,8 @@ fn linear_shear_stiffness_and_friction_slip() {
         }
     }
     assert_eq!(
-        e.linear[0].fs,
-        FRIC * e.linear[0].fn_,
+        e.linear()[0].fs,
+        FRIC * e.linear()[0].fn_,
         "|F_s| = mu F_n while sliding"
     );
 }
@@ -246,9 +246,9 @@ fn linear_activation_correction_on_first_touch() {
     let mut e = pair(R1, R2, g0, 10.0);
     e.prepare().unwrap();
     let (vn, vt) = (step / DT, 2.0 * step / DT);
-    e.particles.v[1] = [-vn, vt];
+    e.motion_mut().v[1] = [-vn, vt];
     e.step().unwrap();
-    let p = &e.particles;
+    let p = &e.particles();
     let (_, n) = contact_point(p.x[0], R1, p.x[1], R2);
     let t = [-n[1], n[0]];
     let dist = norm(p.x[1]);
@@ -262,8 +262,8 @@ fn linear_activation_correction_on_first_touch() {
     );
     let kn = kn_linear(R1, R2);
     let ks = kn / KRATIO;
-    assert_close("F_n", e.linear[0].fn_, kn * ov, 1e-9, 0.0);
-    assert_close("F_s", e.linear[0].fs, -c * ks * dds, 1e-6, 0.0);
+    assert_close("F_n", e.linear()[0].fn_, kn * ov, 1e-9, 0.0);
+    assert_close("F_s", e.linear()[0].fs, -c * ks * dds, 1e-6, 0.0);
 }
 
 /// Regression: velocities that are set before the first step (here before the model is
@@ -275,18 +275,24 @@ fn velocities_set_before_the_first_step_are_counted_once() {
     let bm = unbreakable_bond(2e9, 2.0, 0.8);
     let mut e = pair(R1, R2, 0.0, FRIC);
     e.add_bond(0, 1, &bm);
-    e.particles.v[1] = [1e-2, 0.0];
-    e.particles.w[1] = 3.0;
+    e.motion_mut().v[1] = [1e-2, 0.0];
+    e.motion_mut().w[1] = 3.0;
     e.step().unwrap();
     let (kbn_a, _, kbn_i, ..) = bond_consts(R1, R2, &bm);
     assert_close(
         "F_bar_n",
-        e.bond_state[0].pb_fn,
+        e.bond_state()[0].pb_fn,
         -kbn_a * 1e-2 * DT,
         1e-12,
         0.0,
     );
-    assert_close("M_bar", e.bond_state[0].pb_m, -kbn_i * 3.0 * DT, 1e-12, 0.0);
+    assert_close(
+        "M_bar",
+        e.bond_state()[0].pb_m,
+        -kbn_i * 3.0 * DT,
+        1e-12,
+        0.0,
+    );
 }
 
 /// Regression: when a neighbour search inside a step sets a new automatic time step, the
@@ -309,36 +315,36 @@ fn increments_use_the_step_dt_when_a_search_changes_it() {
     e.add_particle([0.01 + 2.0 * rs + 3e-4, 0.0], rs, m);
     let bm = unbreakable_bond(1e9, 2.0, 1.0);
     e.add_bond(0, 1, &bm);
-    e.particles.fixity = vec![FIXED; 4];
+    e.motion_mut().fixity.fill(FIXED);
     e.prepare().unwrap();
     let kbn_a = e.bond_coeffs(0).kbn_a;
-    let xb0 = e.particles.x[1][0];
-    e.particles.v[1] = [0.01, 0.0];
-    e.particles.v[2] = [1.0, 0.0];
-    let dt0 = e.dt;
+    let xb0 = e.particles().x[1][0];
+    e.motion_mut().v[1] = [0.01, 0.0];
+    e.motion_mut().v[2] = [1.0, 0.0];
+    let dt0 = e.dt();
     let mut changed = 0;
     for _ in 0..400 {
-        let dt = e.dt;
+        let dt = e.dt();
         e.step().unwrap();
-        if e.dt != dt {
+        if e.dt() != dt {
             changed += 1;
         }
         if e.gap(2, 3) < 2e-5 {
-            e.particles.v[2] = [0.0, 0.0];
+            e.motion_mut().v[2] = [0.0, 0.0];
         }
-        let opening = e.particles.x[1][0] - xb0;
+        let opening = e.particles().x[1][0] - xb0;
         assert_close(
             "F_bar_n",
-            e.bond_state[0].pb_fn,
+            e.bond_state()[0].pb_fn,
             -kbn_a * opening,
             1e-9,
             0.0,
         );
     }
     assert!(
-        changed >= 1 && e.dt < 0.9 * dt0,
+        changed >= 1 && e.dt() < 0.9 * dt0,
         "the search changed dt ({dt0:e} -> {:e})",
-        e.dt
+        e.dt()
     );
 }
 
@@ -366,24 +372,24 @@ fn pbond_normal_stiffness_compression_and_tension() {
     assert_close("R_bar", b.rbar, rbar, 1e-15, 0.0);
     let kn = kn_linear(R1, R2);
     assert_close("linear k_n of the bonded contact", b.kn, kn, 1e-14, 0.0);
-    let x20 = e.particles.x[1][0];
+    let x20 = e.particles().x[1][0];
     let step = 1e-9;
     let mut saw_tension = 0;
     for (v, steps) in [(-step / DT, 100), (step / DT, 300)] {
-        e.particles.v[1] = [v, 0.0];
+        e.motion_mut().v[1] = [v, 0.0];
         for _ in 0..steps {
             e.step().unwrap();
-            let closure = x20 - e.particles.x[1][0];
+            let closure = x20 - e.particles().x[1][0];
             let want = kn * closure.max(0.0) + kbn_a * closure;
             if closure < 0.0 {
                 saw_tension += 1;
             }
-            let f = e.particles.force[1];
+            let f = e.particles().force[1];
             assert_close("F_n", f[0], want, 1e-9, 1e-9 * kbn_a * step);
             assert_eq!(f[1], 0.0);
             assert_close(
                 "bond F_bar_n",
-                e.bond_state[0].pb_fn,
+                e.bond_state()[0].pb_fn,
                 kbn_a * closure,
                 1e-9,
                 1e-9,
@@ -406,16 +412,16 @@ fn pbond_shear_stiffness() {
     let (_, kbs_a, ..) = bond_consts(R1, R2, &bm);
     let w = 4.0;
     let d = R1 + R2;
-    e.particles.w = vec![w, w];
+    e.motion_mut().w.copy_from_slice(&[w, w]);
     for n in 1..=300 {
         e.step().unwrap();
         let want = n as f64 * kbs_a * w * d * DT;
-        let f = e.particles.force[1];
+        let f = e.particles().force[1];
         assert_close("F_s", f[1], want, 1e-11, 0.0);
         assert_eq!(f[0], 0.0);
-        assert_eq!(e.bond_state[0].pb_m, 0.0);
-        assert_close("torque 1", e.particles.torque[0], -R1 * want, 1e-11, 0.0);
-        assert_close("torque 2", e.particles.torque[1], -R2 * want, 1e-11, 0.0);
+        assert_eq!(e.bond_state()[0].pb_m, 0.0);
+        assert_close("torque 1", e.particles().torque[0], -R1 * want, 1e-11, 0.0);
+        assert_close("torque 2", e.particles().torque[1], -R2 * want, 1e-11, 0.0);
     }
 }
 
@@ -431,22 +437,28 @@ fn pbond_bending_stiffness() {
     e.prepare().unwrap();
     let (_, _, kbn_i, ..) = bond_consts(R1, R2, &bm);
     let big_w = 1000.0;
-    e.particles.w = vec![big_w * R2, -big_w * R1];
+    e.motion_mut().w.copy_from_slice(&[big_w * R2, -big_w * R1]);
     let dtheta = big_w * (R1 + R2) * DT;
     for n in 1..=300 {
         e.step().unwrap();
         let want = n as f64 * kbn_i * dtheta;
-        assert_close("M_bar", e.bond_state[0].pb_m, want, 1e-11, 0.0);
-        assert_close("torque 2", e.particles.torque[1], want, 1e-11, 1e-12 * want);
+        assert_close("M_bar", e.bond_state()[0].pb_m, want, 1e-11, 0.0);
+        assert_close(
+            "torque 2",
+            e.particles().torque[1],
+            want,
+            1e-11,
+            1e-12 * want,
+        );
         assert_close(
             "torque 1",
-            e.particles.torque[0],
+            e.particles().torque[0],
             -want,
             1e-11,
             1e-12 * want,
         );
         assert!(
-            norm(e.particles.force[1]) < 1e-9 * want / R1,
+            norm(e.particles().force[1]) < 1e-9 * want / R1,
             "pure bending: no force"
         );
     }
@@ -468,7 +480,7 @@ fn pbond_tension_failure_pure_pull() {
         let (kbn_a, _, _, _, a, _) = bond_consts(R1, R2, &bm);
         let step = 1.23e-9;
         let n_fail = steps_to_reach(bm.pb_ten * a, kbn_a * step);
-        e.particles.v[1] = [step / DT, 0.0];
+        e.motion_mut().v[1] = [step / DT, 0.0];
         for n in 1..n_fail {
             e.step().unwrap();
             assert!(
@@ -477,7 +489,7 @@ fn pbond_tension_failure_pure_pull() {
             );
             assert_close(
                 "F_n",
-                e.particles.force[1][0],
+                e.particles().force[1][0],
                 -kbn_a * n as f64 * step,
                 1e-9,
                 0.0,
@@ -501,36 +513,36 @@ fn pbond_tension_failure_pure_pull() {
             1e-14,
             0.0,
         );
-        assert_eq!(e.bond_state[0].status, BondStatus::BrokenTension);
+        assert_eq!(e.bond_state()[0].status, BondStatus::BrokenTension);
         assert_close(
             "ledger bond_break",
-            e.energy.bond_break,
+            e.ledger().bond_break,
             ev[0].energy,
             1e-12,
             0.0,
         );
         for _ in 0..50 {
-            assert_eq!(e.particles.force[1], [0.0, 0.0]);
-            assert_eq!(e.particles.torque[1], 0.0);
+            assert_eq!(e.particles().force[1], [0.0, 0.0]);
+            assert_eq!(e.particles().torque[1], 0.0);
             e.step().unwrap();
             assert!(e.take_events().is_empty());
         }
         assert_eq!(e.intact_bonds(), 0);
         // pushed back into contact it is a linear contact: k_n only, no bond stiffness
-        e.particles.v[1] = [-step / DT, 0.0];
+        e.motion_mut().v[1] = [-step / DT, 0.0];
         let kn = kn_linear(R1, R2);
         for _ in 0..(n_fail + 150) {
             e.step().unwrap();
-            let ov = R1 + R2 - e.particles.x[1][0];
+            let ov = R1 + R2 - e.particles().x[1][0];
             assert_close(
                 "linear after failure",
-                e.particles.force[1][0],
+                e.particles().force[1][0],
                 kn * ov.max(0.0),
                 1e-9,
                 1e-9,
             );
         }
-        assert!(e.particles.force[1][0] > 50.0 * kn * step);
+        assert!(e.particles().force[1][0] > 50.0 * kn * step);
     }
 }
 
@@ -548,7 +560,7 @@ fn pbond_tension_failure_pure_bending() {
         e.prepare().unwrap();
         let (_, _, kbn_i, rbar, _, inertia) = bond_consts(R1, R2, &bm);
         let big_w = 1.7e4;
-        e.particles.w = vec![big_w * R2, -big_w * R1];
+        e.motion_mut().w.copy_from_slice(&[big_w * R2, -big_w * R1]);
         let dm = kbn_i * big_w * (R1 + R2) * DT;
         let m_crit = bm.pb_ten * inertia / (mcf * rbar);
         let n_fail = steps_to_reach(m_crit, dm);
@@ -559,7 +571,7 @@ fn pbond_tension_failure_pure_bending() {
                 "no failure before step {n_fail} ({n})"
             );
         }
-        let m_before = e.bond_state[0].pb_m;
+        let m_before = e.bond_state()[0].pb_m;
         assert!(m_before < m_crit && m_before + dm >= m_crit);
         e.step().unwrap();
         let ev = e.take_events();
@@ -574,8 +586,8 @@ fn pbond_tension_failure_pure_bending() {
         );
         failure_moment.push(m_fail);
         for _ in 0..20 {
-            assert_eq!(e.particles.torque[0], 0.0, "no moment after failure");
-            assert_eq!(e.particles.torque[1], 0.0);
+            assert_eq!(e.particles().torque[0], 0.0, "no moment after failure");
+            assert_eq!(e.particles().torque[1], 0.0);
             e.step().unwrap();
         }
         assert!(e.take_events().is_empty());
@@ -607,19 +619,19 @@ fn pbond_shear_failure_with_friction_angle() {
     let (kbn_a, kbs_a, _, _, a, _) = bond_consts(R1, R2, &bm);
     let kn = kn_linear(R1, R2);
     // compress by delta0 = 1e-6 m in 100 steps
-    e.particles.v[1] = [-1e-8 / DT, 0.0];
+    e.motion_mut().v[1] = [-1e-8 / DT, 0.0];
     e.cycle(100).unwrap();
-    e.particles.v[1] = [0.0, 0.0];
-    let delta0 = R1 + R2 - e.particles.x[1][0];
+    e.motion_mut().v[1] = [0.0, 0.0];
+    let delta0 = R1 + R2 - e.particles().x[1][0];
     assert_close("delta0", delta0, 1e-6, 1e-9, 0.0);
-    let pb_fn = e.bond_state[0].pb_fn;
+    let pb_fn = e.bond_state()[0].pb_fn;
     assert_close("F_bar_n", pb_fn, kbn_a * delta0, 1e-9, 0.0);
     let sigma = -pb_fn / a;
     let tau_c = bm.pb_coh - sigma * bm.pb_fa.to_radians().tan();
     assert!(tau_c > 3.0 * bm.pb_coh);
     // shear by co-rotation
     let w = 10.0;
-    e.particles.w = vec![w, w];
+    e.motion_mut().w.copy_from_slice(&[w, w]);
     let d = R1 + R2 - delta0;
     let dfs = kbs_a * w * d * DT;
     let n_coh = steps_to_reach(bm.pb_coh * a, dfs);
@@ -630,10 +642,16 @@ fn pbond_shear_failure_with_friction_angle() {
             e.take_events().is_empty(),
             "no failure before step {n_fail} ({n})"
         );
-        assert_close("F_bar_s", e.bond_state[0].pb_fs, n as f64 * dfs, 1e-9, 0.0);
+        assert_close(
+            "F_bar_s",
+            e.bond_state()[0].pb_fs,
+            n as f64 * dfs,
+            1e-9,
+            0.0,
+        );
     }
     assert!(n_fail > 3 * n_coh);
-    let s_before = e.bond_state[0];
+    let s_before = e.bond_state()[0];
     assert_eq!(
         s_before.lin_fs,
         FRIC * s_before.lin_fn,
@@ -651,9 +669,9 @@ fn pbond_shear_failure_with_friction_angle() {
         [1.0, 0.0],
         energy,
     );
-    assert_eq!(e.bond_state[0].status, BondStatus::BrokenShear);
+    assert_eq!(e.bond_state()[0].status, BondStatus::BrokenShear);
     let check_linear = |e: &Engine| {
-        let f = e.particles.force[1];
+        let f = e.particles().force[1];
         assert_close("F_n after failure", f[0], kn * delta0, 1e-9, 0.0);
         assert_close("F_s after failure", f[1], FRIC * kn * delta0, 1e-9, 0.0);
     };
@@ -663,8 +681,8 @@ fn pbond_shear_failure_with_friction_angle() {
     // the neighbour search moves the broken bond into the linear list with its history
     e.invalidate();
     e.cycle(20).unwrap();
-    assert!(e.bonds.is_empty());
-    assert_eq!(e.linear.len(), 1);
+    assert!(e.bonds().is_empty());
+    assert_eq!(e.linear().len(), 1);
     check_linear(&e);
     assert!(e.take_events().is_empty());
 }
@@ -686,18 +704,18 @@ fn sjoint_normal_and_shear_stiffness() {
     e.add_joint(0, 1, [1.0, 0.0], &jm, 0.0);
     e.prepare().unwrap();
     assert!(
-        e.linear.is_empty(),
+        e.linear().is_empty(),
         "the smooth joint replaces the linear contact"
     );
     let area = 2.0 * jm.sj_rmul * R1;
     let (kn_a, ks_a) = (jm.sj_kn * area, jm.sj_ks * area);
-    assert_close("k_n A", e.joints[0].kn_a, kn_a, 1e-14, 0.0);
-    assert_close("k_s A", e.joints[0].ks_a, ks_a, 1e-14, 0.0);
-    let x20 = e.particles.x[1];
+    assert_close("k_n A", e.joints()[0].kn_a, kn_a, 1e-14, 0.0);
+    assert_close("k_s A", e.joints()[0].ks_a, ks_a, 1e-14, 0.0);
+    let x20 = e.particles().x[1];
     let step = 1e-9;
-    e.particles.v[1] = [-step / DT, 0.0];
+    e.motion_mut().v[1] = [-step / DT, 0.0];
     let check = |e: &Engine| {
-        let p = &e.particles;
+        let p = &e.particles();
         let closure = x20[0] - p.x[1][0];
         let slip = p.x[1][1] - x20[1];
         let f = p.force[1];
@@ -725,12 +743,12 @@ fn sjoint_normal_and_shear_stiffness() {
         e.step().unwrap();
         check(&e);
     }
-    e.particles.v[1] = [0.0, step / DT];
+    e.motion_mut().v[1] = [0.0, step / DT];
     for _ in 0..200 {
         e.step().unwrap();
         check(&e);
     }
-    assert!(e.particles.force[1][1] < -50.0);
+    assert!(e.particles().force[1][1] < -50.0);
 }
 
 /// No moment from the joint itself: counter-rotating disks whose contact points move together
@@ -742,11 +760,11 @@ fn sjoint_carries_no_moment() {
     let mut e = pair(R1, R2, 0.0, FRIC);
     e.add_joint(0, 1, [1.0, 0.0], &jm, 0.0);
     e.prepare().unwrap();
-    e.particles.w = vec![1e4 * R2, -1e4 * R1];
+    e.motion_mut().w.copy_from_slice(&[1e4 * R2, -1e4 * R1]);
     for _ in 0..200 {
         e.step().unwrap();
-        assert!(norm(e.particles.force[1]) < 1e-9);
-        assert!(e.particles.torque[0].abs() < 1e-12 && e.particles.torque[1].abs() < 1e-12);
+        assert!(norm(e.particles().force[1]) < 1e-9);
+        assert!(e.particles().torque[0].abs() < 1e-12 && e.particles().torque[1].abs() < 1e-12);
     }
 }
 
@@ -767,11 +785,11 @@ fn sjoint_centres_kinematics_ignore_rotations_and_apply_no_moment() {
         let mut e = pair(R1, R2, 0.0, FRIC);
         e.add_joint(0, 1, [1.0, 0.0], &JointMaterial { kinematics, ..jm }, 0.0);
         e.prepare().unwrap();
-        e.particles.w = vec![0.0, 1e4];
+        e.motion_mut().w.copy_from_slice(&[0.0, 1e4]);
         for _ in 0..100 {
             e.step().unwrap();
         }
-        (e.particles.force[1], e.particles.torque)
+        (e.particles().force[1], e.particles().torque.clone())
     };
     let (f, t) = spun(JointKinematics::Centres);
     assert_eq!(f, [0.0, 0.0], "a spin does not load a centres joint");
@@ -789,12 +807,12 @@ fn sjoint_centres_kinematics_ignore_rotations_and_apply_no_moment() {
     let mut forces = Vec::new();
     for kinematics in [JointKinematics::ContactPoint, JointKinematics::Centres] {
         let mut e = oblique_pair([0.0, 1.0], &JointMaterial { kinematics, ..jm });
-        e.particles.v[1] = [1e-2, -2e-2];
+        e.motion_mut().v[1] = [1e-2, -2e-2];
         let mut f = Vec::new();
         for _ in 0..100 {
             e.step().unwrap();
-            f.push(e.particles.force[1]);
-            let moments = e.particles.torque[0].abs() + e.particles.torque[1].abs();
+            f.push(e.particles().force[1]);
+            let moments = e.particles().torque[0].abs() + e.particles().torque[1].abs();
             if kinematics == JointKinematics::Centres {
                 assert_eq!(moments, 0.0, "no moment from a centres joint");
             } else {
@@ -822,24 +840,24 @@ fn sjoint_oblique_centre_line() {
     let (kn_a, ks_a) = (jm.sj_kn * area, jm.sj_ks * area);
     for given in [[0.0, 1.0], [0.0, -1.0]] {
         let mut e = oblique_pair(given, &jm);
-        assert_eq!(e.joints[0].nj, [0.0, 1.0]);
-        let x20 = e.particles.x[1];
+        assert_eq!(e.joints()[0].nj, [0.0, 1.0]);
+        let x20 = e.particles().x[1];
         let step = 1e-9;
-        e.particles.v[1] = [step / DT, 0.0];
+        e.motion_mut().v[1] = [step / DT, 0.0];
         for _ in 0..200 {
             e.step().unwrap();
-            let u = e.particles.x[1][0] - x20[0];
-            let f = e.particles.force[1];
+            let u = e.particles().x[1][0] - x20[0];
+            let f = e.particles().force[1];
             assert_close("shear on the joint", f[0], -ks_a * u, 1e-9, 1e-9);
             assert_eq!(f[1], 0.0, "no normal force from motion along the joint");
-            assert_eq!(e.joint_state[0].fn_, 0.0);
+            assert_eq!(e.joint_state()[0].fn_, 0.0);
         }
-        e.particles.v[1] = [0.0, -step / DT];
-        let fx = e.particles.force[1][0];
+        e.motion_mut().v[1] = [0.0, -step / DT];
+        let fx = e.particles().force[1][0];
         for _ in 0..200 {
             e.step().unwrap();
-            let u = x20[1] - e.particles.x[1][1];
-            let f = e.particles.force[1];
+            let u = x20[1] - e.particles().x[1][1];
+            let f = e.particles().force[1];
             assert_close("normal on the joint", f[1], kn_a * u, 1e-9, 1e-9);
             assert_eq!(f[0], fx, "no shear from motion along the joint normal");
         }
@@ -862,13 +880,13 @@ fn sjoint_tension_failure() {
     let kn_a = jm.sj_kn * area;
     let step = 1.37e-9;
     let n_fail = steps_to_reach(jm.sj_ten * area, kn_a * step);
-    e.particles.v[1] = [step / DT, 0.0];
+    e.motion_mut().v[1] = [step / DT, 0.0];
     for n in 1..n_fail {
         e.step().unwrap();
         assert!(e.take_events().is_empty());
         assert_close(
             "F_n",
-            e.particles.force[1][0],
+            e.particles().force[1][0],
             -kn_a * n as f64 * step,
             1e-9,
             0.0,
@@ -885,10 +903,10 @@ fn sjoint_tension_failure() {
         [1.0, 0.0],
         0.5 * f * f / kn_a,
     );
-    assert_eq!(e.joint_state[0].status, BondStatus::BrokenTension);
-    assert_eq!(e.particles.force[1], [0.0, 0.0]);
+    assert_eq!(e.joint_state()[0].status, BondStatus::BrokenTension);
+    assert_eq!(e.particles().force[1], [0.0, 0.0]);
     e.cycle(10).unwrap();
-    assert_eq!(e.particles.force[1], [0.0, 0.0]);
+    assert_eq!(e.particles().force[1], [0.0, 0.0]);
     assert!(e.take_events().is_empty());
 }
 
@@ -910,17 +928,17 @@ fn sjoint_shear_failure_then_coulomb_sliding() {
     e.prepare().unwrap();
     let area = 2.0 * jm.sj_rmul * R1;
     let (kn_a, ks_a) = (jm.sj_kn * area, jm.sj_ks * area);
-    e.particles.v[1] = [-1e-8 / DT, 0.0];
+    e.motion_mut().v[1] = [-1e-8 / DT, 0.0];
     e.cycle(100).unwrap();
-    e.particles.v[1] = [0.0, 0.0];
-    let fn0 = e.joint_state[0].fn_;
+    e.motion_mut().v[1] = [0.0, 0.0];
+    let fn0 = e.joint_state()[0].fn_;
     assert_close("F_n", fn0, kn_a * 1e-6, 1e-9, 0.0);
     let tau_c = jm.sj_coh + fn0 / area * jm.sj_fa.to_radians().tan();
     assert!(tau_c > 3.0 * jm.sj_coh);
     let du = 2.1e-9;
     let n_fail = steps_to_reach(tau_c * area, ks_a * du);
     assert!(n_fail > 3 * steps_to_reach(jm.sj_coh * area, ks_a * du));
-    e.particles.v[1] = [0.0, du / DT];
+    e.motion_mut().v[1] = [0.0, du / DT];
     for n in 1..n_fail {
         e.step().unwrap();
         assert!(
@@ -929,13 +947,13 @@ fn sjoint_shear_failure_then_coulomb_sliding() {
         );
         assert_close(
             "F_s",
-            e.joint_state[0].fs,
+            e.joint_state()[0].fs,
             -(n as f64) * ks_a * du,
             1e-9,
             0.0,
         );
     }
-    let before = e.energy.friction;
+    let before = e.ledger().friction;
     e.step().unwrap();
     let ev = e.take_events();
     let trial = n_fail as f64 * ks_a * du;
@@ -950,20 +968,27 @@ fn sjoint_shear_failure_then_coulomb_sliding() {
         released,
     );
     assert_eq!(
-        e.energy.friction, before,
+        e.ledger().friction,
+        before,
         "the failure step counts as bond_break energy"
     );
-    assert_close("F_s at failure", e.particles.force[1][1], -limit, 1e-9, 0.0);
-    assert_close("F_n at failure", e.particles.force[1][0], fn0, 1e-9, 0.0);
+    assert_close(
+        "F_s at failure",
+        e.particles().force[1][1],
+        -limit,
+        1e-9,
+        0.0,
+    );
+    assert_close("F_n at failure", e.particles().force[1][0], fn0, 1e-9, 0.0);
     for _ in 0..50 {
-        let before = e.energy.friction;
+        let before = e.ledger().friction;
         e.step().unwrap();
-        assert_close("sliding F_s", e.particles.force[1][1], -limit, 1e-9, 0.0);
-        assert_close("F_n", e.particles.force[1][0], fn0, 1e-9, 0.0);
-        assert!(e.joint_state[0].slip);
+        assert_close("sliding F_s", e.particles().force[1][1], -limit, 1e-9, 0.0);
+        assert_close("F_n", e.particles().force[1][0], fn0, 1e-9, 0.0);
+        assert!(e.joint_state()[0].slip);
         assert_close(
             "dissipation",
-            e.energy.friction - before,
+            e.ledger().friction - before,
             limit * du,
             1e-9,
             0.0,
@@ -992,18 +1017,18 @@ fn sjoint_dilation_while_sliding() {
     let area = 2.0 * jm.sj_rmul * R1;
     let ks_a = jm.sj_ks * area;
     let kn_a = jm.sj_kn * area;
-    e.particles.v[1] = [-1e-8 / DT, 0.0];
+    e.motion_mut().v[1] = [-1e-8 / DT, 0.0];
     e.cycle(100).unwrap();
     let du = 2.1e-9;
-    e.particles.v[1] = [0.0, -du / DT];
+    e.motion_mut().v[1] = [0.0, -du / DT];
     let ratio = jm.sj_kn / jm.sj_ks * jm.sj_da.to_radians().tan();
     let mu = jm.sj_fric;
     let mut slid = 0;
     for _ in 0..1200 {
-        let (fn_old, fs_old) = (e.joint_state[0].fn_, e.joint_state[0].fs);
+        let (fn_old, fs_old) = (e.joint_state()[0].fn_, e.joint_state()[0].fs);
         e.step().unwrap();
         let trial = fs_old.abs() + ks_a * du;
-        let s = e.joint_state[0];
+        let s = e.joint_state()[0];
         if trial > mu * fn_old {
             slid += 1;
             assert!(s.slip);
@@ -1015,24 +1040,30 @@ fn sjoint_dilation_while_sliding() {
             assert_close("elastic F_s", s.fs, trial, 1e-12, 0.0);
             assert_eq!(s.fn_, fn_old);
         }
-        assert_close("F_n on disk 2", e.particles.force[1][0], s.fn_, 1e-12, 0.0);
+        assert_close(
+            "F_n on disk 2",
+            e.particles().force[1][0],
+            s.fn_,
+            1e-12,
+            0.0,
+        );
     }
     assert!(slid > 600);
-    let fn_dilated = e.joint_state[0].fn_;
+    let fn_dilated = e.joint_state()[0].fn_;
     assert!(fn_dilated > 1.15 * kn_a * 1e-6);
-    e.particles.v[1] = [0.0, 0.0];
+    e.motion_mut().v[1] = [0.0, 0.0];
     e.cycle(10).unwrap();
-    assert_eq!(e.joint_state[0].fn_, fn_dilated);
+    assert_eq!(e.joint_state()[0].fn_, fn_dilated);
     // normal unloading from the dilated force: F_n drops by k_n A per unit opening, and as
     // mu F_n falls below the held shear force the joint slips (and dilates) again
-    e.particles.v[1] = [1e-9 / DT, 0.0];
+    e.motion_mut().v[1] = [1e-9 / DT, 0.0];
     for _ in 0..100 {
-        let (fn_old, fs_old) = (e.joint_state[0].fn_, e.joint_state[0].fs);
+        let (fn_old, fs_old) = (e.joint_state()[0].fn_, e.joint_state()[0].fs);
         e.step().unwrap();
         let fn_elastic = fn_old - kn_a * 1e-9;
         let excess = fs_old.abs() - mu * fn_elastic;
         assert!(excess > 0.0);
-        let s = e.joint_state[0];
+        let s = e.joint_state()[0];
         assert_close("F_s", s.fs, mu * fn_elastic, 1e-9, 0.0);
         assert_close(
             "F_n unloading",
@@ -1042,7 +1073,7 @@ fn sjoint_dilation_while_sliding() {
             1e-9,
         );
     }
-    assert!(e.joint_state[0].fn_ < fn_dilated - 0.5 * kn_a * 1e-7);
+    assert!(e.joint_state()[0].fn_ < fn_dilated - 0.5 * kn_a * 1e-7);
 }
 
 /// Gap-based normal law (docs/reference/contact-models.md, smooth joint, item 5, the recommended
@@ -1059,15 +1090,15 @@ fn sjoint_gap_law_open_and_reclose() {
     e.add_joint(0, 1, [1.0, 0.0], &jm, 0.0);
     e.prepare().unwrap();
     let kn_a = jm.sj_kn * 2.0 * jm.sj_rmul * R1;
-    let x20 = e.particles.x[1][0];
+    let x20 = e.particles().x[1][0];
     let step = 1e-9;
     let mut open = 0;
     for (v, n) in [(-1.0, 100), (1.0, 300), (-1.0, 300)] {
-        e.particles.v[1] = [v * step / DT, 0.3 * step / DT];
+        e.motion_mut().v[1] = [v * step / DT, 0.3 * step / DT];
         for _ in 0..n {
             e.step().unwrap();
-            let closure = x20 - e.particles.x[1][0];
-            let f = e.particles.force[1];
+            let closure = x20 - e.particles().x[1][0];
+            let f = e.particles().force[1];
             assert_close("F_n", f[0], kn_a * closure.max(0.0), 1e-9, 1e-6);
             if closure < -0.5 * step {
                 open += 1;
@@ -1094,45 +1125,45 @@ fn wall_contact_stiffness_and_no_tension() {
     let m = e.add_material(material(EMOD, KRATIO, FRIC));
     let step = 1e-9;
     e.add_particle([0.0, r + 2.5 * step], r, m);
-    e.particles.fixity[0] = FIXED;
+    e.motion_mut().fixity[0] = FIXED;
     let mut w = Wall::new([-0.01, 0.0], [0.01, 0.0], wall_e);
     w.kratio = 2.0;
     w.fric = 0.3;
     e.add_wall(w);
     e.prepare().unwrap();
-    assert_eq!(e.wall_contacts.len(), 1);
+    assert_eq!(e.wall_contacts().len(), 1);
     let kn = 2.0 * wall_e;
     let ks = kn / 2.0;
-    assert_close("wall k_n", e.wall_contacts[0].kn, kn, 1e-15, 0.0);
-    e.particles.v[0] = [0.0, -step / DT];
+    assert_close("wall k_n", e.wall_contacts()[0].kn, kn, 1e-15, 0.0);
+    e.motion_mut().v[0] = [0.0, -step / DT];
     for _ in 0..100 {
         e.step().unwrap();
-        let ov = r - e.particles.x[0][1];
-        let f = e.particles.force[0];
+        let ov = r - e.particles().x[0][1];
+        let f = e.particles().force[0];
         assert_close("F_n", f[1], kn * ov.max(0.0), 1e-9, 1e-9);
-        assert_eq!(e.walls[0].force, [-f[0], -f[1]]);
+        assert_eq!(e.walls()[0].force, [-f[0], -f[1]]);
     }
-    e.particles.v[0] = [0.0, 0.0];
-    let ov = r - e.particles.x[0][1];
+    e.motion_mut().v[0] = [0.0, 0.0];
+    let ov = r - e.particles().x[0][1];
     let fn0 = kn * ov;
     let spin = 3.0;
-    e.particles.w[0] = spin;
+    e.motion_mut().w[0] = spin;
     let dfs = ks * spin * (r - 0.5 * ov) * DT;
     let n_slip = steps_to_reach(0.3 * fn0, dfs);
     for n in 1..n_slip + 20 {
         e.step().unwrap();
         let want = (n as f64 * dfs).min(0.3 * fn0);
-        assert_close("wall F_s", -e.particles.force[0][0], want, 1e-9, 0.0);
+        assert_close("wall F_s", -e.particles().force[0][0], want, 1e-9, 0.0);
     }
-    e.particles.w[0] = 0.0;
-    e.particles.v[0] = [0.0, step / DT];
+    e.motion_mut().w[0] = 0.0;
+    e.motion_mut().v[0] = [0.0, step / DT];
     for _ in 0..300 {
         e.step().unwrap();
-        let ov = r - e.particles.x[0][1];
+        let ov = r - e.particles().x[0][1];
         if ov < 0.0 {
-            assert_eq!(e.particles.force[0], [0.0, 0.0], "no tension at a wall");
+            assert_eq!(e.particles().force[0], [0.0, 0.0], "no tension at a wall");
         } else {
-            assert_close("F_n", e.particles.force[0][1], kn * ov, 1e-9, 1e-9);
+            assert_close("F_n", e.particles().force[0][1], kn * ov, 1e-9, 1e-9);
         }
     }
 }

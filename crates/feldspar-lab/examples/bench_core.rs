@@ -42,28 +42,34 @@ fn main() {
     // SKIN=f: Verlet skin f rmin; ACTIVE=f: active skin f rmin, or "off"
     if let Ok(f) = std::env::var("SKIN") {
         let e = &mut lt.specimen.engine;
-        e.settings.skin = f.parse::<f64>().unwrap() * rmin * 1e-3;
+        e.set_settings(feldspar_core::Settings {
+            skin: f.parse::<f64>().unwrap() * rmin * 1e-3,
+            ..*e.settings()
+        });
         e.invalidate();
     }
     if let Ok(f) = std::env::var("ACTIVE") {
         let e = &mut lt.specimen.engine;
-        e.settings.active_skin = f.parse::<f64>().ok().map(|f| f * rmin * 1e-3);
+        e.set_settings(feldspar_core::Settings {
+            active_skin: f.parse::<f64>().ok().map(|f| f * rmin * 1e-3),
+            ..*e.settings()
+        });
         e.invalidate();
     }
     lt.advance(200).unwrap();
     let e = &mut lt.specimen.engine;
     let vmax = e
-        .particles
+        .particles()
         .v
         .iter()
         .map(|v| (v[0] * v[0] + v[1] * v[1]).sqrt())
         .fold(0.0, f64::max);
     println!(
         "after warmup: rebuilds {} dt {:.3e} skin {:.3e} vmax {vmax:.3e} walls {:?}",
-        e.rebuilds,
-        e.dt,
-        e.settings.skin,
-        e.walls
+        e.rebuilds(),
+        e.dt(),
+        e.settings().skin,
+        e.walls()
             .iter()
             .map(|w| (w.moved, w.velocity))
             .collect::<Vec<_>>()
@@ -74,6 +80,6 @@ fn main() {
     let n = e.contact_count();
     println!(
         "particles {} contacts {} (bonds {} joints {} linear {} of them asleep {} walls {}) steps {steps} threads {threads} {:.3}s {:.1} steps/s {:.3e} contact-steps/s rebuilds {} hash {:016x}",
-        e.particles.len(), n, e.bonds.len(), e.joints.len(), e.linear.len(), e.sleeping_linear(), e.wall_contacts.len(), secs, steps as f64 / secs, n as f64 * steps as f64 / secs, e.rebuilds, e.state_hash()
+        e.particles().len(), n, e.bonds().len(), e.joints().len(), e.linear().len(), e.sleeping_linear(), e.wall_contacts().len(), secs, steps as f64 / secs, n as f64 * steps as f64 / secs, e.rebuilds(), e.state_hash()
     );
 }

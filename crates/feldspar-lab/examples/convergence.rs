@@ -42,7 +42,7 @@ fn main() {
     let spec = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
     eprintln!(
         "specimen: {} particles in {:.1} s",
-        spec.engine.particles.len(),
+        spec.engine.particles().len(),
         t0.elapsed().as_secs_f64()
     );
     println!("| test | platen velocity (m/s) | schedule | peak (MPa) | E (GPa) | nu | cracks | steps | wall (s) |");

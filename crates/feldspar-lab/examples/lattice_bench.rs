@@ -40,7 +40,7 @@ fn main() {
         pb_mcf: 1.0,
     };
     let pairs: Vec<(usize, usize)> = e
-        .linear
+        .linear()
         .iter()
         .filter(|c| e.gap(c.i as usize, c.j as usize) <= 1e-9 * r)
         .map(|c| (c.i as usize, c.j as usize))
@@ -50,7 +50,7 @@ fn main() {
         e.add_bond(i, j, &bm);
     }
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    for v in e.particles.v.iter_mut() {
+    for v in e.motion_mut().v.iter_mut() {
         *v = [rng.gen_range(-1e-3..1e-3), rng.gen_range(-1e-3..1e-3)];
     }
     e.prepare().unwrap();
@@ -63,6 +63,6 @@ fn main() {
     eprintln!("memory: {mem:?}");
     println!(
         "{{\"code\": \"feldspar\", \"particles\": {}, \"contacts\": {}, \"bonds\": {}, \"steps\": {steps}, \"seconds\": {secs}, \"contact_steps_per_second\": {}, \"threads\": {}}}",
-        e.particles.len(), contacts, e.bonds.len(), contacts as f64 * steps as f64 / secs, rayon::current_num_threads()
+        e.particles().len(), contacts, e.bonds().len(), contacts as f64 * steps as f64 / secs, rayon::current_num_threads()
     );
 }

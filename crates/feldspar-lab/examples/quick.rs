@@ -28,10 +28,10 @@ fn main() {
         "test {:.1}s contacts {} neighbour searches {} refreshes {} asleep {} dt {:.4e} {:?}",
         t.elapsed().as_secs_f64(),
         lt.specimen.engine.contact_count(),
-        lt.specimen.engine.rebuilds,
-        lt.specimen.engine.linear_refreshes,
+        lt.specimen.engine.rebuilds(),
+        lt.specimen.engine.linear_refreshes(),
         lt.specimen.engine.sleeping_linear(),
-        lt.specimen.engine.dt,
+        lt.specimen.engine.dt(),
         r
     );
 }

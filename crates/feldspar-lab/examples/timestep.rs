@@ -30,10 +30,10 @@ fn report(lt: feldspar_lab::LabTest) {
     println!(
         "particles {} contacts {}: pfc {pfc:.4e} s, 2/omega_max {undamped:.4e} s ({:.3} x pfc), \
          with damping {} {damped:.4e} s ({:.3} x pfc); eigenvalue in {secs:.3} s",
-        e.particles.len(),
+        e.particles().len(),
         e.contact_count(),
         undamped / pfc,
-        e.settings.damping,
+        e.settings().damping,
         damped / pfc
     );
 }

@@ -470,13 +470,10 @@ impl LabTest {
                     params.inertia_scale
                 )));
             }
-            for i in e.particles.inertia.iter_mut() {
-                *i *= params.inertia_scale;
-            }
-            // the critical time step changes with the inertia
-            e.invalidate();
+            // asks for a new critical time step, which changes with the inertia
+            e.scale_inertia(params.inertia_scale);
         }
-        let p = &e.particles;
+        let p = &e.particles();
         if p.is_empty() {
             return Err(LabError::Setup("the specimen has no particles".into()));
         }
@@ -517,20 +514,20 @@ impl LabTest {
             w.velocity = [0.0, vy];
             w
         };
-        e.walls.clear();
+        e.clear_walls();
         e.add_wall(mk(ymin, cx - half, cx + half, v));
         e.add_wall(mk(ymax, cx + half, cx - half, -v));
         e.prepare()?;
         // outermost particles per band (UCS)
         let mut left = Vec::new();
         let mut right = Vec::new();
-        let rmax = p_rmax(&e.particles.r);
+        let rmax = p_rmax(&e.particles().r);
         let band = 4.0 * rmax;
         let (y0, y1) = (ymin + 0.1 * (ymax - ymin), ymax - 0.1 * (ymax - ymin));
         let nb = (((y1 - y0) / band).floor() as usize).max(1);
         let mut lb = vec![(f64::INFINITY, u32::MAX); nb];
         let mut rb = vec![(f64::NEG_INFINITY, u32::MAX); nb];
-        let p = &e.particles;
+        let p = &e.particles();
         for i in 0..p.len() {
             let y = p.x[i][1];
             if y < y0 || y >= y1 {
@@ -580,7 +577,7 @@ impl LabTest {
         if params.kind == TestKind::Ucs && params.lateral_strain == LateralStrain::Circles {
             let h0 = ymax - ymin;
             let r = (0.25 * width).min(h0 / 8.0);
-            let x = &t.specimen.engine.particles.x;
+            let x = &t.specimen.engine.particles().x;
             t.circles = [0.25, 0.5, 0.75]
                 .iter()
                 .map(|f| MeasurementCircle::new([cx, ymin + f * h0], r, x))
@@ -620,34 +617,34 @@ impl LabTest {
         let v_a = self.params.platen_velocity * self.params.fast_factor.max(1.0);
         let e = &mut self.specimen.engine;
         let mut stiffness = [0.0; 2];
-        for c in &e.wall_contacts {
+        for c in e.wall_contacts() {
             if c.fn_ > 0.0 && (c.wall as usize) < 2 {
                 stiffness[c.wall as usize] += c.kn;
             }
         }
         // the force each platen takes from the specimen, positive in compression
-        let force = [-e.walls[0].force[1], e.walls[1].force[1]];
+        let force = [-e.walls()[0].force[1], e.walls()[1].force[1]];
         let mut settled = true;
         for k in 0..2 {
             let v = if stiffness[k] > 0.0 {
-                let dv = SEATING_SERVO_GAIN * (target * scale - force[k]) / (stiffness[k] * e.dt);
+                let dv = SEATING_SERVO_GAIN * (target * scale - force[k]) / (stiffness[k] * e.dt());
                 dv.clamp(-v_a, v_a)
             } else {
                 v_a
             };
-            e.walls[k].velocity = [0.0, if k == 0 { v } else { -v }];
+            e.set_wall_velocity(k, [0.0, if k == 0 { v } else { -v }]);
             settled &= (force[k] / scale - target).abs() <= SEATING_STRESS_TOLERANCE * target;
         }
-        if !e.step.is_multiple_of(SEATING_CHECK_EVERY) {
+        if !e.steps().is_multiple_of(SEATING_CHECK_EVERY) {
             return Ok(false);
         }
         let ratio = e.mean_force_ratio();
         if settled && ratio <= SEATING_FORCE_RATIO {
             return Ok(true);
         }
-        if e.step >= SEATING_MAX_STEPS {
+        if e.steps() >= SEATING_MAX_STEPS {
             return Err(LabError::SeatingUnsettled {
-                steps: e.step,
+                steps: e.steps(),
                 stress_mpa: self.axial_stress() * 1e-6,
                 target_mpa: target * 1e-6,
                 ratio,
@@ -668,7 +665,7 @@ impl LabTest {
         };
         let v_a = self.params.platen_velocity * self.params.fast_factor.max(1.0);
         let f = if self.acceleration_time > 0.0 {
-            ((self.specimen.engine.time - t0) / self.acceleration_time).min(1.0)
+            ((self.specimen.engine.time() - t0) / self.acceleration_time).min(1.0)
         } else {
             1.0
         };
@@ -680,18 +677,18 @@ impl LabTest {
     /// material's own modulus is of that order) and rho the smallest density.
     fn wave_speed(&self) -> f64 {
         let e = &self.specimen.engine;
-        let rho = (0..e.particles.len())
+        let rho = (0..e.particles().len())
             .map(|i| {
-                let r = e.particles.r[i];
-                e.particles.mass[i] / (std::f64::consts::PI * r * r)
+                let r = e.particles().r[i];
+                e.particles().mass[i] / (std::f64::consts::PI * r * r)
             })
             .filter(|d| d.is_finite() && *d > 0.0)
             .fold(f64::INFINITY, f64::min);
         let modulus = e
-            .materials
+            .materials()
             .iter()
             .map(|m| m.emod)
-            .chain(e.bond_classes.iter().map(|c| c.bond.pb_emod))
+            .chain(e.bond_classes().iter().map(|c| c.bond.pb_emod))
             .fold(0.0, f64::max);
         if rho.is_finite() && modulus > 0.0 {
             (modulus / rho).sqrt()
@@ -701,14 +698,14 @@ impl LabTest {
     }
 
     fn set_platen_speed(&mut self, v: f64) {
-        let w = &mut self.specimen.engine.walls;
-        w[0].velocity = [0.0, v];
-        w[1].velocity = [0.0, -v];
+        let e = &mut self.specimen.engine;
+        e.set_wall_velocity(0, [0.0, v]);
+        e.set_wall_velocity(1, [0.0, -v]);
     }
 
     /// Current platen speed (m/s).
     pub fn platen_speed(&self) -> f64 {
-        self.specimen.engine.walls[0].velocity[1]
+        self.specimen.engine.walls()[0].velocity[1]
     }
 
     /// Adaptive loading: fast until the first crack, then a linear ramp down to the set rate.
@@ -717,8 +714,8 @@ impl LabTest {
         if p.fast_factor <= 1.0 {
             return;
         }
-        let step = self.specimen.engine.step;
-        let time = self.specimen.engine.time;
+        let step = self.specimen.engine.steps();
+        let time = self.specimen.engine.time();
         if self.slowdown_step.is_none() && !self.cracks.is_empty() {
             self.slowdown_step = Some(step);
             self.slowdown_time = Some(time);
@@ -770,7 +767,7 @@ impl LabTest {
     }
 
     fn lateral_width(&self) -> f64 {
-        let x = &self.specimen.engine.particles.x;
+        let x = &self.specimen.engine.particles().x;
         let mean = |v: &[u32]| {
             if v.is_empty() {
                 0.0
@@ -783,7 +780,7 @@ impl LabTest {
 
     /// Platen spacing (m).
     pub fn spacing(&self) -> f64 {
-        let w = &self.specimen.engine.walls;
+        let w = &self.specimen.engine.walls();
         w[1].p0[1] - w[0].p0[1]
     }
 
@@ -794,7 +791,7 @@ impl LabTest {
 
     /// Axial stress (Pa, compression positive): UCS F/W; Brazilian 2F/(pi D t).
     pub fn axial_stress(&self) -> f64 {
-        let w = &self.specimen.engine.walls;
+        let w = &self.specimen.engine.walls();
         let f = 0.5 * (w[1].force[1] - w[0].force[1]);
         match self.params.kind {
             TestKind::Ucs => f / self.width,
@@ -804,7 +801,7 @@ impl LabTest {
 
     /// The measurement circles' mean strain (zero without circles).
     fn circles_strain(&self) -> [[f64; 2]; 2] {
-        let x = &self.specimen.engine.particles.x;
+        let x = &self.specimen.engine.particles().x;
         let mut sum = [[0.0; 2]; 2];
         for c in &self.circles {
             let e = c.strain(x);
@@ -852,12 +849,12 @@ impl LabTest {
 
     fn record(&mut self) -> Result<(), LabError> {
         let e = &self.specimen.engine;
-        let en = if e.settings.track_energy {
+        let en = if e.settings().track_energy {
             e.energy()
         } else {
-            e.energy
+            *e.ledger()
         };
-        let kinetic = if e.settings.track_energy {
+        let kinetic = if e.settings().track_energy {
             en.kinetic
         } else {
             e.kinetic_energy()
@@ -865,22 +862,22 @@ impl LabTest {
         let work = self
             .specimen
             .engine
-            .walls
+            .walls()
             .iter()
             .map(|w| w.work)
             .sum::<f64>();
-        if e.settings.track_energy && work > 0.0 && kinetic > 0.5 * work {
+        if e.settings().track_energy && work > 0.0 && kinetic > 0.5 * work {
             return Err(LabError::Runaway {
-                step: e.step,
-                time: e.time,
+                step: e.steps(),
+                time: e.time(),
                 kinetic,
                 work,
             });
         }
         let (lateral_strain, local_axial_strain) = self.lateral_and_local_axial();
         self.curve.push(CurvePoint {
-            time: e.time,
-            step: e.step,
+            time: e.time(),
+            step: e.steps(),
             axial_strain: self.axial_strain(),
             lateral_strain,
             local_axial_strain,
@@ -900,7 +897,7 @@ impl LabTest {
     pub fn status(&self) -> Status {
         Status {
             phase: self.phase,
-            step: self.specimen.engine.step,
+            step: self.specimen.engine.steps(),
             axial_strain: self.axial_strain(),
             axial_stress: self.axial_stress(),
             peak: self.peak,
@@ -937,8 +934,8 @@ impl LabTest {
                 Phase::Seating => {
                     if self.seat()? {
                         self.phase = Phase::Loading;
-                        self.loading_step = Some(self.specimen.engine.step);
-                        self.loading_time = Some(self.specimen.engine.time);
+                        self.loading_step = Some(self.specimen.engine.steps());
+                        self.loading_time = Some(self.specimen.engine.time());
                         self.set_platen_speed(0.0);
                     }
                 }
@@ -953,7 +950,7 @@ impl LabTest {
                     {
                         if self.cracks.is_empty() {
                             return Err(LabError::Transient {
-                                step: self.specimen.engine.step,
+                                step: self.specimen.engine.steps(),
                                 peak_mpa: self.peak * 1e-6,
                                 stress_mpa: stress * 1e-6,
                                 stop_fraction: self.params.stop_fraction,
@@ -976,7 +973,7 @@ impl LabTest {
                 self.accelerate();
                 self.control_rate();
             }
-            if self.specimen.engine.step.is_multiple_of(every) || self.phase == Phase::Done {
+            if self.specimen.engine.steps().is_multiple_of(every) || self.phase == Phase::Done {
                 self.record()?;
             }
         }
@@ -1028,7 +1025,7 @@ impl LabTest {
             peak_force: (self.params.kind == TestKind::Bts)
                 .then(|| self.peak * std::f64::consts::PI * self.width / 2.0),
             crack_counts: CrackCounts::of(&self.cracks),
-            steps: self.specimen.engine.step,
+            steps: self.specimen.engine.steps(),
             stop_reason: self.stop_reason.clone(),
             schedule: self.slowdown_step.map(|step| Schedule {
                 slowdown_step: step,

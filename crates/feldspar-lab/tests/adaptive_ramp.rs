@@ -36,8 +36,8 @@ fn slowing_lattice(ramp: &str, safety: f64) -> LabTest {
         last = t.platen_speed();
     }
     assert_eq!(t.platen_speed(), 4.0 * v, "fast until the slow-down");
-    t.slowdown_step = Some(t.specimen.engine.step);
-    t.slowdown_time = Some(t.specimen.engine.time);
+    t.slowdown_step = Some(t.specimen.engine.steps());
+    t.slowdown_time = Some(t.specimen.engine.time());
     t.slowdown_stress = Some(t.axial_stress());
     t
 }
@@ -48,7 +48,7 @@ fn ramp_test(ramp: &str, safety: f64) -> (f64, u64, f64, LabTest) {
     let mut t = slowing_lattice(ramp, safety);
     let v = t.params.platen_velocity;
     let s0 = t.spacing();
-    let step0 = t.specimen.engine.step;
+    let step0 = t.specimen.engine.steps();
     let mut last = t.platen_speed();
     while t.platen_speed() != v {
         assert!(t.phase == Phase::Loading, "the test ended inside the ramp");
@@ -60,8 +60,8 @@ fn ramp_test(ramp: &str, safety: f64) -> (f64, u64, f64, LabTest) {
     // the step that set the speed to v moved the platens at the speed before it
     (
         (s0 - t.spacing()) / t.h0,
-        t.specimen.engine.step - step0,
-        t.specimen.engine.dt,
+        t.specimen.engine.steps() - step0,
+        t.specimen.engine.dt(),
         t,
     )
 }
@@ -75,7 +75,7 @@ fn a_strain_ramp_closes_the_platens_by_its_strain_at_any_time_step() {
     // lattice's linear fit reads up to half the final stress, about 2e-4 of strain, after the
     // ramp; the slow-down point itself is in the fast phase
     let reached = t.rate_reached.expect("the loading rate was reached");
-    assert_eq!(reached.0, t.specimen.engine.step);
+    assert_eq!(reached.0, t.specimen.engine.steps());
     let slowdown = t.slowdown_step.unwrap();
     let r = t.run(10_000, |_| {}).unwrap();
     let s = r.schedule.expect("a schedule");

@@ -13,18 +13,18 @@ use feldspar_lab::{specimen_params, test_params, LabTest};
 fn lattice_test(scale: f64) -> (f64, f64, f64, u64) {
     let c = common::small_lattice(&[format!("numerics.rotational_inertia_scale={scale}")]);
     let spec = feldspar_specimen::build(&specimen_params(&c)).unwrap();
-    let own = spec.engine.particles.inertia[0];
+    let own = spec.engine.particles().inertia[0];
     let tp = test_params(&c).unwrap();
     assert_eq!(tp.inertia_scale, scale);
     let mut t = LabTest::new(spec, tp).unwrap();
-    assert_eq!(t.specimen.engine.particles.inertia[0], own * scale);
+    assert_eq!(t.specimen.engine.particles().inertia[0], own * scale);
     let r = t.run(10_000, |_| {}).unwrap();
     let e = &t.specimen.engine;
     (
         r.youngs_modulus.unwrap(),
         r.poisson_ratio.unwrap(),
-        e.dt,
-        e.step,
+        e.dt(),
+        e.steps(),
     )
 }
 

@@ -26,7 +26,7 @@ fn seat(t: &mut LabTest) -> (u64, [f64; 2]) {
     while t.phase == Phase::Seating {
         t.advance(1).unwrap();
     }
-    let w = &t.specimen.engine.walls;
+    let w = &t.specimen.engine.walls();
     let stresses = [-w[0].force[1] / t.width, w[1].force[1] / t.width];
     (t.loading_step.unwrap(), stresses)
 }

@@ -17,8 +17,8 @@ fn main() {
     println!(
         "{rep:?}\ncontacts {} rebuilds {} dt {:.3e} time {:.2}s",
         e.contact_count(),
-        e.rebuilds,
-        e.dt,
+        e.rebuilds(),
+        e.dt(),
         t.elapsed().as_secs_f64()
     );
 }

@@ -67,12 +67,8 @@ impl Fire {
     /// One FIRE step: an undamped engine step (the engine's local damping is switched off for
     /// it), then the velocity mixing or reset above. Returns the power P of the step.
     pub fn step(&mut self, e: &mut Engine) -> Result<f64, EngineError> {
-        let damping = e.settings.damping;
-        e.settings.damping = 0.0;
-        let stepped = e.step();
-        e.settings.damping = damping;
-        stepped?;
-        let p = &mut e.particles;
+        e.step_undamped()?;
+        let p = e.motion_mut();
         p.force
             .par_chunks(CHUNK)
             .zip(p.v.par_chunks(CHUNK))
@@ -150,13 +146,13 @@ mod tests {
             }
         }
         // the disk leaves the floor: no overlap, no force, no motion
-        let y = e.particles.x[0][1];
+        let y = e.particles().x[0][1];
         assert!(y >= r * (1.0 - 1e-9), "still overlapping: y = {y}");
         assert!(y < 1.5 * r, "shot off: y = {y}");
         assert!(resets >= 1, "the uphill step must reset the velocity");
-        assert_eq!(e.particles.force[0], [0.0, 0.0]);
+        assert_eq!(e.particles().force[0], [0.0, 0.0]);
         // the local damping setting is left as it was
-        assert_eq!(e.settings.damping, 0.7);
+        assert_eq!(e.settings().damping, 0.7);
     }
 
     /// On a packing, the same seed and any number of threads give the same state.

@@ -359,12 +359,10 @@ fn pack_rectangle_here(pp: &PackingParams) -> Result<(Engine, PackingReport), Ge
     wall([0.0, h + pad], [0.0, -pad]);
     spatial_sort(&mut e);
     // equal masses (module docs): that of the smallest disk
-    let r_small = e.particles.r.iter().cloned().fold(f64::MAX, f64::min);
+    let r_small = e.particles().r.iter().cloned().fold(f64::MAX, f64::min);
     let m_small = pp.density * std::f64::consts::PI * r_small * r_small;
-    for i in 0..e.particles.len() {
-        let r = e.particles.r[i];
-        e.particles.mass[i] = m_small;
-        e.particles.inertia[i] = 0.5 * m_small * r * r;
+    for i in 0..e.particles().len() {
+        e.set_mass(i, m_small);
     }
     e.prepare()?;
     let mut report = PackingReport {
@@ -383,8 +381,8 @@ fn pack_rectangle_here(pp: &PackingParams) -> Result<(Engine, PackingReport), Ge
                 break;
             }
             for &i in &fl {
-                let r = e.particles.r[i] * 1.02;
-                e.particles.set_radius(i, r);
+                let r = e.particles().r[i] * 1.02;
+                e.set_radius(i, r);
             }
             e.invalidate();
             settle(&mut e, pp.relaxation, 8e-3, 20_000)?;
@@ -392,16 +390,16 @@ fn pack_rectangle_here(pp: &PackingParams) -> Result<(Engine, PackingReport), Ge
         scale_to_pressure(&mut e, area, pp, &mut report)?;
     }
     report.floaters_after = floaters(&e);
-    report.particles = e.particles.len();
+    report.particles = e.particles().len();
     report.porosity = 1.0
-        - e.particles
+        - e.particles()
             .r
             .iter()
             .map(|r| std::f64::consts::PI * r * r)
             .sum::<f64>()
             / area;
     report.pressure = e.mean_pressure(area);
-    report.steps = e.step;
+    report.steps = e.steps();
     report.force_ratio = e.mean_force_ratio();
     Ok((e, report))
 }
@@ -415,23 +413,20 @@ pub fn floaters(e: &Engine) -> usize {
 /// (fistPkg's grain-scaling factor); `None` when no contact carries load.
 fn scaling_factor(e: &Engine, area: f64, target: f64, p: f64) -> Option<f64> {
     let mut denom = 0.0;
-    for c in &e.linear {
+    for c in e.linear() {
         if c.fn_ > 0.0 {
             let (i, j) = (c.i as usize, c.j as usize);
-            let d = ((e.particles.x[j][0] - e.particles.x[i][0]).powi(2)
-                + (e.particles.x[j][1] - e.particles.x[i][1]).powi(2))
+            let d = ((e.particles().x[j][0] - e.particles().x[i][0]).powi(2)
+                + (e.particles().x[j][1] - e.particles().x[i][1]).powi(2))
             .sqrt();
-            denom += c.kn * (e.particles.r[i] + e.particles.r[j]) * d;
+            denom += c.kn * (e.particles().r[i] + e.particles().r[j]) * d;
         }
     }
     (denom > 0.0).then(|| 2.0 * area * (target - p) / denom)
 }
 
 fn scale_radii(e: &mut Engine, alpha: f64) {
-    for i in 0..e.particles.len() {
-        let r = e.particles.r[i] * (1.0 + alpha);
-        e.particles.set_radius(i, r);
-    }
+    e.scale_radii(1.0 + alpha);
 }
 
 /// Grain scaling to P_m: first a servo that rescales the radii every 10 steps by a tenth of
@@ -446,7 +441,7 @@ fn scale_to_pressure(
     let target = pp.installation_stress;
     let trace = std::env::var_os("FELDSPAR_TRACE").is_some();
     e.prepare()?;
-    let rmax = e.particles.r.iter().cloned().fold(0.0, f64::max);
+    let rmax = e.particles().r.iter().cloned().fold(0.0, f64::max);
     let mut grown = 0.0;
     // servo phase
     let mut relax = Relaxer::new(pp.relaxation);
@@ -456,7 +451,7 @@ fn scale_to_pressure(
         if k % 50 == 49 {
             let ratio = e.mean_force_ratio();
             if trace {
-                eprintln!("servo: step {} p {p:.4e} ratio {ratio:.3e}", e.step);
+                eprintln!("servo: step {} p {p:.4e} ratio {ratio:.3e}", e.steps());
             }
             // local damping goes on to the equilibrium iterations only once the pack is
             // nearly still (each costs thousands of steps otherwise); FIRE settles within a
@@ -481,7 +476,7 @@ fn scale_to_pressure(
         scale_radii(e, alpha);
         report.radius_scale *= 1.0 + alpha;
         grown += alpha.abs() * rmax;
-        if grown > 0.1 * e.settings.skin {
+        if grown > 0.1 * e.settings().skin {
             e.invalidate();
             grown = 0.0;
         }
@@ -559,15 +554,15 @@ fn settle(
     max_steps: u64,
 ) -> Result<u64, GenesisError> {
     e.prepare()?;
-    let start = e.step;
+    let start = e.steps();
     let mut relax = Relaxer::new(how);
-    while e.step - start < max_steps {
+    while e.steps() - start < max_steps {
         relax.cycle(e, 50)?;
         if e.mean_force_ratio() <= ratio {
             break;
         }
     }
-    Ok(e.step - start)
+    Ok(e.steps() - start)
 }
 
 /// Cycle with the engine's own local damping until the mean force ratio is below `ratio`
@@ -577,38 +572,9 @@ pub fn equilibrate(e: &mut Engine, ratio: f64, max_steps: u64) -> Result<u64, Ge
 }
 
 /// Reorder the particles along a Morton (Z-order) curve so that neighbours in space are
-/// neighbours in memory. Must be called before any contact exists.
+/// neighbours in memory ([`Engine::sort_spatially`]). Must be called before any bond exists.
 pub fn spatial_sort(e: &mut Engine) {
-    assert!(e.bonds.is_empty() && e.joints.is_empty());
-    let p = &e.particles;
-    let n = p.len();
-    if n == 0 {
-        return;
-    }
-    let (mut lo, mut hi) = ([f64::MAX; 2], [f64::MIN; 2]);
-    for q in &p.x {
-        for k in 0..2 {
-            lo[k] = lo[k].min(q[k]);
-            hi[k] = hi[k].max(q[k]);
-        }
-    }
-    let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-300);
-    let key = |q: &[f64; 2]| -> u64 {
-        let xi = (((q[0] - lo[0]) / span) * 65535.0) as u64;
-        let yi = (((q[1] - lo[1]) / span) * 65535.0) as u64;
-        let mut k = 0u64;
-        for b in 0..16 {
-            k |= ((xi >> b) & 1) << (2 * b);
-            k |= ((yi >> b) & 1) << (2 * b + 1);
-        }
-        k
-    };
-    let mut order: Vec<u32> = (0..n as u32).collect();
-    order.sort_by_key(|&i| (key(&p.x[i as usize]), i));
-    e.particles.permute(&order);
-    e.linear.clear();
-    e.wall_contacts.clear();
-    e.invalidate();
+    e.sort_spatially();
 }
 
 /// Jacobi push-apart of overlapping disks inside `[0, w] x [0, h]`; true when the largest overlap
@@ -758,8 +724,8 @@ mod tests {
                 ..PackingParams::new(0.02, 0.02, 2.5e-4)
             };
             let (e, rep) = pack_rectangle(&pp).unwrap();
-            let z =
-                e.coordination().iter().map(|&c| c as f64).sum::<f64>() / e.particles.len() as f64;
+            let z = e.coordination().iter().map(|&c| c as f64).sum::<f64>()
+                / e.particles().len() as f64;
             (rep, z)
         };
         let (fire, z_fire) = run(PackingRelaxation::Fire);
@@ -819,7 +785,7 @@ mod tests {
         let s = rep.radius_scale;
         let r0 = pp.rmin * s;
         // radii are drawn in the bins and scaled by the common factor (floaters not grown)
-        assert!(e.particles.r.iter().all(|&r| (r >= r0 * (1.0 - 1e-9)
+        assert!(e.particles().r.iter().all(|&r| (r >= r0 * (1.0 - 1e-9)
             && r <= 1.1 * r0 * (1.0 + 1e-9))
             || (r >= 1.4 * r0 * (1.0 - 1e-9) && r <= 1.55 * r0 * (1.0 + 1e-9))));
         // and the same seed gives the same packing

@@ -393,8 +393,8 @@ impl Specimen {
     /// Consistency checks of a loaded specimen (indices in range, finite values).
     fn validate(&self) -> Result<(), String> {
         let e = &self.engine;
-        let n = e.particles.len();
-        let p = &e.particles;
+        let n = e.particles().len();
+        let p = &e.particles();
         let lens = [
             p.v.len(),
             p.w.len(),
@@ -410,8 +410,10 @@ impl Specimen {
         if lens.iter().any(|&l| l != n) {
             return Err("particle arrays of different lengths".into());
         }
-        if p.material.iter().any(|&m| m as usize >= e.materials.len())
-            || e.materials.len() != self.minerals.len()
+        if p.material
+            .iter()
+            .any(|&m| m as usize >= e.materials().len())
+            || e.materials().len() != self.minerals.len()
         {
             return Err("particle material out of range".into());
         }
@@ -421,16 +423,16 @@ impl Specimen {
             return Err("non-finite position or bad radius".into());
         }
         let ok = |i: u32, j: u32| (i as usize) < n && (j as usize) < n && i != j;
-        if e.bonds.len() != e.bond_state.len() || e.joints.len() != e.joint_state.len() {
+        if e.bonds().len() != e.bond_state().len() || e.joints().len() != e.joint_state().len() {
             return Err("contact arrays of different lengths".into());
         }
-        if !e.bonds.iter().all(|b| ok(b.i, b.j))
-            || !e.joints.iter().all(|b| ok(b.i, b.j))
-            || !e.linear.iter().all(|b| ok(b.i, b.j))
+        if !e.bonds().iter().all(|b| ok(b.i, b.j))
+            || !e.joints().iter().all(|b| ok(b.i, b.j))
+            || !e.linear().iter().all(|b| ok(b.i, b.j))
             || !e
-                .wall_contacts
+                .wall_contacts()
                 .iter()
-                .all(|c| (c.p as usize) < n && (c.wall as usize) < e.walls.len())
+                .all(|c| (c.p as usize) < n && (c.wall as usize) < e.walls().len())
         {
             return Err("contact index out of range".into());
         }
@@ -448,7 +450,7 @@ impl Specimen {
 
     /// Mineral of each particle.
     pub fn mineral_of(&self, i: usize) -> usize {
-        self.engine.particles.material[i] as usize
+        self.engine.particles().material[i] as usize
     }
 }
 
@@ -561,24 +563,23 @@ fn build_over(
     if let SpecimenShape::Disk { diameter } = params.shape {
         let c = [diameter / 2.0, diameter / 2.0];
         let keep: Vec<bool> = engine
-            .particles
+            .particles()
             .x
             .iter()
             .map(|x| (x[0] - c[0]).powi(2) + (x[1] - c[1]).powi(2) <= (diameter / 2.0).powi(2))
             .collect();
-        engine.clear_contacts();
-        engine.particles.retain(&keep);
-        engine.walls.clear();
+        engine.retain_particles(&keep);
+        engine.clear_walls();
         engine.prepare().map_err(GenesisError::from)?;
     }
     // grains
-    let n = engine.particles.len();
+    let n = engine.particles().len();
     let mut grain_of = vec![u32::MAX; n];
     let mut mineral_of = vec![0u16; n];
     let grains = match (given, params.grains) {
         (Some(gs), _) => {
             for i in 0..n {
-                let g = gs.locate(engine.particles.x[i]);
+                let g = gs.locate(engine.particles().x[i]);
                 grain_of[i] = g as u32;
                 mineral_of[i] = gs.grains[g].mineral as u16;
             }
@@ -623,7 +624,7 @@ fn build_over(
             };
             let gs = GrainStructure::build(&gp)?;
             for i in 0..n {
-                let g = gs.locate(engine.particles.x[i]);
+                let g = gs.locate(engine.particles().x[i]);
                 grain_of[i] = g as u32;
                 mineral_of[i] = gs.grains[g].mineral as u16;
             }
@@ -647,30 +648,27 @@ fn build_over(
         }
     };
     // finalisation: minerals, zero state, bonds
-    engine.materials = params.minerals.iter().map(|m| m.linear).collect();
-    for (i, &m) in mineral_of.iter().enumerate() {
-        engine.particles.material[i] = m;
-        let rho = params.minerals[m as usize].linear.density;
-        let r = engine.particles.r[i];
-        engine.particles.mass[i] = rho * std::f64::consts::PI * r * r;
-        engine.particles.inertia[i] = 0.5 * engine.particles.mass[i] * r * r;
-        engine.particles.v[i] = [0.0; 2];
-        engine.particles.w[i] = 0.0;
-    }
+    engine.set_materials(
+        params.minerals.iter().map(|m| m.linear).collect(),
+        &mineral_of,
+    );
+    let rest = engine.motion_mut();
+    rest.v.fill([0.0; 2]);
+    rest.w.fill(0.0);
     // a lattice touches at gap 0 up to round-off
     let igap = match params.shape {
         SpecimenShape::Lattice { .. } => params.installation_gap.max(1e-9 * params.rmin),
         _ => params.installation_gap,
     };
     let pairs: Vec<(u32, u32)> = engine
-        .linear
+        .linear()
         .iter()
         .filter(|c| engine.gap(c.i as usize, c.j as usize) <= igap)
         .map(|c| (c.i, c.j))
         .collect();
     engine.clear_contacts();
-    engine.walls.clear();
-    engine.settings = params.settings;
+    engine.clear_walls();
+    engine.set_settings(params.settings);
     let mut counts = ContactCounts::default();
     let mut normals = JointNormalReport::default();
     for (i, j) in pairs {
@@ -696,28 +694,25 @@ fn build_over(
             counts.smooth_joint += 1;
         }
     }
-    engine.time = 0.0;
-    engine.step = 0;
-    engine.energy = Default::default();
+    engine.reset_clock();
     engine.prepare().map_err(GenesisError::from)?;
     // release (stress-free after bonding, so this only settles round-off), with PFC's
     // damping whatever the test's `damping_velocity`, so that both get the same specimen
-    engine.settings.damping_velocity = DampingVelocity::HalfStep;
+    engine.set_settings(Settings {
+        damping_velocity: DampingVelocity::HalfStep,
+        ..params.settings
+    });
     equilibrate(&mut engine, 1e-3, 2_000)?;
     if params.settings.damping_velocity != DampingVelocity::HalfStep {
         // the stable step depends on it
-        engine.settings.damping_velocity = params.settings.damping_velocity;
-        engine.invalidate();
+        engine.set_settings(params.settings);
     }
-    for i in 0..n {
-        engine.particles.v[i] = [0.0; 2];
-        engine.particles.w[i] = 0.0;
-    }
-    engine.time = 0.0;
-    engine.step = 0;
-    engine.energy = Default::default();
+    let rest = engine.motion_mut();
+    rest.v.fill([0.0; 2]);
+    rest.w.fill(0.0);
+    engine.reset_clock();
     engine.prepare().map_err(GenesisError::from)?;
-    counts.linear = engine.linear.iter().filter(|c| c.fn_ > 0.0).count();
+    counts.linear = engine.linear().iter().filter(|c| c.fn_ > 0.0).count();
     let mut report = report(&engine, params, grains.as_ref(), counts, packing);
     report.joint_normals = normals;
     Ok(Specimen {
@@ -750,8 +745,8 @@ fn joint_normal(
     gj: usize,
     report: &mut JointNormalReport,
 ) -> BothNormals {
-    let (xi, xj) = (e.particles.x[i], e.particles.x[j]);
-    let (ri, rj) = (e.particles.r[i], e.particles.r[j]);
+    let (xi, xj) = (e.particles().x[i], e.particles().x[j]);
+    let (ri, rj) = (e.particles().r[i], e.particles().r[j]);
     let d = [xj[0] - xi[0], xj[1] - xi[1]];
     let dist = d[0].hypot(d[1]);
     let contact = [d[0] / dist, d[1] / dist];
@@ -776,7 +771,7 @@ fn joint_material(
 ) -> JointMaterial {
     let a = &params.minerals[mi as usize];
     let b = &params.minerals[mj as usize];
-    let (r1, r2) = (e.particles.r[i], e.particles.r[j]);
+    let (r1, r2) = (e.particles().r[i], e.particles().r[j]);
     let pb_emod = 0.5 * (a.bond.pb_emod + b.bond.pb_emod);
     let pb_kratio = 0.5 * (a.bond.pb_kratio + b.bond.pb_kratio);
     let kbar_n = pb_emod / (r1 + r2);
@@ -816,7 +811,7 @@ fn report(
     contacts: ContactCounts,
     packing: Option<PackingReport>,
 ) -> SpecimenReport {
-    let p = &e.particles;
+    let p = &e.particles();
     let n = p.len();
     let area = match params.shape {
         SpecimenShape::Rectangle { width, height } | SpecimenShape::Lattice { width, height } => {
@@ -847,7 +842,7 @@ fn report(
     SpecimenReport {
         particles: n,
         porosity: 1.0 - total / area,
-        coordination_number: 2.0 * (e.bonds.len() + e.joints.len()) as f64 / n.max(1) as f64,
+        coordination_number: 2.0 * (e.bonds().len() + e.joints().len()) as f64 / n.max(1) as f64,
         grains: diam.len(),
         mean_grain_diameter_mm: if diam.is_empty() {
             0.0
@@ -883,8 +878,10 @@ pub fn lattice(w: f64, h: f64, r: f64, mat: LinearMaterial, settings: Settings) 
     }
     spatial_sort(&mut e);
     // candidate pairs need a skin larger than round-off; contacts at gap ~0 get bonded
-    let skin = e.settings.skin;
-    e.settings.skin = skin.max(1e-3 * r);
+    e.set_settings(Settings {
+        skin: settings.skin.max(1e-3 * r),
+        ..settings
+    });
     let _ = e.prepare();
     e
 }

@@ -176,19 +176,22 @@ impl Bicrystal {
         let mut s = build_with_grains(&params(reading, kinematics), halves(n)).unwrap();
         let e = &mut s.engine;
         // every joint crosses the one boundary and takes its normal
-        for j in &e.joints {
+        for j in e.joints() {
             assert!((j.nj[0] * n[0] + j.nj[1] * n[1]).abs() > 1.0 - 1e-12);
             assert!((j.radius - R).abs() < 1e-12 * R);
         }
-        let joints = e.joints.len();
+        let joints = e.joints().len();
         assert!(joints >= 15, "{joints} joints on the boundary");
-        for i in 0..e.particles.len() {
-            e.particles.fixity[i] = FIX_TRANSLATION | FIX_ROTATION;
-            e.particles.v[i] = [0.0; 2];
-            e.particles.w[i] = 0.0;
+        for i in 0..e.particles().len() {
+            e.motion_mut().fixity[i] = FIX_TRANSLATION | FIX_ROTATION;
+            e.motion_mut().v[i] = [0.0; 2];
+            e.motion_mut().w[i] = 0.0;
         }
         let dt = 1e-8;
-        e.settings.fixed_dt = Some(dt);
+        e.set_settings(feldspar_core::Settings {
+            fixed_dt: Some(dt),
+            ..*e.settings()
+        });
         e.invalidate();
         Bicrystal { s, n, joints, dt }
     }
@@ -199,28 +202,28 @@ impl Bicrystal {
     fn drive(&mut self, v: [f64; 2], steps: usize) -> Vec<([f64; 2], [f64; 2])> {
         let (n, t) = (self.n, [-self.n[1], self.n[0]]);
         let e = &mut self.s.engine;
-        let grain1: Vec<usize> = (0..e.particles.len())
+        let grain1: Vec<usize> = (0..e.particles().len())
             .filter(|&i| self.s.grain_of[i] == 1)
             .collect();
-        let x0 = e.particles.x[grain1[0]];
+        let x0 = e.particles().x[grain1[0]];
         for &i in &grain1 {
-            e.particles.v[i] = v;
+            e.motion_mut().v[i] = v;
         }
         let mut out = Vec::with_capacity(steps);
         for _ in 0..steps {
             e.step().unwrap();
             let mut f = [0.0; 2];
             for &i in &grain1 {
-                f[0] += e.particles.force[i][0];
-                f[1] += e.particles.force[i][1];
+                f[0] += e.particles().force[i][0];
+                f[1] += e.particles().force[i][1];
             }
-            let x = e.particles.x[grain1[0]];
+            let x = e.particles().x[grain1[0]];
             let d = [x[0] - x0[0], x[1] - x0[1]];
             let dot = |a: [f64; 2], b: [f64; 2]| a[0] * b[0] + a[1] * b[1];
             out.push(([dot(d, n), dot(d, t)], [dot(f, n), dot(f, t)]));
         }
         for &i in &grain1 {
-            e.particles.v[i] = [0.0; 2];
+            e.motion_mut().v[i] = [0.0; 2];
         }
         out
     }
@@ -280,7 +283,7 @@ fn pulled_across_the_boundary_its_stiffness_and_tensile_strength_are_its_joints(
                     peak <= strength * (1.0 + 1e-9) && peak >= strength * (1.0 - 0.005),
                     "{angle} deg {reading:?}: peak {peak} against {strength}"
                 );
-                let st = &b.s.engine.joint_state;
+                let st = &b.s.engine.joint_state();
                 assert!(st.iter().all(|s| s.status == BondStatus::BrokenTension));
                 let per_length = n_j * kn_a / b.boundary_length();
                 eprintln!(
@@ -310,7 +313,7 @@ fn sheared_along_the_boundary_under_a_normal_stress_it_follows_coulomb() {
                 let delta_n = sigma * area / kn_a;
                 let vn = delta_n / (100.0 * b.dt);
                 b.drive([-vn * b.n[0], -vn * b.n[1]], 100);
-                let st = &b.s.engine.joint_state;
+                let st = &b.s.engine.joint_state();
                 let fn_sum: f64 = st.iter().map(|s| s.fn_).sum();
                 assert!((fn_sum / (n_j * sigma * area) - 1.0).abs() < 1e-9);
                 // then shear along the boundary: the bonds break in shear at
@@ -346,7 +349,7 @@ fn sheared_along_the_boundary_under_a_normal_stress_it_follows_coulomb() {
                     peak <= strength * (1.0 + 1e-9) && peak >= strength * (1.0 - 0.005),
                     "{angle} deg {reading:?}: shear peak {peak} against {strength}"
                 );
-                let st = &b.s.engine.joint_state;
+                let st = &b.s.engine.joint_state();
                 assert!(st.iter().all(|s| s.status == BondStatus::BrokenShear));
             }
         }

@@ -126,7 +126,7 @@ fn try_load(bytes: &[u8]) -> Result<Specimen, SpecimenError> {
 #[test]
 fn the_valid_file_loads() {
     let s = try_load(valid_file()).unwrap();
-    assert!(s.engine.particles.len() > 10);
+    assert!(s.engine.particles().len() > 10);
 }
 
 proptest! {

@@ -100,14 +100,14 @@ fn packing_density_and_coordination_in_range() {
         pk.pressure
     );
     // every particle inside the vessel
-    let p = &s.engine.particles;
+    let p = &s.engine.particles();
     for i in 0..p.len() {
         assert!(p.x[i][0] > 0.0 && p.x[i][0] < 0.012 && p.x[i][1] > 0.0 && p.x[i][1] < 0.024);
     }
     // the bonded specimen starts nearly stress-free (rgap removes the packing overlaps)
     assert!(s
         .engine
-        .bond_state
+        .bond_state()
         .iter()
         .all(|b| b.status == BondStatus::Bonded));
 }
@@ -117,24 +117,24 @@ fn grain_overlay_rules() {
     let s = build(&params(rect(), true)).unwrap();
     let gs = s.grains.as_ref().unwrap();
     let e = &s.engine;
-    assert!(!e.bonds.is_empty() && !e.joints.is_empty());
+    assert!(!e.bonds().is_empty() && !e.joints().is_empty());
     // no smooth joint inside a grain and no parallel bond across a boundary
-    for b in &e.bonds {
+    for b in e.bonds() {
         assert_eq!(s.grain_of[b.i as usize], s.grain_of[b.j as usize]);
         // the bond has its grain's mineral
         assert_eq!(
-            e.particles.material[b.i as usize],
-            e.particles.material[b.j as usize]
+            e.particles().material[b.i as usize],
+            e.particles().material[b.j as usize]
         );
     }
-    for (j, st) in e.joints.iter().zip(&e.joint_state) {
+    for (j, st) in e.joints().iter().zip(e.joint_state()) {
         let (gi, gj) = (s.grain_of[j.i as usize], s.grain_of[j.j as usize]);
         assert_ne!(gi, gj);
         assert_eq!(st.status, BondStatus::Bonded);
         // the joint normal is the normal of the grain edge that the centre line crosses
         // nearest the contact point: perpendicular to that polygon edge
-        let (xi, xj) = (e.particles.x[j.i as usize], e.particles.x[j.j as usize]);
-        let (ri, rj) = (e.particles.r[j.i as usize], e.particles.r[j.j as usize]);
+        let (xi, xj) = (e.particles().x[j.i as usize], e.particles().x[j.j as usize]);
+        let (ri, rj) = (e.particles().r[j.i as usize], e.particles().r[j.j as usize]);
         let dist = ((xj[0] - xi[0]).powi(2) + (xj[1] - xi[1]).powi(2)).sqrt();
         let t_c = (ri + 0.5 * (dist - ri - rj)) / dist;
         let crossed = gs.crossed_edge(gi as usize, gj as usize, xi, xj, t_c);
@@ -154,14 +154,14 @@ fn grain_overlay_rules() {
         }
         // oriented along the centre line
         let d = [
-            e.particles.x[j.j as usize][0] - e.particles.x[j.i as usize][0],
-            e.particles.x[j.j as usize][1] - e.particles.x[j.i as usize][1],
+            e.particles().x[j.j as usize][0] - e.particles().x[j.i as usize][0],
+            e.particles().x[j.j as usize][1] - e.particles().x[j.i as usize][1],
         ];
         assert!(j.nj[0] * d[0] + j.nj[1] * d[1] >= 0.0);
     }
     // the report counts every joint once; the walk reaches the other grain for (nearly) all
     let jn = &s.report.joint_normals;
-    assert_eq!(jn.joints, e.joints.len());
+    assert_eq!(jn.joints, e.joints().len());
     assert_eq!(jn.angle_change_deg.iter().sum::<usize>(), jn.joints);
     assert_eq!(jn.alignment_crossed_edge.iter().sum::<usize>(), jn.joints);
     assert!(jn.fallbacks * 100 <= jn.joints, "{jn:?}");
@@ -170,9 +170,9 @@ fn grain_overlay_rules() {
         "some contacts near junctions change normal: {jn:?}"
     );
     // each particle's mineral is its grain's mineral
-    for i in 0..e.particles.len() {
+    for i in 0..e.particles().len() {
         let g = s.grain_of[i] as usize;
-        assert_eq!(gs.grains[g].mineral, e.particles.material[i] as usize);
+        assert_eq!(gs.grains[g].mineral, e.particles().material[i] as usize);
     }
     // mineral fractions within 2 % of the targets... on a 12 x 24 mm specimen with
     // 2-3 mm grains (about 50 grains) one grain is 2 % of the area, so allow 0.05 here; the
@@ -188,17 +188,17 @@ fn stiffness_readings_differ_as_defined() {
     let a = build(&pa).unwrap();
     pa.joint.reading = StiffnessReading::B;
     let b = build(&pa).unwrap();
-    assert_eq!(a.engine.joints.len(), b.engine.joints.len());
-    for (ja, jb) in a.engine.joints.iter().zip(&b.engine.joints) {
+    assert_eq!(a.engine.joints().len(), b.engine.joints().len());
+    for (ja, jb) in a.engine.joints().iter().zip(b.engine.joints()) {
         // B adds the linear spring per bond area, so it is stiffer
         assert!(jb.kn_a > ja.kn_a && jb.ks_a > ja.ks_a);
         // reading A: sj_kn A = f_n Ebar/(R1+R2) * 2 Rmin
         let (r1, r2) = (
-            a.engine.particles.r[ja.i as usize],
-            a.engine.particles.r[ja.j as usize],
+            a.engine.particles().r[ja.i as usize],
+            a.engine.particles().r[ja.j as usize],
         );
-        let m1 = &pa.minerals[a.engine.particles.material[ja.i as usize] as usize];
-        let m2 = &pa.minerals[a.engine.particles.material[ja.j as usize] as usize];
+        let m1 = &pa.minerals[a.engine.particles().material[ja.i as usize] as usize];
+        let m2 = &pa.minerals[a.engine.particles().material[ja.j as usize] as usize];
         let ebar = 0.5 * (m1.bond.pb_emod + m2.bond.pb_emod);
         let want = 0.5 * ebar / (r1 + r2) * 2.0 * r1.min(r2);
         assert!((ja.kn_a - want).abs() < 1e-9 * want);
@@ -211,9 +211,9 @@ fn same_seed_same_specimen_and_save_load() {
     let a = build(&p).unwrap();
     let b = build(&p).unwrap();
     assert_eq!(a.engine.state_hash(), b.engine.state_hash());
-    assert_eq!(a.engine.particles, b.engine.particles);
+    assert_eq!(a.engine.particles(), b.engine.particles());
     // disk: all centres inside the circle
-    for x in &a.engine.particles.x {
+    for x in &a.engine.particles().x {
         assert!(((x[0] - 0.008).powi(2) + (x[1] - 0.008).powi(2)).sqrt() <= 0.008 + 1e-12);
     }
     let mut q = p.clone();
@@ -226,7 +226,7 @@ fn same_seed_same_specimen_and_save_load() {
     a.save(&f).unwrap();
     let l = Specimen::load(&f).unwrap();
     assert_eq!(l.engine.state_hash(), a.engine.state_hash());
-    assert_eq!(l.engine.bonds, a.engine.bonds);
+    assert_eq!(l.engine.bonds(), a.engine.bonds());
     // garbage is a clear error, not a panic
     std::fs::write(&f, [MAGIC.as_slice(), b"garbage"].concat()).unwrap();
     assert!(Specimen::load(&f).is_err());
@@ -247,14 +247,14 @@ fn lattice_is_regular_and_fully_bonded() {
     );
     p.minerals = vec![mineral("quartz", 1.0, 60e9)];
     let s = build(&p).unwrap();
-    let n = s.engine.particles.len();
+    let n = s.engine.particles().len();
     // interior particles have 6 bonds: bonds ~ 3 n minus the boundary
-    let bonds = s.engine.bonds.len();
+    let bonds = s.engine.bonds().len();
     assert!(
         bonds as f64 > 2.6 * n as f64 && bonds <= 3 * n,
         "{bonds} bonds for {n}"
     );
-    for b in &s.engine.bonds {
+    for b in s.engine.bonds() {
         let g = s.engine.gap(b.i as usize, b.j as usize);
         assert!(g.abs() < 1e-12, "gap {g}");
     }
@@ -283,15 +283,15 @@ fn joints_between_minerals_bond_same_mineral_boundaries() {
         g.contacts.parallel_bond + g.joint_normals.same_mineral_boundaries
     );
     let e = &minerals.engine;
-    for j in &e.joints {
+    for j in e.joints() {
         assert_ne!(
-            e.particles.material[j.i as usize],
-            e.particles.material[j.j as usize]
+            e.particles().material[j.i as usize],
+            e.particles().material[j.j as usize]
         );
     }
     // every same-mineral boundary contact became a bond
     let across = e
-        .bonds
+        .bonds()
         .iter()
         .filter(|b| minerals.grain_of[b.i as usize] != minerals.grain_of[b.j as usize])
         .count();

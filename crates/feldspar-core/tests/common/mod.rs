@@ -149,7 +149,7 @@ pub fn random_assembly(
 
 /// Pairs (i < j) whose gap is at most `max_gap` (brute force, for small assemblies).
 pub fn near_pairs(e: &Engine, max_gap: f64) -> Vec<(usize, usize)> {
-    let n = e.particles.len();
+    let n = e.particles().len();
     let mut out = Vec::new();
     for i in 0..n {
         for j in i + 1..n {
@@ -176,8 +176,8 @@ pub fn random_velocities_mapped(
     rot: &dyn Fn([f64; 2]) -> [f64; 2],
 ) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let p = &mut e.particles;
-    let n = p.len();
+    let p = e.motion_mut();
+    let n = p.v.len();
     for i in 0..n {
         p.v[i] = rot([
             vmax * (2.0 * rng.gen::<f64>() - 1.0),
@@ -247,22 +247,22 @@ pub fn breaking_assembly() -> Engine {
         bonded: true,
         kinematics: feldspar_core::JointKinematics::ContactPoint,
     };
-    let mid = 0.5 * e.particles.x.iter().map(|x| x[0]).fold(0.0, f64::max);
+    let mid = 0.5 * e.particles().x.iter().map(|x| x[0]).fold(0.0, f64::max);
     for (i, j) in near_pairs(&e, 0.1 * R) {
-        let (a, b) = (e.particles.x[i][0], e.particles.x[j][0]);
+        let (a, b) = (e.particles().x[i][0], e.particles().x[j][0]);
         if (a - mid) * (b - mid) < 0.0 {
             e.add_joint(i, j, [1.0, 0.2], &jm, 0.0);
         } else {
             e.add_bond(i, j, &bm);
         }
     }
-    let top = e.particles.x.iter().map(|x| x[1]).fold(0.0, f64::max) + R;
+    let top = e.particles().x.iter().map(|x| x[1]).fold(0.0, f64::max) + R;
     let mut w = Wall::new([0.2, top], [-0.1, top], 1e9);
     w.velocity = [0.0, -0.5];
     w.fric = 0.3;
     e.add_wall(w);
     e.add_wall(Wall::new([-0.1, -R], [0.2, -R], 1e9));
     random_velocities(&mut e, 5, 0.5);
-    assert!(e.bonds.len() > 2 * 2048 && e.particles.len() > 2048 && !e.joints.is_empty());
+    assert!(e.bonds().len() > 2 * 2048 && e.particles().len() > 2048 && !e.joints().is_empty());
     e
 }
