@@ -352,20 +352,36 @@ impl Specimen {
             path: path.display().to_string(),
             msg: m,
         };
-        let mut bytes = MAGIC.to_vec();
-        bincode::serialize_into(&mut bytes, self).map_err(|e| err(e.to_string()))?;
+        let bytes = self.to_bytes().map_err(|e| err(e.to_string()))?;
         let tmp = path.with_extension("tmp");
         std::fs::write(&tmp, &bytes).map_err(|e| err(e.to_string()))?;
         std::fs::rename(&tmp, path).map_err(|e| err(e.to_string()))
     }
 
+    /// The bytes [`Specimen::save`] writes: [`MAGIC`], then the bincode encoding.
+    pub fn to_bytes(&self) -> Result<Vec<u8>, bincode::Error> {
+        let mut bytes = MAGIC.to_vec();
+        bincode::serialize_into(&mut bytes, self)?;
+        Ok(bytes)
+    }
+
     /// Load a specimen saved by [`Specimen::save`]; a clear error for any other file.
     pub fn load(path: &Path) -> Result<Specimen, SpecimenError> {
+        let bytes = std::fs::read(path).map_err(|e| SpecimenError::File {
+            path: path.display().to_string(),
+            msg: e.to_string(),
+        })?;
+        Specimen::from_bytes(&bytes, path)
+    }
+
+    /// Decode the bytes of a specimen file (`path` names it in errors): the header is checked
+    /// (another version's file is refused with both versions named), the decoding is bounded
+    /// by the size of `bytes`, and the result is checked for consistency.
+    pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<Specimen, SpecimenError> {
         let err = |m: String| SpecimenError::File {
             path: path.display().to_string(),
             msg: m,
         };
-        let bytes = std::fs::read(path).map_err(|e| err(e.to_string()))?;
         if bytes.len() < 8 || &bytes[..8] != MAGIC {
             return Err(err(if bytes.len() >= 8 && &bytes[..5] == b"FSPEC" {
                 format!(
