@@ -68,9 +68,26 @@ pub fn save(
     wall_seconds: f64,
 ) -> Result<(), CliError> {
     let path = dir.join(CHECKPOINT_FILE);
+    let bytes = encode(config, test, wall_seconds, env!("CARGO_PKG_VERSION")).map_err(|e| {
+        CliError::Runtime(format!(
+            "{}: cannot encode the checkpoint: {e}",
+            path.display()
+        ))
+    })?;
+    feldspar_report::atomic::write_atomic(&path, &bytes)?;
+    Ok(())
+}
+
+/// The bytes of a checkpoint (header, then bincode), as written by the program `version`.
+fn encode(
+    config: &Config,
+    test: &LabTest,
+    wall_seconds: f64,
+    version: &str,
+) -> Result<Vec<u8>, bincode::Error> {
     let c = CheckpointRef {
         format: FORMAT,
-        version: env!("CARGO_PKG_VERSION"),
+        version,
         config,
         seed: config.seed,
         test,
@@ -79,14 +96,8 @@ pub fn save(
     let mut bytes = Vec::with_capacity(1 << 20);
     bytes.extend_from_slice(MAGIC);
     bytes.extend_from_slice(&FORMAT.to_le_bytes());
-    bincode::serialize_into(&mut bytes, &c).map_err(|e| {
-        CliError::Runtime(format!(
-            "{}: cannot encode the checkpoint: {e}",
-            path.display()
-        ))
-    })?;
-    feldspar_report::atomic::write_atomic(&path, &bytes)?;
-    Ok(())
+    bincode::serialize_into(&mut bytes, &c)?;
+    Ok(bytes)
 }
 
 /// Reads `dir/checkpoint.bin` and makes its engine ready to step (caches restored).
@@ -114,6 +125,15 @@ pub fn load(dir: &Path) -> Result<Checkpoint, CliError> {
             ))
         }
     })?;
+    decode(&bytes, &path)
+}
+
+/// Decodes the bytes of a checkpoint file (`path` names it in errors): header and format
+/// checked, the decoding bounded by the size of `bytes` with the specimen loader's options (a
+/// corrupt length prefix gives an error, not an allocation of its size; trailing bytes are
+/// refused), the specimen checked for consistency (`Specimen::validate`) and the engine's
+/// caches restored.
+fn decode(bytes: &[u8], path: &Path) -> Result<Checkpoint, CliError> {
     if bytes.len() < 12 || &bytes[..8] != MAGIC {
         return Err(CliError::Input(format!(
             "{}: not a Feldspar checkpoint (bad header)",
@@ -123,13 +143,23 @@ pub fn load(dir: &Path) -> Result<Checkpoint, CliError> {
     let format = u32::from_le_bytes([bytes[8], bytes[9], bytes[10], bytes[11]]);
     if format != FORMAT {
         return Err(CliError::Input(format!(
-            "{}: checkpoint format {format}, but this feldspar ({}) reads format {FORMAT}; \
-             finish it with the version that wrote it, or start again with --force",
+            "{}: checkpoint format {format}, written by {} version of feldspar, but this \
+             feldspar ({}) reads format {FORMAT}; finish it with the version that wrote it, or \
+             start again with --force",
             path.display(),
+            if format < FORMAT {
+                "an older"
+            } else {
+                "a newer"
+            },
             env!("CARGO_PKG_VERSION")
         )));
     }
-    let mut c: Checkpoint = bincode::deserialize(&bytes[12..]).map_err(|e| {
+    use bincode::Options;
+    let opts = bincode::options()
+        .with_fixint_encoding()
+        .with_limit(bytes.len() as u64);
+    let mut c: Checkpoint = opts.deserialize(&bytes[12..]).map_err(|e| {
         CliError::Input(format!(
             "{}: corrupt or incompatible checkpoint: {e}",
             path.display()
@@ -144,6 +174,10 @@ pub fn load(dir: &Path) -> Result<Checkpoint, CliError> {
             c.config.seed
         )));
     }
+    c.test
+        .specimen
+        .validate()
+        .map_err(|m| CliError::Input(format!("{}: corrupt checkpoint: {m}", path.display())))?;
     c.test.specimen.engine.restore_caches();
     Ok(c)
 }
@@ -155,5 +189,171 @@ pub fn remove(dir: &Path) -> Result<(), CliError> {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(()),
         Err(e) => Err(crate::error::io_error(&path, e)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    //! The bounded decoding, and the golden file of the checkpoint format
+    //! (`tests/golden/checkpoint-<FORMAT>.bin`): a tiny test's checkpoint must encode to exactly
+    //! the committed bytes, and those bytes must decode and encode again unchanged. When a
+    //! serialised struct changes, this fails until [`FORMAT`] is bumped and the file
+    //! regenerated: `FELDSPAR_BLESS=1 cargo test -p feldspar-cli checkpoint`. Keep the golden
+    //! files of older formats: each must be refused as written by an older version.
+
+    use super::*;
+    use std::path::PathBuf;
+
+    fn golden_dir() -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
+    }
+
+    const REGENERATE: &str = "FELDSPAR_BLESS=1 cargo test -p feldspar-cli checkpoint";
+
+    /// A UCS test of a few dozen disks in two grains, after 30 steps of seating.
+    fn tiny() -> (Config, LabTest) {
+        let text = r#"
+seed = 1
+material = "alashan-granite"
+
+[specimen]
+resolution = "quick"
+width = "3 mm"
+height = "6 mm"
+
+[grains]
+min_diameter = "2 mm"
+max_diameter = "3 mm"
+
+[test]
+lateral_strain = "outermost"
+"#;
+        let config = feldspar_config::parse_str(text, "golden.toml", &[]).unwrap();
+        let specimen = crate::job::make_specimen(&config, None).unwrap();
+        let params = feldspar_lab::test_params(&config).unwrap();
+        let mut test = LabTest::new(specimen, params).unwrap();
+        test.advance(30).unwrap();
+        (config, test)
+    }
+
+    #[test]
+    fn a_corrupt_length_is_an_error_not_an_allocation() {
+        let path = Path::new("out/checkpoint.bin");
+        let mut bytes = MAGIC.to_vec();
+        bytes.extend_from_slice(&FORMAT.to_le_bytes());
+        bytes.extend_from_slice(&FORMAT.to_le_bytes());
+        // the version string's length prefix: 2^62 bytes
+        bytes.extend_from_slice(&(1u64 << 62).to_le_bytes());
+        bytes.extend_from_slice(b"garbage");
+        let msg = decode(&bytes, path).unwrap_err().to_string();
+        // an error naming the file, not an abort on allocating 2^62 bytes (which a decoder that
+        // trusts the prefix, such as bincode reading from a stream without a limit, would do)
+        assert!(
+            msg.contains("out/checkpoint.bin") && msg.contains("corrupt or incompatible"),
+            "{msg}"
+        );
+        // a header alone, and plain garbage
+        let msg = decode(&bytes[..12], path).unwrap_err().to_string();
+        assert!(msg.contains("corrupt or incompatible"), "{msg}");
+        let msg = decode(b"hello, world", path).unwrap_err().to_string();
+        assert!(msg.contains("not a Feldspar checkpoint"), "{msg}");
+    }
+
+    /// The same options as the specimen loader: bytes after the checkpoint are refused (the
+    /// plain `bincode::deserialize` would ignore them).
+    #[test]
+    fn bytes_after_the_checkpoint_are_refused() {
+        let path = golden_dir().join(format!("checkpoint-{FORMAT}.bin"));
+        let mut bytes = std::fs::read(&path).unwrap();
+        assert!(decode(&bytes, &path).is_ok());
+        bytes.extend_from_slice(b"trailing");
+        let msg = decode(&bytes, &path).unwrap_err().to_string();
+        assert!(msg.contains("corrupt or incompatible"), "{msg}");
+    }
+
+    #[test]
+    fn the_checkpoint_format_matches_its_golden_file() {
+        let path = golden_dir().join(format!("checkpoint-{FORMAT}.bin"));
+        let (config, test) = tiny();
+        let fresh = encode(&config, &test, 0.0, "golden").unwrap();
+        if std::env::var_os("FELDSPAR_BLESS").is_some_and(|v| v == "1") {
+            std::fs::create_dir_all(golden_dir()).unwrap();
+            std::fs::write(&path, &fresh).unwrap();
+            eprintln!("wrote {}", path.display());
+            return;
+        }
+        let golden = std::fs::read(&path).unwrap_or_else(|e| {
+            panic!(
+                "{}: {e}. There is no golden file for checkpoint format {FORMAT}: after \
+                 bumping FORMAT, write it with `{REGENERATE}` and commit it (keep the older ones)",
+                path.display()
+            )
+        });
+        let c = decode(&golden, &path).unwrap_or_else(|e| {
+            panic!(
+                "the golden checkpoint of format {FORMAT} no longer loads ({e}): a serialised \
+                 struct of the test, specimen, engine or configuration changed. Bump FORMAT in \
+                 crates/feldspar-cli/src/checkpoint.rs and regenerate with `{REGENERATE}`"
+            )
+        });
+        let again = encode(&c.config, &c.test, c.wall_seconds, &c.version).unwrap();
+        assert!(
+            again == golden,
+            "the golden checkpoint of format {FORMAT} loads but encodes to other bytes: the \
+             saved format changed. Bump FORMAT in crates/feldspar-cli/src/checkpoint.rs and \
+             regenerate with `{REGENERATE}`"
+        );
+        assert!(
+            fresh == golden,
+            "the golden checkpoint now encodes to {} bytes that differ from {} ({} bytes) \
+             although FORMAT is still {FORMAT}: if a serialised struct changed (a field added, \
+             removed, reordered, or its meaning changed), bump FORMAT in \
+             crates/feldspar-cli/src/checkpoint.rs and regenerate with `{REGENERATE}`; if only \
+             the numbers of the run changed, regenerate it with the same command",
+            fresh.len(),
+            path.display(),
+            golden.len()
+        );
+    }
+
+    /// A checkpoint of format `old` is refused as an older version's, with both formats named.
+    fn check_older(bytes: &[u8], path: &Path, old: u32) {
+        let msg = match decode(bytes, path) {
+            Ok(_) => panic!(
+                "{}: a checkpoint of format {old} was accepted",
+                path.display()
+            ),
+            Err(e) => e.to_string(),
+        };
+        assert!(
+            msg.contains(&format!(
+                "checkpoint format {old}, written by an older version"
+            )) && msg.contains(&format!("reads format {FORMAT}"))
+                && msg.contains(&path.display().to_string()),
+            "{msg}"
+        );
+    }
+
+    #[test]
+    fn older_checkpoint_formats_get_a_clear_error() {
+        for entry in std::fs::read_dir(golden_dir()).unwrap() {
+            let path = entry.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().to_string();
+            let Some(v) = name
+                .strip_prefix("checkpoint-")
+                .and_then(|n| n.strip_suffix(".bin"))
+                .and_then(|n| n.parse::<u32>().ok())
+            else {
+                continue;
+            };
+            if v != FORMAT {
+                check_older(&std::fs::read(&path).unwrap(), &path, v);
+            }
+        }
+        // and the current golden file relabelled as the format before this one
+        let path = golden_dir().join(format!("checkpoint-{FORMAT}.bin"));
+        let mut bytes = std::fs::read(&path).unwrap();
+        bytes[8..12].copy_from_slice(&(FORMAT - 1).to_le_bytes());
+        check_older(&bytes, &path, FORMAT - 1);
     }
 }

@@ -406,8 +406,10 @@ impl Specimen {
         Ok(s)
     }
 
-    /// Consistency checks of a loaded specimen (indices in range, finite values).
-    fn validate(&self) -> Result<(), String> {
+    /// Consistency checks of a loaded specimen (indices in range, finite values), so that a
+    /// corrupt file gives an error rather than a panic in the first step; [`Specimen::load`]
+    /// runs them, and so does a loader of a file that holds a specimen (a checkpoint).
+    pub fn validate(&self) -> Result<(), String> {
         let e = &self.engine;
         let n = e.particles().len();
         let p = &e.particles();

@@ -139,7 +139,10 @@ fn the_specimen_format_matches_its_golden_file() {
 /// The message for a file of `old` format names both formats and what to do.
 fn check_older(bytes: &[u8], path: &Path, old: &str) {
     let msg = match Specimen::from_bytes(bytes, path) {
-        Ok(_) => panic!("{}: a specimen of format {old} was accepted", path.display()),
+        Ok(_) => panic!(
+            "{}: a specimen of format {old} was accepted",
+            path.display()
+        ),
         Err(e) => e.to_string(),
     };
     assert!(
