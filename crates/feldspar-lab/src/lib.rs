@@ -9,6 +9,7 @@
 //! steps ([`LabTest::advance`]), reports progress between chunks, and may save it at any chunk
 //! boundary and resume it bit-identically.
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod cracks;
 pub mod job;

@@ -18,6 +18,7 @@
 //! `FELDSPAR_REPORT_KEEP_TEST_OUTPUT=1` to keep them (e.g. to look at the PNGs).
 
 #![warn(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod atomic;
 pub mod csv;

@@ -1,4 +1,5 @@
 //! Grain-based specimens: bonded-disk genesis, lattices, grain structure and minerals.
+#![forbid(unsafe_code)]
 pub mod grains;
 
 pub mod fire;
