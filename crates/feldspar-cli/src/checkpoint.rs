@@ -75,6 +75,12 @@ pub fn save(
         ))
     })?;
     feldspar_report::atomic::write_atomic(&path, &bytes)?;
+    tracing::debug!(
+        path = %path.display(),
+        bytes = bytes.len(),
+        step = test.specimen.engine.steps(),
+        "checkpoint written"
+    );
     Ok(())
 }
 

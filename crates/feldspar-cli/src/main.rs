@@ -664,7 +664,30 @@ fn cmd_demo(a: DemoArgs, signals: &Signals) -> Result<(), CliError> {
     demo::run(&a.out, a.progress.mode(), signals)
 }
 
+/// The environment variable that turns on the libraries' diagnostic events (`tracing`): an
+/// env-filter directive such as `debug`, `feldspar_specimen=trace` or `info,feldspar_lab=debug`.
+const LOG_ENV: &str = "FELDSPAR_LOG";
+
+/// Installs a `tracing` subscriber that prints the events [`LOG_ENV`] selects to stderr; without
+/// the variable none is installed and every event costs one check of a static flag.
+fn init_logging() {
+    let Some(spec) = std::env::var_os(LOG_ENV) else {
+        return;
+    };
+    let spec = spec.to_string_lossy();
+    let filter = tracing_subscriber::EnvFilter::try_new(spec.as_ref()).unwrap_or_else(|e| {
+        eprintln!("{LOG_ENV}={spec}: {e}; logging warnings only");
+        tracing_subscriber::EnvFilter::new("warn")
+    });
+    tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(false)
+        .init();
+}
+
 fn main() -> ExitCode {
+    init_logging();
     let cli = Cli::parse();
     // only the commands that checkpoint catch SIGINT/SIGTERM; the others stop at once
     let result = match cli.command {

@@ -307,9 +307,7 @@ fn pack_rectangle_here(pp: &PackingParams) -> Result<(Engine, PackingReport), Ge
         r.clear();
         r.extend(radii.iter().map(|r0| r0 * scale));
         let relaxed = relax(&mut x, &r, w, h, tol, iterations);
-        if std::env::var_os("FELDSPAR_TRACE").is_some() {
-            eprintln!("relax: scale {scale:.4} relaxed {relaxed}");
-        }
+        tracing::debug!(scale, relaxed, "genesis: geometric relaxation");
         if relaxed || scale < 0.5 {
             break;
         }
@@ -319,12 +317,11 @@ fn pack_rectangle_here(pp: &PackingParams) -> Result<(Engine, PackingReport), Ge
     }
     let ok_scale = scale;
     let ok_x = x;
-    if std::env::var_os("FELDSPAR_TRACE").is_some() {
-        eprintln!(
-            "geometric stage done: scale {ok_scale:.4} ({} disks)",
-            ok_x.len()
-        );
-    }
+    tracing::debug!(
+        scale = ok_scale,
+        disks = ok_x.len(),
+        "genesis: geometric stage done"
+    );
     // 3. DEM grain scaling
     let settings = Settings {
         damping: pp.damping,
@@ -439,7 +436,6 @@ fn scale_to_pressure(
     report: &mut PackingReport,
 ) -> Result<(), GenesisError> {
     let target = pp.installation_stress;
-    let trace = std::env::var_os("FELDSPAR_TRACE").is_some();
     e.prepare()?;
     let rmax = e.particles().r.iter().cloned().fold(0.0, f64::max);
     let mut grown = 0.0;
@@ -450,9 +446,12 @@ fn scale_to_pressure(
         let p = e.mean_pressure(area);
         if k % 50 == 49 {
             let ratio = e.mean_force_ratio();
-            if trace {
-                eprintln!("servo: step {} p {p:.4e} ratio {ratio:.3e}", e.steps());
-            }
+            tracing::trace!(
+                step = e.steps(),
+                pressure = p,
+                ratio,
+                "genesis: grain-scaling servo"
+            );
             // local damping goes on to the equilibrium iterations only once the pack is
             // nearly still (each costs thousands of steps otherwise); FIRE settles within a
             // few hundred steps from where the pressure arrives, so it does not wait
@@ -485,12 +484,13 @@ fn scale_to_pressure(
     for _ in 0..30 {
         let used = settle(e, pp.relaxation, 8e-3, 30_000)?;
         let p = e.mean_pressure(area);
-        if trace {
-            eprintln!(
-                "scale: steps {used} p {p:.4e} ratio {:.3e}",
-                e.mean_force_ratio()
-            );
-        }
+        // the fields are evaluated only when the event is enabled
+        tracing::debug!(
+            steps = used,
+            pressure = p,
+            ratio = e.mean_force_ratio(),
+            "genesis: equilibrium iteration"
+        );
         if (p - target).abs() <= pp.stress_tolerance * target {
             break;
         }
