@@ -177,6 +177,13 @@ pub fn team_chunks(
         }
         return;
     }
+    share_out(claims, chunks, members);
+    let ranges = &claims.0;
+    team(members, &|t| member_chunks(ranges, chunks, members, t, run));
+}
+
+/// Give member `t` of `members` the `t`-th equal contiguous share of each store's chunks.
+fn share_out(claims: &mut Claims, chunks: &[usize], members: usize) {
     let ranges = &mut claims.0;
     ranges.resize_with(chunks.len() * members, Range::default);
     for (s, &n) in chunks.iter().enumerate() {
@@ -187,20 +194,29 @@ pub fn team_chunks(
             start = end;
         }
     }
-    let ranges = &claims.0;
-    team(members, &|t| {
-        for s in 0..chunks.len() {
-            let mine = &ranges[s * members..(s + 1) * members];
-            while let Some(c) = mine[t].claim(true) {
+}
+
+/// What member `t` does in [`team_chunks`]: store by store, its own share from the front, then
+/// what is left of the others' shares from their back.
+#[inline]
+fn member_chunks(
+    ranges: &[Range],
+    chunks: &[usize],
+    members: usize,
+    t: usize,
+    run: &impl Fn(usize, usize),
+) {
+    for s in 0..chunks.len() {
+        let mine = &ranges[s * members..(s + 1) * members];
+        while let Some(c) = mine[t].claim(true) {
+            run(s, c);
+        }
+        for k in 1..members {
+            while let Some(c) = mine[(t + k) % members].claim(false) {
                 run(s, c);
             }
-            for k in 1..members {
-                while let Some(c) = mine[(t + k) % members].claim(false) {
-                    run(s, c);
-                }
-            }
         }
-    });
+    }
 }
 
 /// Mutable access to the chunks of a slice from several team members at once: chunk `c` is
@@ -349,26 +365,51 @@ mod tests {
         }
     }
 
-    /// A member that runs slowly hands the end of its share to the other one, which takes
-    /// those chunks from the back; still every chunk runs once.
+    /// A member that stalls hands the end of its share to the other one, which takes those
+    /// chunks from the back; every chunk still runs once. The stall is injected, not timed:
+    /// member 0 runs member 1's whole pass in the middle of its own third chunk, on one
+    /// thread, so the interleaving is the same on any machine under any load.
     #[test]
-    fn a_slow_member_hands_its_last_chunks_over() {
-        on_two_workers(|caller| {
-            let ran_by = Mutex::new(vec![Vec::new(); 16]);
-            let mut claims = Claims::default();
-            team_chunks(&mut claims, &[16], 2, &|_, c| {
-                let me = rayon::current_thread_index();
-                let ms = if me == caller { 3 } else { 1 };
-                std::thread::sleep(std::time::Duration::from_millis(ms));
-                ran_by.lock().unwrap()[c].push(me);
-            });
-            let ran_by = ran_by.into_inner().unwrap();
-            assert!(ran_by.iter().all(|r| r.len() == 1), "{ran_by:?}");
-            // member 0 (the caller) owns chunks 0..8; the other member took some of them
-            let taken = (0..8).filter(|&c| ran_by[c][0] != caller).count();
-            assert!(taken > 0, "{ran_by:?}");
-            // and took them from the back: the taken chunks are the last of the share
-            assert!((8 - taken..8).all(|c| ran_by[c][0] != caller), "{ran_by:?}");
+    fn a_stalled_member_hands_its_last_chunks_over() {
+        use std::cell::RefCell;
+        let stores = [16usize, 5];
+        let mut claims = Claims::default();
+        share_out(&mut claims, &stores, 2);
+        let ranges = &claims.0;
+        let log = RefCell::new(Vec::new());
+        member_chunks(ranges, &stores, 2, 0, &|s, c| {
+            log.borrow_mut().push((0, s, c));
+            if (s, c) == (0, 2) {
+                // member 0 stalls here; member 1 runs meanwhile
+                member_chunks(ranges, &stores, 2, 1, &|s, c| {
+                    log.borrow_mut().push((1, s, c))
+                });
+            }
         });
+        let log = log.into_inner();
+        let ran = |m: usize, s: usize| -> Vec<usize> {
+            log.iter()
+                .filter(|&&(who, st, _)| who == m && st == s)
+                .map(|&(_, _, c)| c)
+                .collect()
+        };
+        // store 0: member 0 got its first three chunks; member 1 its own share 8..16 from the
+        // front, then member 0's rest 3..8 from the back
+        assert_eq!(ran(0, 0), vec![0, 1, 2], "{log:?}");
+        assert_eq!(
+            ran(1, 0),
+            vec![8, 9, 10, 11, 12, 13, 14, 15, 7, 6, 5, 4, 3],
+            "{log:?}"
+        );
+        // store 1 (5 chunks, shares 0..2 and 2..5): member 1 went on to it during the stall and
+        // took all of it, so member 0 found nothing left
+        assert_eq!(ran(1, 1), vec![2, 3, 4, 1, 0], "{log:?}");
+        assert!(ran(0, 1).is_empty(), "{log:?}");
+        // every chunk once
+        for (s, &n) in stores.iter().enumerate() {
+            let mut all: Vec<usize> = ran(0, s).into_iter().chain(ran(1, s)).collect();
+            all.sort_unstable();
+            assert_eq!(all, (0..n).collect::<Vec<_>>(), "store {s}: {log:?}");
+        }
     }
 }
