@@ -364,7 +364,7 @@ fn specimen_only(
         poisson_ratio: None,
         tensile_strength_mpa: None,
         peak_force_n_per_m: None,
-        cracks: outputs::crack_summary(&[]),
+        cracks: feldspar_lab::CrackCounts::of(&[]),
         particles: specimen.engine.particles().len(),
         contacts: specimen.engine.contact_count(),
         steps: 0,

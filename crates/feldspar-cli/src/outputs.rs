@@ -4,7 +4,9 @@ use std::path::Path;
 
 use feldspar_config::{Config, Resolution, Shape};
 use feldspar_core::Engine;
-use feldspar_lab::{Crack, CrackLocation, CrackMode, LabTest, ModulusMethod, TestKind};
+use feldspar_lab::{
+    Crack, CrackCounts, CrackLocation, CrackMode, LabTest, ModulusMethod, TestKind,
+};
 use feldspar_report::csv::{Cell, CsvTable};
 use feldspar_report::plots::{self, colours, Crack2, MineralMap, PlotAxes, Rose, Series};
 use feldspar_report::vtk::{write_particles_vtu, write_segments_vtp, Field};
@@ -15,21 +17,6 @@ use crate::error::CliError;
 
 /// The file whose presence marks a finished run; written last.
 pub const SUMMARY_FILE: &str = "summary.json";
-
-/// Crack counts of the four types (the study's Table 3) and their total.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct CrackSummary {
-    /// Parallel bond broken in tension.
-    pub intragrain_tensile: usize,
-    /// Parallel bond broken in shear.
-    pub intragrain_shear: usize,
-    /// Smooth joint broken in tension.
-    pub intergrain_tensile: usize,
-    /// Smooth joint broken in shear.
-    pub intergrain_shear: usize,
-    /// All four.
-    pub total: usize,
-}
 
 /// `summary.json`: the results of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -49,7 +36,7 @@ pub struct Summary {
     /// Peak platen force per unit thickness, N/m (BTS only).
     pub peak_force_n_per_m: Option<f64>,
     /// Cracks by type.
-    pub cracks: CrackSummary,
+    pub cracks: CrackCounts,
     /// Particles in the specimen.
     pub particles: usize,
     /// Contacts at the end (bonds, joints, linear and wall candidates).
@@ -147,21 +134,6 @@ pub fn crack_type(c: &Crack) -> usize {
         (CrackLocation::Intragrain, CrackMode::Shear) => 1,
         (CrackLocation::Intergrain, CrackMode::Tensile) => 2,
         (CrackLocation::Intergrain, CrackMode::Shear) => 3,
-    }
-}
-
-/// Counts of the four crack types.
-pub fn crack_summary(cracks: &[Crack]) -> CrackSummary {
-    let mut n = [0usize; 4];
-    for c in cracks {
-        n[crack_type(c)] += 1;
-    }
-    CrackSummary {
-        intragrain_tensile: n[0],
-        intragrain_shear: n[1],
-        intergrain_tensile: n[2],
-        intergrain_shear: n[3],
-        total: cracks.len(),
     }
 }
 
@@ -391,7 +363,7 @@ fn specimen_map(specimen: &Specimen, cracks: &[Crack]) -> MineralMap {
         })
         .collect();
     if !cracks.is_empty() {
-        let counts = crack_summary(cracks);
+        let counts = CrackCounts::of(cracks);
         let n = [
             counts.intragrain_tensile,
             counts.intragrain_shear,
@@ -441,7 +413,7 @@ pub fn summary(lab: &LabTest, info: &RunInfo) -> Summary {
         poisson_ratio: nu,
         tensile_strength_mpa: ts,
         peak_force_n_per_m: r.peak_force,
-        cracks: crack_summary(&lab.cracks),
+        cracks: CrackCounts::of(&lab.cracks),
         particles: lab.specimen.engine.particles().len(),
         contacts: lab.specimen.engine.contact_count(),
         steps: r.steps,

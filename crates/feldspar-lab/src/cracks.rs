@@ -104,6 +104,9 @@ pub struct CrackCounts {
     pub intergrain_tensile: usize,
     /// Smooth joint, shear.
     pub intergrain_shear: usize,
+    /// All four (`summary.json` shows it; older result files without it read as 0).
+    #[serde(default)]
+    pub total: usize,
 }
 
 impl CrackCounts {
@@ -118,10 +121,11 @@ impl CrackCounts {
                 (CrackLocation::Intergrain, CrackMode::Shear) => c.intergrain_shear += 1,
             }
         }
+        c.total = cracks.len();
         c
     }
 
-    /// Total.
+    /// Total of the four types.
     pub fn total(&self) -> usize {
         self.intragrain_tensile
             + self.intragrain_shear
