@@ -3,7 +3,6 @@
 use std::path::Path;
 
 use feldspar_config::{Config, Resolution, Shape};
-use feldspar_core::Engine;
 use feldspar_lab::{
     Crack, CrackCounts, CrackLocation, CrackMode, LabTest, ModulusMethod, TestKind,
 };
@@ -162,77 +161,6 @@ fn crack_segment(c: &Crack) -> [[f64; 2]; 2] {
     ]
 }
 
-/// Average stress of each particle, Pa, tension positive: sigma_p = (1/(pi R^2)) sum over the
-/// particle's contacts of (x_c - x_p) (x) F_c, with the contact point halfway across the gap
-/// (the particle-scale version of Potyondy and Cundall's measurement stress; t = 1 m),
-/// symmetrised.
-pub fn particle_stress(e: &Engine) -> Vec<[f64; 3]> {
-    let p = &e.particles();
-    let n = p.len();
-    let mut s = vec![[0.0f64; 4]; n];
-    let slots = e.slots();
-    let expected = e.bonds().len() + e.joints().len() + e.linear().len() + e.wall_contacts().len();
-    if slots.len() != expected {
-        return vec![[0.0; 3]; n];
-    }
-    let mut add = |k: usize, l: [f64; 2], f: [f64; 2]| {
-        s[k][0] += l[0] * f[0];
-        s[k][1] += l[0] * f[1];
-        s[k][2] += l[1] * f[0];
-        s[k][3] += l[1] * f[1];
-    };
-    let ends = e
-        .bonds()
-        .iter()
-        .map(|c| (c.i, c.j))
-        .chain(e.joints().iter().map(|c| (c.i, c.j)))
-        .chain(e.linear().iter().map(|c| (c.i, c.j)));
-    let mut k = 0;
-    for (i, j) in ends {
-        let f = slots[k].f();
-        k += 1;
-        if f == [0.0; 2] {
-            continue;
-        }
-        let (i, j) = (i as usize, j as usize);
-        let d = [p.x[j][0] - p.x[i][0], p.x[j][1] - p.x[i][1]];
-        let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-        if dist == 0.0 {
-            continue;
-        }
-        let nrm = [d[0] / dist, d[1] / dist];
-        let half_gap = 0.5 * (dist - p.r[i] - p.r[j]);
-        let li = (p.r[i] + half_gap).max(0.0);
-        let lj = (p.r[j] + half_gap).max(0.0);
-        // f acts on end j, -f on end i
-        add(i, [li * nrm[0], li * nrm[1]], [-f[0], -f[1]]);
-        add(j, [-lj * nrm[0], -lj * nrm[1]], f);
-    }
-    for c in e.wall_contacts() {
-        let f = slots[k].f();
-        k += 1;
-        if f == [0.0; 2] {
-            continue;
-        }
-        let i = c.p as usize;
-        let q = e.walls()[c.wall as usize].closest_point(p.x[i]);
-        let d = [p.x[i][0] - q[0], p.x[i][1] - q[1]];
-        let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-        if dist == 0.0 {
-            continue;
-        }
-        let l = (p.r[i] + 0.5 * (dist - p.r[i])).max(0.0);
-        add(i, [-l * d[0] / dist, -l * d[1] / dist], f);
-    }
-    s.iter()
-        .zip(&p.r)
-        .map(|(t, r)| {
-            let a = std::f64::consts::PI * r * r;
-            [t[0] / a, t[3] / a, 0.5 * (t[1] + t[2]) / a]
-        })
-        .collect()
-}
-
 /// Writes the particles of `e` as a `.vtu` with fields mineral, grain (-1: none), velocity,
 /// and the particle stresses in MPa, compression positive: `mean_stress_mpa`
 /// (-(sxx + syy)/2), `axial_stress_mpa` (-syy), `lateral_stress_mpa` (-sxx),
@@ -251,7 +179,7 @@ pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError>
             _ => -1,
         })
         .collect();
-    let stress = particle_stress(e);
+    let stress = e.particle_stresses();
     let mean: Vec<f64> = stress.iter().map(|s| -0.5 * (s[0] + s[1]) / 1e6).collect();
     let axial: Vec<f64> = stress.iter().map(|s| -s[1] / 1e6).collect();
     let lateral: Vec<f64> = stress.iter().map(|s| -s[0] / 1e6).collect();
@@ -259,23 +187,7 @@ pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError>
         .iter()
         .map(|s| ((0.5 * (s[0] - s[1])).powi(2) + s[2] * s[2]).sqrt() / 1e6)
         .collect();
-    let mut fsum = vec![0.0f64; n];
-    let slots = e.slots();
-    let ends = e
-        .bonds()
-        .iter()
-        .map(|c| (c.i, c.j))
-        .chain(e.joints().iter().map(|c| (c.i, c.j)))
-        .chain(e.linear().iter().map(|c| (c.i, c.j)))
-        .chain(e.wall_contacts().iter().map(|c| (u32::MAX, c.p)));
-    for (s, (a, b)) in slots.iter().zip(ends) {
-        let f = s.f();
-        let m = (f[0] * f[0] + f[1] * f[1]).sqrt();
-        if a != u32::MAX {
-            fsum[a as usize] += m;
-        }
-        fsum[b as usize] += m;
-    }
+    let fsum = e.contact_force_sums();
     let fpd: Vec<f64> = fsum
         .iter()
         .zip(&p.r)

@@ -1632,13 +1632,7 @@ impl Engine {
 
     /// (end 1, end 2) of every slot in slot order; end 1 of a wall contact is `u32::MAX`.
     fn contact_ends(&self) -> Vec<(u32, u32)> {
-        self.bonds
-            .iter()
-            .map(|c| (c.i, c.j))
-            .chain(self.joints.iter().map(|c| (c.i, c.j)))
-            .chain(self.linear.iter().map(|c| (c.i, c.j)))
-            .chain(self.wall_contacts.iter().map(|c| (u32::MAX, c.p)))
-            .collect()
+        self.slot_ends().collect()
     }
 
     /// Critical time step: min over particles of sqrt(m / k_t) and sqrt(I / k_r), with k_t the

@@ -50,6 +50,7 @@ pub mod measure;
 pub mod particles;
 pub mod reduce;
 pub mod stability;
+mod stress;
 pub mod team;
 pub mod walls;
 
