@@ -2,80 +2,10 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
-const BIN: &str = env!("CARGO_BIN_EXE_feldspar");
-
-/// A 10 x 20 mm Alashan granite specimen at quick resolution with 2-3 mm grains: about 220
-/// particles and 33 grains; its UCS test takes a few seconds.
-const TINY_UCS: &str = r#"
-seed = 1
-material = "alashan-granite"
-
-[specimen]
-resolution = "quick"
-width = "10 mm"
-height = "20 mm"
-
-[grains]
-min_diameter = "2 mm"
-max_diameter = "3 mm"
-"#;
-
-static COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// A fresh folder under the system temp dir, removed when the test passes.
-struct TestDir(PathBuf);
-
-impl TestDir {
-    fn new(tag: &str) -> TestDir {
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let p = std::env::temp_dir().join(format!(
-            "feldspar-cli-test-{}-{n}-{tag}",
-            std::process::id()
-        ));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        TestDir(p)
-    }
-
-    fn path(&self) -> &Path {
-        &self.0
-    }
-
-    fn join(&self, p: &str) -> PathBuf {
-        self.0.join(p)
-    }
-
-    /// Writes a file into the folder and returns its path.
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-}
-
-impl Drop for TestDir {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-}
-
-fn feldspar(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .output()
-        .expect("the feldspar binary runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
+mod common;
+use common::{feldspar, read, text, TestDir, BIN, TINY_UCS};
 
 #[track_caller]
 fn assert_ok(o: &Output) {
@@ -86,10 +16,6 @@ fn assert_ok(o: &Output) {
         text(&o.stdout),
         text(&o.stderr)
     );
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
 }
 
 /// summary.json without the fields that may differ between equal runs.

@@ -1,10 +1,83 @@
-//! What the study tests share: the tiny specimens and study, and the comparison of study.csv
-//! files.
+//! What the binary's tests (cli.rs, study.rs, study_slurm.rs) share: the tiny specimens and
+//! study, fresh test folders, running the binary, and the comparison of study.csv files.
+// each test crate uses a part of this module
+#![allow(dead_code)]
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::sync::atomic::{AtomicU64, Ordering};
 
-/// A 10 x 20 mm Alashan granite specimen at quick resolution with 2-3 mm grains (about 220
-/// particles), as in cli.rs.
+/// The binary under test.
+pub const BIN: &str = env!("CARGO_BIN_EXE_feldspar");
+
+static COUNTER: AtomicU64 = AtomicU64::new(0);
+
+/// A fresh folder under the system temp dir, removed when the test passes (kept for a look
+/// when it fails).
+pub struct TestDir(PathBuf);
+
+impl TestDir {
+    /// A new empty folder named after the test crate, the process, a counter and `tag`.
+    pub fn new(tag: &str) -> TestDir {
+        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
+        let p = std::env::temp_dir().join(format!(
+            "feldspar-{}-test-{}-{n}-{tag}",
+            env!("CARGO_CRATE_NAME"),
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).unwrap();
+        TestDir(p)
+    }
+
+    /// The folder.
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+
+    /// A path inside the folder.
+    pub fn join(&self, p: &str) -> PathBuf {
+        self.0.join(p)
+    }
+
+    /// Writes a file into the folder and returns its path.
+    pub fn write(&self, name: &str, text: &str) -> PathBuf {
+        let p = self.0.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+}
+
+impl Drop for TestDir {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
+
+/// Runs the binary in `dir` with `args` and no standard input.
+pub fn feldspar(dir: &Path, args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .stdin(Stdio::null())
+        .output()
+        .expect("the feldspar binary runs")
+}
+
+/// Output bytes as text.
+pub fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// A file's text; panics naming the file.
+pub fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// A 10 x 20 mm Alashan granite specimen at quick resolution with 2-3 mm grains: about 220
+/// particles and 33 grains; its UCS test takes a few seconds.
 pub const TINY_UCS: &str = r#"
 seed = 1
 material = "alashan-granite"
