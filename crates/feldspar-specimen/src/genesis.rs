@@ -354,7 +354,7 @@ fn pack_rectangle_here(pp: &PackingParams) -> Result<(Engine, PackingReport), Ge
     wall([w, -pad], [w, h + pad]);
     wall([w + pad, h], [-pad, h]);
     wall([0.0, h + pad], [0.0, -pad]);
-    spatial_sort(&mut e);
+    e.sort_spatially();
     // equal masses (module docs): that of the smallest disk
     let r_small = e.particles().r.iter().cloned().fold(f64::MAX, f64::min);
     let m_small = pp.density * std::f64::consts::PI * r_small * r_small;
@@ -569,12 +569,6 @@ fn settle(
 /// (checked every 50 steps) or `max_steps`; returns the steps taken.
 pub fn equilibrate(e: &mut Engine, ratio: f64, max_steps: u64) -> Result<u64, GenesisError> {
     settle(e, PackingRelaxation::LocalDamping, ratio, max_steps)
-}
-
-/// Reorder the particles along a Morton (Z-order) curve so that neighbours in space are
-/// neighbours in memory ([`Engine::sort_spatially`]). Must be called before any bond exists.
-pub fn spatial_sort(e: &mut Engine) {
-    e.sort_spatially();
 }
 
 /// Jacobi push-apart of overlapping disks inside `[0, w] x [0, h]`; true when the largest overlap

@@ -30,8 +30,8 @@
 //! (`feldspar-lab/tests/stiffness_reading.rs`).
 
 use crate::genesis::{
-    equilibrate, pack_rectangle, spatial_sort, GenesisError, PackingParams, PackingRelaxation,
-    PackingReport, RadiusDistribution,
+    equilibrate, pack_rectangle, GenesisError, PackingParams, PackingRelaxation, PackingReport,
+    RadiusDistribution,
 };
 use crate::grains::{
     Domain, GrainError, GrainParams, GrainSizeDistribution, GrainStructure, MineralTarget,
@@ -894,7 +894,7 @@ pub fn lattice(w: f64, h: f64, r: f64, mat: LinearMaterial, settings: Settings) 
             e.add_particle([x0 + 2.0 * r * c as f64, y], r, m);
         }
     }
-    spatial_sort(&mut e);
+    e.sort_spatially();
     // candidate pairs need a skin larger than round-off; contacts at gap ~0 get bonded
     e.set_settings(Settings {
         skin: settings.skin.max(1e-3 * r),
