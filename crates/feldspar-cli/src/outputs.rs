@@ -3,8 +3,9 @@
 use std::path::Path;
 
 use feldspar_config::{Config, Resolution, Shape};
-use feldspar_core::Engine;
-use feldspar_lab::{Crack, CrackLocation, CrackMode, LabTest, ModulusMethod, TestKind};
+use feldspar_lab::{
+    Crack, CrackCounts, CrackLocation, CrackMode, LabTest, ModulusMethod, TestKind,
+};
 use feldspar_report::csv::{Cell, CsvTable};
 use feldspar_report::plots::{self, colours, Crack2, MineralMap, PlotAxes, Rose, Series};
 use feldspar_report::vtk::{write_particles_vtu, write_segments_vtp, Field};
@@ -15,21 +16,6 @@ use crate::error::CliError;
 
 /// The file whose presence marks a finished run; written last.
 pub const SUMMARY_FILE: &str = "summary.json";
-
-/// Crack counts of the four types (the study's Table 3) and their total.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub struct CrackSummary {
-    /// Parallel bond broken in tension.
-    pub intragrain_tensile: usize,
-    /// Parallel bond broken in shear.
-    pub intragrain_shear: usize,
-    /// Smooth joint broken in tension.
-    pub intergrain_tensile: usize,
-    /// Smooth joint broken in shear.
-    pub intergrain_shear: usize,
-    /// All four.
-    pub total: usize,
-}
 
 /// `summary.json`: the results of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -49,7 +35,7 @@ pub struct Summary {
     /// Peak platen force per unit thickness, N/m (BTS only).
     pub peak_force_n_per_m: Option<f64>,
     /// Cracks by type.
-    pub cracks: CrackSummary,
+    pub cracks: CrackCounts,
     /// Particles in the specimen.
     pub particles: usize,
     /// Contacts at the end (bonds, joints, linear and wall candidates).
@@ -150,21 +136,6 @@ pub fn crack_type(c: &Crack) -> usize {
     }
 }
 
-/// Counts of the four crack types.
-pub fn crack_summary(cracks: &[Crack]) -> CrackSummary {
-    let mut n = [0usize; 4];
-    for c in cracks {
-        n[crack_type(c)] += 1;
-    }
-    CrackSummary {
-        intragrain_tensile: n[0],
-        intragrain_shear: n[1],
-        intergrain_tensile: n[2],
-        intergrain_shear: n[3],
-        total: cracks.len(),
-    }
-}
-
 fn mode_name(m: CrackMode) -> &'static str {
     match m {
         CrackMode::Tensile => "tensile",
@@ -190,77 +161,6 @@ fn crack_segment(c: &Crack) -> [[f64; 2]; 2] {
     ]
 }
 
-/// Average stress of each particle, Pa, tension positive: sigma_p = (1/(pi R^2)) sum over the
-/// particle's contacts of (x_c - x_p) (x) F_c, with the contact point halfway across the gap
-/// (the particle-scale version of Potyondy and Cundall's measurement stress; t = 1 m),
-/// symmetrised.
-pub fn particle_stress(e: &Engine) -> Vec<[f64; 3]> {
-    let p = &e.particles;
-    let n = p.len();
-    let mut s = vec![[0.0f64; 4]; n];
-    let slots = e.slots();
-    let expected = e.bonds.len() + e.joints.len() + e.linear.len() + e.wall_contacts.len();
-    if slots.len() != expected {
-        return vec![[0.0; 3]; n];
-    }
-    let mut add = |k: usize, l: [f64; 2], f: [f64; 2]| {
-        s[k][0] += l[0] * f[0];
-        s[k][1] += l[0] * f[1];
-        s[k][2] += l[1] * f[0];
-        s[k][3] += l[1] * f[1];
-    };
-    let ends = e
-        .bonds
-        .iter()
-        .map(|c| (c.i, c.j))
-        .chain(e.joints.iter().map(|c| (c.i, c.j)))
-        .chain(e.linear.iter().map(|c| (c.i, c.j)));
-    let mut k = 0;
-    for (i, j) in ends {
-        let f = slots[k].f();
-        k += 1;
-        if f == [0.0; 2] {
-            continue;
-        }
-        let (i, j) = (i as usize, j as usize);
-        let d = [p.x[j][0] - p.x[i][0], p.x[j][1] - p.x[i][1]];
-        let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-        if dist == 0.0 {
-            continue;
-        }
-        let nrm = [d[0] / dist, d[1] / dist];
-        let half_gap = 0.5 * (dist - p.r[i] - p.r[j]);
-        let li = (p.r[i] + half_gap).max(0.0);
-        let lj = (p.r[j] + half_gap).max(0.0);
-        // f acts on end j, -f on end i
-        add(i, [li * nrm[0], li * nrm[1]], [-f[0], -f[1]]);
-        add(j, [-lj * nrm[0], -lj * nrm[1]], f);
-    }
-    for c in &e.wall_contacts {
-        let f = slots[k].f();
-        k += 1;
-        if f == [0.0; 2] {
-            continue;
-        }
-        let i = c.p as usize;
-        let q = e.walls[c.wall as usize].closest_point(p.x[i]);
-        let d = [p.x[i][0] - q[0], p.x[i][1] - q[1]];
-        let dist = (d[0] * d[0] + d[1] * d[1]).sqrt();
-        if dist == 0.0 {
-            continue;
-        }
-        let l = (p.r[i] + 0.5 * (dist - p.r[i])).max(0.0);
-        add(i, [-l * d[0] / dist, -l * d[1] / dist], f);
-    }
-    s.iter()
-        .zip(&p.r)
-        .map(|(t, r)| {
-            let a = std::f64::consts::PI * r * r;
-            [t[0] / a, t[3] / a, 0.5 * (t[1] + t[2]) / a]
-        })
-        .collect()
-}
-
 /// Writes the particles of `e` as a `.vtu` with fields mineral, grain (-1: none), velocity,
 /// and the particle stresses in MPa, compression positive: `mean_stress_mpa`
 /// (-(sxx + syy)/2), `axial_stress_mpa` (-syy), `lateral_stress_mpa` (-sxx),
@@ -268,7 +168,7 @@ pub fn particle_stress(e: &Engine) -> Vec<[f64; 3]> {
 /// (|sum of contact force magnitudes| / 2R).
 pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError> {
     let e = &specimen.engine;
-    let p = &e.particles;
+    let p = &e.particles();
     let n = p.len();
     let x: Vec<f64> = p.x.iter().map(|v| v[0]).collect();
     let y: Vec<f64> = p.x.iter().map(|v| v[1]).collect();
@@ -279,7 +179,7 @@ pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError>
             _ => -1,
         })
         .collect();
-    let stress = particle_stress(e);
+    let stress = e.particle_stresses();
     let mean: Vec<f64> = stress.iter().map(|s| -0.5 * (s[0] + s[1]) / 1e6).collect();
     let axial: Vec<f64> = stress.iter().map(|s| -s[1] / 1e6).collect();
     let lateral: Vec<f64> = stress.iter().map(|s| -s[0] / 1e6).collect();
@@ -287,23 +187,7 @@ pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError>
         .iter()
         .map(|s| ((0.5 * (s[0] - s[1])).powi(2) + s[2] * s[2]).sqrt() / 1e6)
         .collect();
-    let mut fsum = vec![0.0f64; n];
-    let slots = e.slots();
-    let ends = e
-        .bonds
-        .iter()
-        .map(|c| (c.i, c.j))
-        .chain(e.joints.iter().map(|c| (c.i, c.j)))
-        .chain(e.linear.iter().map(|c| (c.i, c.j)))
-        .chain(e.wall_contacts.iter().map(|c| (u32::MAX, c.p)));
-    for (s, (a, b)) in slots.iter().zip(ends) {
-        let f = s.f();
-        let m = (f[0] * f[0] + f[1] * f[1]).sqrt();
-        if a != u32::MAX {
-            fsum[a as usize] += m;
-        }
-        fsum[b as usize] += m;
-    }
+    let fsum = e.contact_force_sums();
     let fpd: Vec<f64> = fsum
         .iter()
         .zip(&p.r)
@@ -330,7 +214,7 @@ pub fn write_particles(path: &Path, specimen: &Specimen) -> Result<(), CliError>
 
 /// A mineral map of the specimen in its current state, with its grain boundaries and `cracks`.
 fn specimen_map(specimen: &Specimen, cracks: &[Crack]) -> MineralMap {
-    let p = &specimen.engine.particles;
+    let p = &specimen.engine.particles();
     let mut b = [
         f64::INFINITY,
         f64::INFINITY,
@@ -391,7 +275,7 @@ fn specimen_map(specimen: &Specimen, cracks: &[Crack]) -> MineralMap {
         })
         .collect();
     if !cracks.is_empty() {
-        let counts = crack_summary(cracks);
+        let counts = CrackCounts::of(cracks);
         let n = [
             counts.intragrain_tensile,
             counts.intragrain_shear,
@@ -441,8 +325,8 @@ pub fn summary(lab: &LabTest, info: &RunInfo) -> Summary {
         poisson_ratio: nu,
         tensile_strength_mpa: ts,
         peak_force_n_per_m: r.peak_force,
-        cracks: crack_summary(&lab.cracks),
-        particles: lab.specimen.engine.particles.len(),
+        cracks: CrackCounts::of(&lab.cracks),
+        particles: lab.specimen.engine.particles().len(),
         contacts: lab.specimen.engine.contact_count(),
         steps: r.steps,
         wall_seconds: info.wall_seconds,

@@ -50,6 +50,7 @@ pub mod measure;
 pub mod particles;
 pub mod reduce;
 pub mod stability;
+mod stress;
 pub mod team;
 pub mod walls;
 
@@ -60,7 +61,7 @@ pub use contact::{
     LinearMaterial, Slot, SlotForce, WallContact,
 };
 pub use energy::EnergyLedger;
-pub use engine::{DampingVelocity, Engine, EngineError, Settings, TimestepMethod};
+pub use engine::{DampingVelocity, Engine, EngineError, Motion, Settings, TimestepMethod};
 pub use events::{BondBreak, BondModel, FailureMode};
 pub use measure::MemoryUse;
 pub use particles::Particles;
