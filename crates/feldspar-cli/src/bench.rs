@@ -3,7 +3,8 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use feldspar_lab::{specimen_params, test_params, LabTest};
+use feldspar_config::{specimen_params, test_params};
+use feldspar_lab::LabTest;
 use feldspar_specimen::Specimen;
 use serde_json::json;
 

@@ -5,8 +5,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
-use feldspar_config::{Config, TestKind};
-use feldspar_lab::{specimen_params, test_params, LabError, LabTest, Phase};
+use feldspar_config::Config;
+use feldspar_config::{specimen_params, test_params};
+use feldspar_lab::{LabError, LabTest, Phase};
 use feldspar_specimen::specimen::SpecimenError;
 use feldspar_specimen::Specimen;
 
@@ -89,23 +90,6 @@ pub enum Start {
     Fresh(Box<Config>),
     /// From a checkpoint (its folder is only used for `particles_start.vtu`).
     Resume(Box<Checkpoint>, PathBuf),
-}
-
-/// Upper-case name of a test for messages.
-pub fn test_label(kind: TestKind) -> &'static str {
-    match kind {
-        TestKind::Ucs => "UCS",
-        TestKind::Bts => "BTS",
-        TestKind::None => "specimen",
-    }
-}
-
-fn test_json_name(kind: TestKind) -> &'static str {
-    match kind {
-        TestKind::Ucs => "ucs",
-        TestKind::Bts => "bts",
-        TestKind::None => "none",
-    }
 }
 
 fn specimen_error(e: SpecimenError) -> CliError {
@@ -213,11 +197,8 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
     let (config, mut lab, prior_wall) = match start {
         Start::Fresh(config) => {
             let config = *config;
-            let mut progress = Progress::new(
-                opts.mode,
-                test_label(config.test.kind),
-                test_json_name(config.test.kind),
-            );
+            let mut progress =
+                Progress::new(opts.mode, config.test.kind.label(), config.test.kind.name());
             let loaded = load_specimen(&config)?;
             let Some(tp) = test_params(&config) else {
                 return specimen_only(config, loaded, opts, &mut progress, t0);
@@ -226,8 +207,9 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
             let specimen = make_specimen_reported(&config, loaded, &mut progress)?;
             let lab = LabTest::new(specimen, tp).map_err(|e| match e {
                 LabError::Setup(m) => CliError::Input(format!(
-                    "{m} (test.kind and specimen.shape must match: ucs needs a rectangle or \
-                     lattice, bts a disk)"
+                    "{m} (test.kind {:?} needs specimen.shape = {})",
+                    config.test.kind.name(),
+                    config.test.kind.shapes()
                 )),
                 other => CliError::Runtime(other.to_string()),
             })?;
@@ -267,15 +249,11 @@ pub fn run_job(start: Start, opts: &JobOptions, signals: &Signals) -> Result<Sum
     };
     let wall = |t0: &Instant| prior_wall + t0.elapsed().as_secs_f64();
 
-    let mut progress = Progress::new(
-        opts.mode,
-        test_label(config.test.kind),
-        test_json_name(config.test.kind),
-    );
+    let mut progress = Progress::new(opts.mode, config.test.kind.label(), config.test.kind.name());
     if let Some(v) = &resumed_from {
         progress.note(&format!(
             "{}: resuming at step {} from {} (written by feldspar {v})",
-            test_label(config.test.kind),
+            config.test.kind.label(),
             lab.specimen.engine.step,
             CHECKPOINT_FILE
         ));
@@ -379,6 +357,10 @@ fn specimen_only(
         shape: format!("{:?}", config.specimen.shape).to_lowercase(),
         schedule: None,
         moduli_gpa: None,
+        confining_stress_mpa: None,
+        confining_stress_max_error: None,
+        crack_initiation_stress_mpa: None,
+        crack_damage_stress_mpa: None,
     };
     outputs::write_summary(out, &summary)?;
     Ok(summary)

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use feldspar_config::{Config, Resolution, Shape};
 use feldspar_core::Engine;
-use feldspar_lab::{Crack, CrackLocation, CrackMode, LabTest, ModulusMethod, TestKind};
+use feldspar_lab::{Crack, CrackLocation, CrackMode, LabTest, ModulusMethod};
 use feldspar_report::csv::{Cell, CsvTable};
 use feldspar_report::plots::{self, colours, Crack2, MineralMap, PlotAxes, Rose, Series};
 use feldspar_report::vtk::{write_particles_vtu, write_segments_vtp, Field};
@@ -34,17 +34,19 @@ pub struct CrackSummary {
 /// `summary.json`: the results of one run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
-    /// "ucs", "bts" or "none" (specimen only).
+    /// The test kind's name ([`feldspar_lab::TestKind::name`]): "ucs", "bts", "biaxial",
+    /// "tension" or "none" (specimen only).
     pub test: String,
-    /// Peak axial stress, MPa (UCS), or the Brazilian strength 2F/(pi D t) (BTS).
+    /// Peak axial stress, MPa (UCS; sigma_1 of a biaxial test), the Brazilian strength
+    /// 2F/(pi D t) (BTS), or the direct tensile strength F/(W t).
     pub peak_stress_mpa: Option<f64>,
     /// Axial strain at the peak (platen displacement over the loaded length).
     pub strain_at_peak: Option<f64>,
-    /// Young's modulus, GPa (UCS only).
+    /// Young's modulus, GPa (UCS, biaxial: deviatoric stress over axial strain; direct tension).
     pub youngs_modulus_gpa: Option<f64>,
-    /// Poisson's ratio (UCS only).
+    /// Poisson's ratio (UCS, biaxial).
     pub poisson_ratio: Option<f64>,
-    /// Brazilian tensile strength, MPa (BTS only).
+    /// Tensile strength, MPa: Brazilian, or direct tension.
     pub tensile_strength_mpa: Option<f64>,
     /// Peak platen force per unit thickness, N/m (BTS only).
     pub peak_force_n_per_m: Option<f64>,
@@ -82,6 +84,21 @@ pub struct Summary {
     /// docs/fidelity.md).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub moduli_gpa: Option<ModuliSummary>,
+    /// Biaxial: the confining stress sigma_3 held by the side walls, its mean over the
+    /// loading, MPa.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confining_stress_mpa: Option<f64>,
+    /// Biaxial: the largest relative error |sigma_3 - P_c| / P_c of either side wall during the
+    /// loading.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confining_stress_max_error: Option<f64>,
+    /// Crack-initiation stress CI (sigma_1), MPa: UCS and biaxial (docs/lab-tests.md).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crack_initiation_stress_mpa: Option<f64>,
+    /// Crack-damage stress CD (sigma_1 at the reversal of the volumetric strain), MPa: UCS and
+    /// biaxial; absent when the volumetric strain did not reverse before the peak.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crack_damage_stress_mpa: Option<f64>,
 }
 
 /// Young's modulus by each reading of the pre-peak curve ([`Summary::moduli_gpa`]), GPa.
@@ -425,21 +442,14 @@ pub struct RunInfo<'a> {
 pub fn summary(lab: &LabTest, info: &RunInfo) -> Summary {
     let r = lab.result();
     let c = info.config;
-    let (e, nu, ts) = match r.kind {
-        TestKind::Ucs => (r.youngs_modulus.map(|e| e / 1e9), r.poisson_ratio, None),
-        TestKind::Bts => (None, None, Some(r.peak_stress / 1e6)),
-    };
+    let mpa = |x: Option<f64>| x.map(|x| x / 1e6);
     Summary {
-        test: match r.kind {
-            TestKind::Ucs => "ucs",
-            TestKind::Bts => "bts",
-        }
-        .to_string(),
+        test: r.kind.name().to_string(),
         peak_stress_mpa: Some(r.peak_stress / 1e6),
         strain_at_peak: Some(r.strain_at_peak),
-        youngs_modulus_gpa: e,
-        poisson_ratio: nu,
-        tensile_strength_mpa: ts,
+        youngs_modulus_gpa: r.youngs_modulus.map(|e| e / 1e9),
+        poisson_ratio: r.poisson_ratio,
+        tensile_strength_mpa: mpa(r.tensile_strength),
         peak_force_n_per_m: r.peak_force,
         cracks: crack_summary(&lab.cracks),
         particles: lab.specimen.engine.particles.len(),
@@ -462,18 +472,18 @@ pub fn summary(lab: &LabTest, info: &RunInfo) -> Summary {
             moduli_read_stress_mpa: r.modulus_read.map(|(_, stress)| stress / 1e6),
             moduli_read_speed: r.modulus_read_speed,
         }),
-        moduli_gpa: (r.kind == TestKind::Ucs).then(|| {
-            let read = |m: ModulusMethod| {
-                feldspar_lab::test::modulus(&lab.curve, r.peak_stress, r.strain_at_peak, m)
-                    .0
-                    .map(|e| e / 1e9)
-            };
+        moduli_gpa: r.kind.has_modulus().then(|| {
+            let read = |m: ModulusMethod| lab.youngs_modulus_by(m).map(|e| e / 1e9);
             ModuliSummary {
                 secant50: read(ModulusMethod::Secant50),
                 tangent50: read(ModulusMethod::Tangent50),
                 linear_fit: read(ModulusMethod::LinearFit),
             }
         }),
+        confining_stress_mpa: mpa(r.confining_stress),
+        confining_stress_max_error: r.confining_stress_max_error,
+        crack_initiation_stress_mpa: mpa(r.crack_initiation_stress),
+        crack_damage_stress_mpa: mpa(r.crack_damage_stress),
     }
 }
 
@@ -632,64 +642,76 @@ pub fn write_test_files(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(),
     Ok(())
 }
 
-fn test_title(lab: &LabTest) -> &'static str {
-    match lab.params.kind {
-        TestKind::Ucs => "UCS",
-        TestKind::Bts => "Brazilian test",
-    }
-}
-
 /// `stress_strain.png`, `cracks_map.png`, `rose.png`, `cracks_vs_strain.png`.
 fn write_test_figures(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(), CliError> {
     let r = lab.result();
     let peak = r.peak_stress / 1e6;
     let strain: Vec<f64> = lab.curve.iter().map(|c| 100.0 * c.axial_strain).collect();
     let stress: Vec<f64> = lab.curve.iter().map(|c| c.axial_stress / 1e6).collect();
-    match lab.params.kind {
-        TestKind::Ucs => {
-            let lateral: Vec<f64> = lab
-                .curve
-                .iter()
-                .map(|c| -100.0 * c.lateral_strain)
-                .collect();
-            let mut title = format!(
-                "UCS: peak {peak:.1} MPa at {:.3} % strain",
-                100.0 * r.strain_at_peak
-            );
-            if let Some(e) = r.youngs_modulus {
-                title.push_str(&format!(", E {:.1} GPa", e / 1e9));
-            }
-            if let Some(nu) = r.poisson_ratio {
-                title.push_str(&format!(", nu {nu:.3}"));
-            }
-            plots::stress_strain(
-                &dir.join("stress_strain.png"),
-                &title,
-                &PlotAxes::new(
-                    "strain (%): axial (compression +), lateral (extension, drawn -)",
-                    "axial stress (MPa)",
+    let kind = lab.params.kind;
+    let mut title = format!(
+        "{}: {} {peak:.2} MPa at {:.3} % strain",
+        kind.title(),
+        kind.peak_name(),
+        100.0 * r.strain_at_peak
+    );
+    if let Some(s3) = r.confining_stress {
+        title.push_str(&format!(", sigma_3 {:.2} MPa", s3 / 1e6));
+    }
+    if let Some(e) = r.youngs_modulus {
+        title.push_str(&format!(", E {:.1} GPa", e / 1e9));
+    }
+    if let Some(nu) = r.poisson_ratio {
+        title.push_str(&format!(", nu {nu:.3}"));
+    }
+    let mut series = vec![Series::new(kind.title(), strain.clone(), stress.clone())];
+    if kind.has_lateral_strain() {
+        series[0].label = "axial strain".into();
+        let lateral: Vec<f64> = lab
+            .curve
+            .iter()
+            .map(|c| -100.0 * c.lateral_strain)
+            .collect();
+        let volumetric: Vec<f64> = lab
+            .curve
+            .iter()
+            .map(|c| 100.0 * c.volumetric_strain())
+            .collect();
+        series.push(Series::new("lateral strain", lateral, stress.clone()));
+        series.push(Series::new(
+            "volumetric (area) strain",
+            volumetric,
+            stress.clone(),
+        ));
+    }
+    // crack initiation and damage: horizontal lines across the strains
+    let (lo, hi) = series
+        .iter()
+        .flat_map(|s| s.x.iter().copied())
+        .filter(|x| x.is_finite())
+        .fold((0.0f64, 0.0f64), |(lo, hi), x| (lo.min(x), hi.max(x)));
+    for (name, level) in [
+        ("CI", r.crack_initiation_stress),
+        ("CD", r.crack_damage_stress),
+    ] {
+        if let Some(l) = level {
+            series.push(Series::new(
+                format!(
+                    "{name} {:.1} MPa ({:.2} of the peak)",
+                    l / 1e6,
+                    l / r.peak_stress
                 ),
-                &[
-                    Series::new("axial strain", strain.clone(), stress.clone()),
-                    Series::new("lateral strain", lateral, stress),
-                ],
-            )?;
-        }
-        TestKind::Bts => {
-            plots::stress_strain(
-                &dir.join("stress_strain.png"),
-                &format!(
-                    "Brazilian test: BTS {peak:.2} MPa at {:.3} % strain",
-                    100.0 * r.strain_at_peak
-                ),
-                &PlotAxes::new(
-                    "axial strain: platen displacement / diameter (%)",
-                    "indirect tensile stress 2F/(pi D t) (MPa)",
-                ),
-                &[Series::new("Brazilian test", strain.clone(), stress)],
-            )?;
+                vec![lo, hi],
+                vec![l / 1e6; 2],
+            ));
         }
     }
+    plots::stress_strain(
+        &dir.join("stress_strain.png"),
+        &title,
+        &PlotAxes::new(kind.strain_axis(), kind.stress_axis()),
+        &series,
+    )?;
 
     let _ = info;
     plots::mineral_map(
@@ -743,7 +765,7 @@ fn write_test_figures(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(), C
     ];
     plots::line_plot(
         &dir.join("cracks_vs_strain.png"),
-        &format!("{}: cracks against axial strain", test_title(lab)),
+        &format!("{}: cracks against axial strain", lab.params.kind.title()),
         &PlotAxes::new("axial strain (%)", "cracks (cumulative)"),
         &series,
     )?;

@@ -23,6 +23,7 @@
 mod de;
 mod error;
 mod examples;
+pub mod params;
 mod raw;
 mod resolve;
 mod tree;
@@ -37,12 +38,13 @@ use serde::Deserialize;
 
 pub use error::{ConfigError, ErrorKind, Location};
 pub use examples::examples;
+pub use params::{specimen_params, test_params};
 pub use types::{
-    AdaptiveRamp, Config, DampingVelocity, GrainPreset, GrainsConfig, JointKinematics, JointNormal,
-    JointsBetween, LateralStrainMethod, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig,
-    OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution, Shape, SmoothJointConfig,
-    SpecimenConfig, StiffnessReading, TestConfig, TestKind, TimestepMethod, MATERIALS,
-    MINERAL_NAMES,
+    AdaptiveRamp, Config, CrackInitiation, DampingVelocity, GrainPreset, GrainsConfig,
+    JointKinematics, JointNormal, JointsBetween, LateralStrain, LoadingRate, MineralConfig,
+    ModulusMethod, NumericsConfig, OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution,
+    Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind,
+    TimestepMethod, MATERIALS, MINERAL_NAMES,
 };
 
 use error::Fault;

@@ -8,9 +8,9 @@ use serde::de::{self, Deserializer, Visitor};
 use serde::Deserialize;
 
 use crate::types::{
-    DampingVelocity, GrainPreset, JointKinematics, JointNormal, JointsBetween, LateralStrainMethod,
-    ModulusMethod, Packing, PackingRelaxation, Resolution, Shape, StiffnessReading, TestKind,
-    TimestepMethod,
+    CrackInitiation, DampingVelocity, GrainPreset, JointKinematics, JointNormal, JointsBetween,
+    LateralStrain, ModulusMethod, Packing, PackingRelaxation, Resolution, Shape, StiffnessReading,
+    TestKind, TimestepMethod,
 };
 use crate::units::{parse_quantity, QuantityKind};
 
@@ -308,7 +308,10 @@ pub(crate) struct RawTest {
     pub adaptive_rate: Option<bool>,
     pub adaptive_ramp_steps: Option<Number>,
     pub adaptive_ramp_strain: Option<Number>,
-    pub lateral_strain: Option<LateralStrainMethod>,
+    pub lateral_strain: Option<LateralStrain>,
+    pub confining_stress: Option<Stress>,
+    pub grip_length: Option<Length>,
+    pub crack_initiation: Option<CrackInitiation>,
 }
 
 #[derive(Debug, Default, Deserialize)]

@@ -8,7 +8,7 @@ use crate::error::{ErrorKind, Fault};
 use crate::raw::{Number, RawConfig, RawMineral, RawRadiusBins, RawSmoothJoint};
 use crate::types::{
     AdaptiveRamp, Config, DampingVelocity, GrainsConfig, JointKinematics, JointNormal,
-    JointsBetween, LateralStrainMethod, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig,
+    JointsBetween, LateralStrain, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig,
     OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution, Shape, SmoothJointConfig,
     SpecimenConfig, StiffnessReading, TestConfig, TestKind, TimestepMethod, MATERIALS,
 };
@@ -451,6 +451,7 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
     )?;
 
     // [test]
+    let tensile = matches!(kind, TestKind::Bts | TestKind::Tension);
     let loading_rate = match (t.loading_rate, t.strain_rate) {
         (Some(_), Some(_)) => {
             return Err(Fault::new(
@@ -466,7 +467,8 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         // with the adaptive schedule are within 1.1 % of a constant 0.005 m/s; the Brazilian
         // test needs 0.01 m/s at a constant rate (0.9 % from 0.005 m/s)
         (None, None) => {
-            LoadingRate::PlatenVelocity(if kind == TestKind::Bts { 0.01 } else { 0.02 })
+            // direct tension: as the Brazilian test, whose strength it measures directly
+            LoadingRate::PlatenVelocity(if tensile { 0.01 } else { 0.02 })
         }
     };
     let largest_emod = minerals
@@ -482,7 +484,10 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         platen_emod: t.platen_emod.map_or(largest_emod, |q| q.0),
         platen_fric: t.platen_fric.map_or(0.0, |q| q.0),
         modulus_method: t.modulus_method.unwrap_or(ModulusMethod::Secant50),
-        lateral_strain: t.lateral_strain.unwrap_or(LateralStrainMethod::Circles),
+        lateral_strain: t.lateral_strain.unwrap_or(LateralStrain::Circles),
+        confining_stress: t.confining_stress.map_or(0.0, |q| q.0),
+        grip_length: t.grip_length.map_or(0.1 * specimen.height, |q| q.0),
+        crack_initiation: t.crack_initiation.unwrap_or_default(),
         // both tests: within 1.3 % of a 4x slower constant rate in the convergence study, in
         // 23 % (UCS) and 70 % (Brazilian) of the steps of the set rate held constant
         adaptive_rate: t.adaptive_rate.unwrap_or(true),
@@ -497,7 +502,7 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
             }
             // UCS: the ramp ends before E and nu are read at half the peak
             // (docs/loading-rate.md); BTS: the quick disk's 5,000 steps at the eigenvalue step
-            (None, None) if kind == TestKind::Bts => AdaptiveRamp::Strain(2e-4),
+            (None, None) if tensile => AdaptiveRamp::Strain(2e-4),
             (None, None) => AdaptiveRamp::Strain(4e-4),
             (Some(q), None) if q.0.is_finite() && (0.0..=1.0).contains(&q.0) => {
                 AdaptiveRamp::Strain(q.0)

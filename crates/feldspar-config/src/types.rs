@@ -4,6 +4,9 @@
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
+// The lab's own option types (one definition per concept, as the specimen's): a test kind is
+// defined in feldspar-lab and named here.
+pub use feldspar_lab::{CrackInitiation, LateralStrain, ModulusMethod, TestKind};
 pub use feldspar_specimen::specimen::{JointNormal, JointsBetween};
 use serde::{Deserialize, Serialize};
 
@@ -354,21 +357,6 @@ pub struct SmoothJointConfig {
     pub between: JointsBetween,
 }
 
-/// The laboratory test.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(
-    rename_all = "lowercase",
-    expecting = "one of \"ucs\", \"bts\" or \"none\""
-)]
-pub enum TestKind {
-    /// Unconfined compression between two platens.
-    Ucs,
-    /// Brazilian (diametral compression) test of a disk.
-    Bts,
-    /// No test: build (and save) the specimen only.
-    None,
-}
-
 /// How fast the platens move.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -398,21 +386,6 @@ impl LoadingRate {
     }
 }
 
-/// How Young's modulus is read from the stress-strain curve.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(expecting = "one of \"secant50\", \"tangent50\" or \"linear_fit\"")]
-pub enum ModulusMethod {
-    /// Secant from the origin to 50 % of the peak stress.
-    #[serde(rename = "secant50")]
-    Secant50,
-    /// Tangent at 50 % of the peak stress.
-    #[serde(rename = "tangent50")]
-    Tangent50,
-    /// Least-squares line between 10 % and 50 % of the peak stress.
-    #[serde(rename = "linear_fit")]
-    LinearFit,
-}
-
 /// Length of the adaptive schedule's slow-down ramp, over which the platen speed falls
 /// linearly in time from 4x the loading rate to the loading rate.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -430,19 +403,6 @@ pub enum AdaptiveRamp {
     /// `test.adaptive_ramp_steps`: the ramp in steps, a whole number >= 0. Its physical
     /// length changes with the time step (resolution, safety factor, time-step method).
     Steps(u64),
-}
-
-/// How the lateral strain of a UCS test is measured (`test.lateral_strain`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(
-    rename_all = "snake_case",
-    expecting = "one of \"circles\" or \"outermost\""
-)]
-pub enum LateralStrainMethod {
-    /// Three measurement circles on the specimen's axis (fistPkg's way; the default).
-    Circles,
-    /// The outermost particle of each horizontal band.
-    Outermost,
 }
 
 /// Which velocity's sign the local damping force F_d = -damping |F| sign(v) takes
@@ -485,7 +445,8 @@ pub enum TimestepMethod {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TestConfig {
-    /// Which test. Default `Ucs`.
+    /// Which test (`"ucs"`, `"bts"`, `"biaxial"`, `"tension"` or `"none"`; the kinds are
+    /// feldspar-lab's). Default `Ucs`.
     pub kind: TestKind,
     /// Platen speed or strain rate. Default `PlatenVelocity(0.02)` for UCS (0.02 m/s with the
     /// adaptive schedule, within 1.1 % of a constant 0.005 m/s in the convergence
@@ -517,7 +478,20 @@ pub struct TestConfig {
     /// How the lateral strain (and so Poisson's ratio) is measured. Default `Circles`: three
     /// measurement circles on the specimen's axis, as fistPkg measures it; `Outermost` reads
     /// the outermost particle of each horizontal band (Feldspar's way before 2026-12-16).
-    pub lateral_strain: LateralStrainMethod,
+    pub lateral_strain: LateralStrain,
+    /// Biaxial test: the confining stress sigma_3 the side walls hold, Pa; > 0 for
+    /// `kind = "biaxial"`, >= 0 otherwise (unused). Default 0.
+    #[serde(default)]
+    pub confining_stress: f64,
+    /// Direct tension: the length of each grip, m, > 0 and below half the height (the
+    /// particles within it of either end are moved apart as rigid grips). Default 10 % of
+    /// `specimen.height`.
+    #[serde(default)]
+    pub grip_length: f64,
+    /// How the crack-initiation stress CI of a UCS or biaxial test is read. Default
+    /// `Volumetric` (the crack volumetric strain; docs/lab-tests.md).
+    #[serde(default)]
+    pub crack_initiation: CrackInitiation,
 }
 
 /// Numerical settings.

@@ -279,6 +279,52 @@ impl Config {
         check("test.max_strain", t.max_strain, "", R::OpenClosed(0.0, 1.0))?;
         check("test.platen_emod", t.platen_emod, "Pa", R::Positive)?;
         check("test.platen_fric", t.platen_fric, "", R::NonNegative)?;
+        check(
+            "test.confining_stress",
+            t.confining_stress,
+            "Pa",
+            R::NonNegative,
+        )?;
+        if t.kind == TestKind::Biaxial && t.confining_stress <= 0.0 {
+            return Err(Fault::new(
+                ErrorKind::OutOfRange,
+                "test.confining_stress",
+                format!(
+                    "{} Pa is out of range: a biaxial test needs a confining stress > 0 \
+                     (for none, use test.kind = \"ucs\")",
+                    t.confining_stress
+                ),
+            ));
+        }
+        if matches!(t.kind, TestKind::Biaxial | TestKind::Tension) {
+            if s.shape == Shape::Disk {
+                return Err(Fault::new(
+                    ErrorKind::Conflict,
+                    "test.kind",
+                    format!(
+                        "a {} test needs specimen.shape = {}, not \"disk\"",
+                        t.kind.name(),
+                        t.kind.shapes()
+                    ),
+                )
+                .near("specimen.shape"));
+            }
+        }
+        if t.kind == TestKind::Tension {
+            check("test.grip_length", t.grip_length, "m", R::Positive)?;
+            if 2.0 * t.grip_length >= s.height {
+                return Err(Fault::new(
+                    ErrorKind::OutOfRange,
+                    "test.grip_length",
+                    format!(
+                        "{} m is out of range: two grips must leave a free length, so it must \
+                         be below half the height ({} m)",
+                        t.grip_length,
+                        0.5 * s.height
+                    ),
+                ));
+            }
+        }
         if t.kind == TestKind::Bts && s.shape != Shape::Disk {
             return Err(Fault::new(
                 ErrorKind::Conflict,

@@ -189,7 +189,11 @@ impl Config {
 
         let t = &self.test;
         w.header("test");
-        w.s("kind", &name(&t.kind), "ucs | bts | none");
+        w.s(
+            "kind",
+            &name(&t.kind),
+            "ucs | bts | biaxial | tension | none",
+        );
         match t.loading_rate {
             LoadingRate::PlatenVelocity(v) => w.f("loading_rate", v, "m/s, each platen"),
             LoadingRate::StrainRate(r) => w.f("strain_rate", r, "1/s"),
@@ -208,6 +212,13 @@ impl Config {
             "lateral_strain",
             &name(&t.lateral_strain),
             "circles | outermost",
+        );
+        w.f("confining_stress", t.confining_stress, "Pa, biaxial");
+        w.f("grip_length", t.grip_length, "m, direct tension");
+        w.s(
+            "crack_initiation",
+            &name(&t.crack_initiation),
+            "volumetric | crack_count",
         );
         w.b("adaptive_rate", t.adaptive_rate, "");
         match t.adaptive_ramp {

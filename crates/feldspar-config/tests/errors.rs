@@ -242,12 +242,12 @@ fn packing_relaxation_is_fire_unless_local_damping_is_asked_for() {
 
 #[test]
 fn lateral_strain_is_measured_by_circles_unless_outermost_is_asked_for() {
-    use feldspar_config::LateralStrainMethod;
+    use feldspar_config::LateralStrain;
     let c = feldspar_config::parse_str("", "x.toml", &[]).unwrap();
-    assert_eq!(c.test.lateral_strain, LateralStrainMethod::Circles);
+    assert_eq!(c.test.lateral_strain, LateralStrain::Circles);
     let c = feldspar_config::parse_str("[test]\nlateral_strain = \"outermost\"\n", "x.toml", &[])
         .unwrap();
-    assert_eq!(c.test.lateral_strain, LateralStrainMethod::Outermost);
+    assert_eq!(c.test.lateral_strain, LateralStrain::Outermost);
     let e = err("[test]\nlateral_strain = \"gauges\"\n");
     assert_eq!(e.key(), Some("test.lateral_strain"));
     assert_eq!(e.kind(), Some(ErrorKind::InvalidValue));

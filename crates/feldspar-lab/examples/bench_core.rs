@@ -32,13 +32,13 @@ fn main() {
                 ]);
             }
             let c = feldspar_config::parse_str("", "bench", &ov).unwrap();
-            let s = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
+            let s = feldspar_specimen::build(&feldspar_config::specimen_params(&c)).unwrap();
             s.save(std::path::Path::new(&path)).unwrap();
             s
         }
     };
     let c = feldspar_config::default_config();
-    let mut lt = feldspar_lab::LabTest::new(s, feldspar_lab::test_params(&c).unwrap()).unwrap();
+    let mut lt = feldspar_lab::LabTest::new(s, feldspar_config::test_params(&c).unwrap()).unwrap();
     // SKIN=f: Verlet skin f rmin; ACTIVE=f: active skin f rmin, or "off"
     if let Ok(f) = std::env::var("SKIN") {
         let e = &mut lt.specimen.engine;

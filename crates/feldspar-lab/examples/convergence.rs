@@ -39,7 +39,7 @@ fn main() {
     }
     let c = feldspar_config::parse_str("", "convergence", &sets).unwrap();
     let t0 = std::time::Instant::now();
-    let spec = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
+    let spec = feldspar_specimen::build(&feldspar_config::specimen_params(&c)).unwrap();
     eprintln!(
         "specimen: {} particles in {:.1} s",
         spec.engine.particles.len(),
@@ -56,7 +56,7 @@ fn main() {
             run_sets.push(format!("test.adaptive_ramp_steps={ramp}"));
         }
         let run_config = feldspar_config::parse_str("", "convergence", &run_sets).unwrap();
-        let tp = feldspar_lab::test_params(&run_config).unwrap();
+        let tp = feldspar_config::test_params(&run_config).unwrap();
         let t0 = std::time::Instant::now();
         let mut t = feldspar_lab::LabTest::new(spec.clone(), tp).unwrap();
         let r = t.run(50_000, |_| {}).unwrap();

@@ -5,11 +5,11 @@ fn main() {
     let mut ov: Vec<String> = args.iter().skip(1).cloned().collect();
     ov.push(format!("test.kind={kind}"));
     let c = feldspar_config::parse_str("", "quick", &ov).unwrap();
-    let sp = feldspar_lab::specimen_params(&c);
+    let sp = feldspar_config::specimen_params(&c);
     let t = std::time::Instant::now();
     let s = feldspar_specimen::build(&sp).unwrap();
     println!("specimen {:.1}s {:?}", t.elapsed().as_secs_f64(), s.report);
-    let tp = feldspar_lab::test_params(&c).unwrap();
+    let tp = feldspar_config::test_params(&c).unwrap();
     let mut lt = feldspar_lab::LabTest::new(s, tp).unwrap();
     let t = std::time::Instant::now();
     let r = lt

@@ -9,14 +9,14 @@ fn main() {
     if let Some(path) = a.first().filter(|s| s.ends_with(".bin")) {
         let s = feldspar_specimen::Specimen::load(std::path::Path::new(path)).unwrap();
         let c = feldspar_config::default_config();
-        report(feldspar_lab::LabTest::new(s, feldspar_lab::test_params(&c).unwrap()).unwrap());
+        report(feldspar_lab::LabTest::new(s, feldspar_config::test_params(&c).unwrap()).unwrap());
         return;
     }
     let rmin: f64 = a.first().map(|s| s.parse().unwrap()).unwrap_or(0.4);
     let ov = vec![format!("specimen.rmin={}", rmin * 1e-3)];
     let c = feldspar_config::parse_str("", "timestep", &ov).unwrap();
-    let s = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
-    report(feldspar_lab::LabTest::new(s, feldspar_lab::test_params(&c).unwrap()).unwrap());
+    let s = feldspar_specimen::build(&feldspar_config::specimen_params(&c)).unwrap();
+    report(feldspar_lab::LabTest::new(s, feldspar_config::test_params(&c).unwrap()).unwrap());
 }
 
 fn report(lt: feldspar_lab::LabTest) {

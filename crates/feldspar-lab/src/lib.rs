@@ -1,9 +1,9 @@
 //! # feldspar-lab: laboratory tests on specimens
 //!
 //! Uniaxial compression (UCS) and Brazilian (BTS) tests as fistPkg's `ct.fis` and `dc.fis`
-//! run them (docs/reference/grain-structure-and-genesis.md), crack records (same page), and the
-//! mapping
-//! from a job configuration to specimen parameters.
+//! run them (docs/reference/grain-structure-and-genesis.md), crack records (same page). The mapping from a
+//! job configuration to [`TestParams`] is `feldspar_config::params`: the configuration names
+//! the kinds defined here.
 //!
 //! A test is a serialisable state machine, [`LabTest`]: the caller advances it in chunks of
 //! steps ([`LabTest::advance`]), reports progress between chunks, and may save it at any chunk
@@ -11,12 +11,10 @@
 #![warn(missing_docs)]
 
 pub mod cracks;
-pub mod job;
 pub mod test;
 
 pub use cracks::{Crack, CrackCounts, CrackLocation, CrackMode};
-pub use job::{specimen_params, test_params};
 pub use test::{
-    CurvePoint, LabError, LabTest, LateralStrain, MeasurementCircle, ModulusMethod, Phase,
-    Schedule, SlowdownRamp, Status, TestKind, TestParams, TestResult,
+    CrackInitiation, CurvePoint, LabError, LabTest, LateralStrain, MeasurementCircle,
+    ModulusMethod, Phase, Schedule, SlowdownRamp, Status, TestKind, TestParams, TestResult,
 };

@@ -20,27 +20,150 @@
 //! above; F = (F_top,y - F_bottom,y)/2; BTS = 2 F_peak / (pi D t).
 
 use crate::cracks::{Crack, CrackCounts};
+use feldspar_core::particles::{FIX_ROTATION, FIX_TRANSLATION};
 use feldspar_core::{EngineError, Wall};
 use feldspar_specimen::specimen::{Specimen, SpecimenShape};
 use serde::{Deserialize, Serialize};
 
-/// Which test.
+/// Which test (`test.kind` in a job file, named by its serde name).
+///
+/// A test kind is defined here, with its walls, its loading and its measurements
+/// ([`LabTest::new`], [`LabTest::axial_stress`], [`LabTest::axial_strain`]); what the output
+/// writer needs to know of it is in its methods ([`TestKind::label`], [`TestKind::name`],
+/// [`TestKind::title`], [`TestKind::stress_axis`], [`TestKind::strain_axis`]) and in the
+/// fields of its [`TestResult`], so that neither the CLI nor the report branch on it
+/// (ARCHITECTURE.md, "Adding a test").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(
+    rename_all = "lowercase",
+    expecting = "one of \"ucs\", \"bts\", \"biaxial\", \"tension\" or \"none\""
+)]
 pub enum TestKind {
-    /// Uniaxial compression.
+    /// Uniaxial compression between two platens.
     Ucs,
-    /// Brazilian (diametral compression).
+    /// Brazilian (diametral compression) test of a disk.
     Bts,
+    /// No test: build (and save) the specimen only. [`LabTest::new`] refuses it.
+    None,
+    /// Confined (biaxial) compression: platens load axially while the side walls hold the
+    /// confining stress with a servo (PFC's `ct_testType = 0`).
+    Biaxial,
+    /// Direct tension: grips of particles at both ends moved apart.
+    Tension,
 }
 
-/// How E and nu are taken from the curve.
+impl TestKind {
+    /// Every kind, in declaration order.
+    pub const ALL: [TestKind; 5] = [
+        TestKind::Ucs,
+        TestKind::Bts,
+        TestKind::None,
+        TestKind::Biaxial,
+        TestKind::Tension,
+    ];
+
+    /// The name in job files and `summary.json` (`"ucs"`, `"bts"`, `"biaxial"`, `"tension"`,
+    /// `"none"`): its serde name.
+    pub fn name(self) -> &'static str {
+        match self {
+            TestKind::Ucs => "ucs",
+            TestKind::Bts => "bts",
+            TestKind::None => "none",
+            TestKind::Biaxial => "biaxial",
+            TestKind::Tension => "tension",
+        }
+    }
+
+    /// Short upper-case label for progress lines and messages.
+    pub fn label(self) -> &'static str {
+        match self {
+            TestKind::Ucs => "UCS",
+            TestKind::Bts => "BTS",
+            TestKind::None => "specimen",
+            TestKind::Biaxial => "BIAXIAL",
+            TestKind::Tension => "TENSION",
+        }
+    }
+
+    /// Title of the test in figures.
+    pub fn title(self) -> &'static str {
+        match self {
+            TestKind::Ucs => "UCS",
+            TestKind::Bts => "Brazilian test",
+            TestKind::None => "specimen",
+            TestKind::Biaxial => "Biaxial test",
+            TestKind::Tension => "Direct tension",
+        }
+    }
+
+    /// What its peak stress is called in figures.
+    pub fn peak_name(self) -> &'static str {
+        match self {
+            TestKind::Ucs => "peak",
+            TestKind::Bts => "BTS",
+            TestKind::None => "",
+            TestKind::Biaxial => "peak sigma_1",
+            TestKind::Tension => "tensile strength",
+        }
+    }
+
+    /// Axis label of the stress in the stress-strain figure.
+    pub fn stress_axis(self) -> &'static str {
+        match self {
+            TestKind::Ucs => "axial stress (MPa)",
+            TestKind::Bts => "indirect tensile stress 2F/(pi D t) (MPa)",
+            TestKind::None => "",
+            TestKind::Biaxial => "axial stress sigma_1 (MPa)",
+            TestKind::Tension => "tensile stress F/(W t) (MPa)",
+        }
+    }
+
+    /// Axis label of the strain in the stress-strain figure.
+    pub fn strain_axis(self) -> &'static str {
+        match self {
+            TestKind::Ucs | TestKind::Biaxial => {
+                "strain (%): axial (compression +), lateral (extension, drawn -)"
+            }
+            TestKind::Bts => "axial strain: platen displacement / diameter (%)",
+            TestKind::None => "",
+            TestKind::Tension => "axial strain: grip separation (extension +) (%)",
+        }
+    }
+
+    /// Whether the test measures a lateral strain (and so Poisson's ratio and the volumetric
+    /// strain).
+    pub fn has_lateral_strain(self) -> bool {
+        matches!(self, TestKind::Ucs | TestKind::Biaxial)
+    }
+
+    /// Whether Young's modulus is read from its curve.
+    pub fn has_modulus(self) -> bool {
+        matches!(self, TestKind::Ucs | TestKind::Biaxial | TestKind::Tension)
+    }
+
+    /// The specimen shapes it accepts, for messages.
+    pub fn shapes(self) -> &'static str {
+        match self {
+            TestKind::Ucs | TestKind::Biaxial => "\"rectangle\" or \"lattice\"",
+            TestKind::Tension => "\"rectangle\" or \"lattice\"",
+            TestKind::Bts => "\"disk\"",
+            TestKind::None => "any shape",
+        }
+    }
+}
+
+/// How E and nu are taken from the curve (`test.modulus_method`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(expecting = "one of \"secant50\", \"tangent50\" or \"linear_fit\"")]
 pub enum ModulusMethod {
     /// Secant from the origin to the point at 50 % of the peak.
+    #[serde(rename = "secant50")]
     Secant50,
     /// Least-squares slope over 40-60 % of the peak.
+    #[serde(rename = "tangent50")]
     Tangent50,
     /// Least-squares slope over 10-50 % of the peak.
+    #[serde(rename = "linear_fit")]
     LinearFit,
 }
 
@@ -52,6 +175,10 @@ pub enum ModulusMethod {
 /// a 4x slower rate by up to 7.7 % (its width lagged by 10 % already at 10 MPa, before any
 /// crack), the circles', which average a few hundred interior particles, by up to 1.4 %.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"circles\" or \"outermost\""
+)]
 pub enum LateralStrain {
     /// fistPkg's measurement circles (docs/reference/grain-structure-and-genesis.md, compression
     /// test: lateral and volumetric strains
@@ -201,11 +328,61 @@ pub struct TestParams {
     /// higher loading rate would (docs/loading-rate.md).
     #[serde(default = "one")]
     pub inertia_scale: f64,
+    /// Biaxial test: the confining stress sigma_3 the side walls hold (Pa, > 0); 0 for the
+    /// other tests.
+    #[serde(default)]
+    pub confining_stress: f64,
+    /// Direct tension: the length of each grip (m), the particles whose lower (upper) edge is
+    /// within it of the specimen's bottom (top); 0 for the other tests.
+    #[serde(default)]
+    pub grip_length: f64,
+    /// How the crack-initiation stress is read ([`CrackInitiation`]).
+    #[serde(default)]
+    pub crack_initiation: CrackInitiation,
 }
 
 fn one() -> f64 {
     1.0
 }
+
+/// How the crack-initiation stress CI of a compression test is read
+/// (`test.crack_initiation`, docs/lab-tests.md).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"volumetric\" or \"crack_count\""
+)]
+pub enum CrackInitiation {
+    /// Martin and Chandler's crack volumetric strain (the default): the elastic area strain
+    /// eps_v^el = a + C q is fitted by least squares over [`CI_FIT_RANGE`] of the peak
+    /// deviatoric stress q = sigma_1 - sigma_3, the crack volumetric strain is
+    /// eps_v^c = eps_v - eps_v^el, and CI is sigma_1 at the first pre-peak point past the fit
+    /// range from which on eps_v^c stays below -[`CI_VOLUMETRIC_TOLERANCE`] C q_peak up to
+    /// the peak ([`crack_initiation_volumetric`]).
+    #[default]
+    Volumetric,
+    /// The onset of cracking read from the crack count: sigma_1 where the cumulative crack
+    /// count first reaches [`CI_CRACK_FRACTION`] of its count at the peak
+    /// ([`crack_initiation_count`]).
+    CrackCount,
+}
+
+/// Range of the peak deviatoric stress over which the elastic volumetric strain is fitted
+/// ([`CrackInitiation::Volumetric`]): below the CI of laboratory granites (0.3-0.5 of the
+/// peak; Martin and Chandler 1994) and above the first contacts' seating.
+pub const CI_FIT_RANGE: (f64, f64) = (0.1, 0.3);
+
+/// Departure of the crack volumetric strain that marks CI, as a fraction of the elastic
+/// volumetric strain at the peak ([`CrackInitiation::Volumetric`]).
+pub const CI_VOLUMETRIC_TOLERANCE: f64 = 0.02;
+
+/// Fraction of the cracks at the peak that marks CI ([`CrackInitiation::CrackCount`]).
+pub const CI_CRACK_FRACTION: f64 = 0.05;
+
+/// Servo velocity cap of the side walls while loading, in multiples of the platens' fast
+/// speed (PFC's `ct_vLimit` = 20 x (1/2 eps_rate H)); during the confinement they approach
+/// at most at the platens' fast speed.
+pub const SERVO_VELOCITY_CAP: f64 = 20.0;
 
 /// Length of the adaptive schedule's slow-down ramp ([`TestParams::ramp`]). Over the ramp the
 /// platen speed falls linearly in time from `fast_factor` v to v.
@@ -265,6 +442,25 @@ pub struct CurvePoint {
     pub damping: f64,
     /// Energy released by bond failure (J).
     pub bond_break: f64,
+    /// Confining stress sigma_3 measured on the side walls (Pa, compression positive):
+    /// biaxial test; 0 otherwise.
+    #[serde(default)]
+    pub confining_stress: f64,
+}
+
+impl CurvePoint {
+    /// Deviatoric stress q = sigma_1 - sigma_3 (Pa); the axial stress where there is no
+    /// confinement.
+    pub fn deviatoric_stress(&self) -> f64 {
+        self.axial_stress - self.confining_stress
+    }
+
+    /// Area (2D volumetric) strain, compression positive: eps_v = eps_axial - eps_lateral,
+    /// both measured in the same place (the lateral strain is extension positive). In 2D the
+    /// area strain takes one lateral strain, where the 3D volumetric strain takes two.
+    pub fn volumetric_strain(&self) -> f64 {
+        self.local_axial_strain - self.lateral_strain
+    }
 }
 
 /// Progress after an [`LabTest::advance`].
@@ -390,6 +586,28 @@ pub struct TestResult {
     /// ramp and carry its rate effect (a lagging lateral strain reads nu low;
     /// docs/loading-rate.md).
     pub modulus_read_speed: Option<f64>,
+    /// Tensile strength (Pa): the Brazilian 2 F_peak / (pi D t), or the direct tension peak
+    /// F_peak / (W t); None for compression tests.
+    #[serde(default)]
+    pub tensile_strength: Option<f64>,
+    /// Biaxial test: the confining stress held, its mean over the loading (Pa).
+    #[serde(default)]
+    pub confining_stress: Option<f64>,
+    /// Biaxial test: the largest relative error |sigma_3 - P_c| / P_c of either side wall
+    /// during the loading.
+    #[serde(default)]
+    pub confining_stress_max_error: Option<f64>,
+    /// Biaxial test: the axial and lateral strains (compression positive) of the specimen
+    /// brought from its first contact to the confining stress, from the wall positions.
+    #[serde(default)]
+    pub confinement_strain: Option<[f64; 2]>,
+    /// Crack-initiation stress CI, sigma_1 (Pa) ([`CrackInitiation`]); UCS and biaxial.
+    #[serde(default)]
+    pub crack_initiation_stress: Option<f64>,
+    /// Crack-damage stress CD, sigma_1 (Pa) at the largest pre-peak volumetric strain (its
+    /// reversal; [`crack_damage`]); None when the volumetric strain rose up to the peak.
+    #[serde(default)]
+    pub crack_damage_stress: Option<f64>,
 }
 
 /// Where the adaptive schedule changed speed ([`TestResult::schedule`]).
@@ -456,6 +674,34 @@ pub struct LabTest {
     /// ([`LOADING_ACCELERATION_TRANSITS`]).
     #[serde(default)]
     pub acceleration_time: f64,
+    /// Biaxial: side-wall separation (m) at the start of loading (the lateral strain's
+    /// reference); direct tension: the initial free length between the grips (m).
+    #[serde(default)]
+    pub w0: f64,
+    /// Biaxial: platen spacing and side-wall separation (m) when the walls first touched.
+    #[serde(default)]
+    pub first_contact: [f64; 2],
+    /// Direct tension: the bottom and top grips' particles.
+    #[serde(default)]
+    pub grips: (Vec<u32>, Vec<u32>),
+    /// Direct tension: the separation of the grips' mean positions at the start (m).
+    #[serde(default)]
+    pub grip_s0: f64,
+    /// Direct tension: the speed of each grip (m/s).
+    #[serde(default)]
+    pub grip_speed: f64,
+    /// Biaxial: sum of sigma_3 over the loading steps (Pa) and their count.
+    #[serde(default)]
+    pub confining_sum: (f64, u64),
+    /// Biaxial: largest relative error of a side wall's stress during loading.
+    #[serde(default)]
+    pub confining_max_error: f64,
+    /// sigma_3 (Pa) at the peak of sigma_1.
+    #[serde(default)]
+    pub peak_confining: f64,
+    /// Biaxial: the axial and lateral strains of the confinement ([`TestResult::confinement_strain`]).
+    #[serde(default)]
+    pub confinement: Option<[f64; 2]>,
 }
 
 impl LabTest {
@@ -493,20 +739,42 @@ impl LabTest {
             .map(|i| p.x[i][0] + p.r[i])
             .fold(f64::NEG_INFINITY, f64::max);
         let width = match (params.kind, specimen.shape) {
-            (TestKind::Ucs, SpecimenShape::Rectangle { width, .. })
-            | (TestKind::Ucs, SpecimenShape::Lattice { width, .. }) => width,
+            (
+                TestKind::Ucs | TestKind::Biaxial | TestKind::Tension,
+                SpecimenShape::Rectangle { width, .. } | SpecimenShape::Lattice { width, .. },
+            ) => width,
             (TestKind::Bts, SpecimenShape::Disk { diameter }) => diameter,
+            (TestKind::None, _) => {
+                return Err(LabError::Setup(
+                    "test.kind = \"none\" is no test (the specimen only)".into(),
+                ))
+            }
             (k, s) => {
                 return Err(LabError::Setup(format!(
-                    "a {k:?} test needs a {} specimen, not {s:?}",
-                    if k == TestKind::Ucs {
-                        "rectangle or lattice"
-                    } else {
-                        "disk"
-                    }
+                    "a {} test needs a {} specimen, not {s:?}",
+                    k.name(),
+                    k.shapes()
                 )))
             }
         };
+        if params.kind == TestKind::Biaxial
+            && !(params.confining_stress.is_finite() && params.confining_stress > 0.0)
+        {
+            return Err(LabError::Setup(format!(
+                "a biaxial test needs a confining stress > 0, not {} Pa",
+                params.confining_stress
+            )));
+        }
+        if params.kind == TestKind::Tension
+            && !(params.grip_length > 0.0 && 2.0 * params.grip_length < ymax - ymin)
+        {
+            return Err(LabError::Setup(format!(
+                "the grips of a tension test must be longer than 0 and shorter than half the \
+                 specimen ({} m high), not {} m",
+                ymax - ymin,
+                params.grip_length
+            )));
+        }
         let cx = 0.5 * (xmin + xmax);
         let half = 0.75 * (xmax - xmin);
         let v = params.platen_velocity;
@@ -518,8 +786,47 @@ impl LabTest {
             w
         };
         e.walls.clear();
-        e.add_wall(mk(ymin, cx - half, cx + half, v));
-        e.add_wall(mk(ymax, cx + half, cx - half, -v));
+        let mut grips = (Vec::new(), Vec::new());
+        match params.kind {
+            TestKind::Tension => {
+                // grips: the particles within grip_length of either end, moved as rigid bodies
+                let g = params.grip_length;
+                let p = &mut e.particles;
+                for i in 0..p.len() {
+                    let bottom = p.x[i][1] - p.r[i] < ymin + g;
+                    let top = p.x[i][1] + p.r[i] > ymax - g;
+                    if bottom || top {
+                        p.fixity[i] |= FIX_TRANSLATION | FIX_ROTATION;
+                        p.v[i] = [0.0; 2];
+                        p.w[i] = 0.0;
+                        if bottom {
+                            grips.0.push(i as u32);
+                        } else {
+                            grips.1.push(i as u32);
+                        }
+                    }
+                }
+            }
+            _ => {
+                e.add_wall(mk(ymin, cx - half, cx + half, v));
+                e.add_wall(mk(ymax, cx + half, cx - half, -v));
+            }
+        }
+        if params.kind == TestKind::Biaxial {
+            // side walls (particles on their left, as the platens): left from top to bottom,
+            // right from bottom to top, 1.5 H long, frictionless like the platens
+            let cy = 0.5 * (ymin + ymax);
+            let hh = 0.75 * (ymax - ymin);
+            e.add_wall(mk(0.0, 0.0, 0.0, 0.0));
+            e.add_wall(mk(0.0, 0.0, 0.0, 0.0));
+            e.walls[2].p0 = [xmin, cy + hh];
+            e.walls[2].p1 = [xmin, cy - hh];
+            e.walls[3].p0 = [xmax, cy - hh];
+            e.walls[3].p1 = [xmax, cy + hh];
+            for w in &mut e.walls[2..] {
+                w.velocity = [0.0; 2];
+            }
+        }
         e.prepare()?;
         // outermost particles per band (UCS)
         let mut left = Vec::new();
@@ -573,9 +880,31 @@ impl LabTest {
             loading_step: None,
             loading_time: None,
             acceleration_time: 0.0,
+            w0: 0.0,
+            first_contact: [ymax - ymin, xmax - xmin],
+            grips,
+            grip_s0: 0.0,
+            grip_speed: 0.0,
+            confining_sum: (0.0, 0),
+            confining_max_error: 0.0,
+            peak_confining: 0.0,
+            confinement: None,
         };
         t.acceleration_time = LOADING_ACCELERATION_TRANSITS * t.h0 / t.wave_speed();
-        t.set_platen_speed(params.platen_velocity * params.fast_factor.max(1.0));
+        if params.kind == TestKind::Biaxial {
+            t.w0 = xmax - xmin;
+        }
+        if params.kind == TestKind::Tension {
+            // no seating: the grips hold the specimen; loading starts from rest
+            t.w0 = (ymax - ymin) - 2.0 * params.grip_length;
+            t.grip_s0 = t.grip_separation();
+            t.acceleration_time = LOADING_ACCELERATION_TRANSITS * t.w0 / t.wave_speed();
+            t.phase = Phase::Loading;
+            t.loading_step = Some(t.specimen.engine.step);
+            t.loading_time = Some(t.specimen.engine.time);
+        } else {
+            t.set_platen_speed(params.platen_velocity * params.fast_factor.max(1.0));
+        }
         t.lateral_w0 = t.lateral_width();
         if params.kind == TestKind::Ucs && params.lateral_strain == LateralStrain::Circles {
             let h0 = ymax - ymin;
@@ -609,13 +938,16 @@ impl LabTest {
     /// when both platens are within [`SEATING_STRESS_TOLERANCE`] of sigma_s and the specimen is
     /// at rest ([`SEATING_FORCE_RATIO`]); at once for a zero seating stress.
     fn seat(&mut self) -> Result<bool, LabError> {
+        if self.params.kind == TestKind::Biaxial {
+            return self.confine();
+        }
         let target = self.params.seating_stress;
         if target <= 0.0 {
             return Ok(true);
         }
         let scale = match self.params.kind {
-            TestKind::Ucs => self.width,
             TestKind::Bts => 0.5 * std::f64::consts::PI * self.width,
+            _ => self.width,
         };
         let v_a = self.params.platen_velocity * self.params.fast_factor.max(1.0);
         let e = &mut self.specimen.engine;
@@ -654,6 +986,147 @@ impl LabTest {
             });
         }
         Ok(false)
+    }
+
+    /// One step of the biaxial test's confinement (PFC `ct.fis`, `ct_testType = 0`: all walls
+    /// servoed to P_c): every wall is servoed to the confining stress ([`LabTest::servo_walls`]),
+    /// approaching at most at the platens' fast speed. Over (true) when each wall's stress is
+    /// within [`SEATING_STRESS_TOLERANCE`] of P_c and the specimen is at rest
+    /// ([`SEATING_FORCE_RATIO`]).
+    fn confine(&mut self) -> Result<bool, LabError> {
+        let target = self.params.confining_stress;
+        let cap = self.params.platen_velocity * self.params.fast_factor.max(1.0);
+        let settled = self.servo_walls(0, 4, target, cap);
+        let e = &self.specimen.engine;
+        if !e.step.is_multiple_of(SEATING_CHECK_EVERY) {
+            return Ok(false);
+        }
+        let ratio = e.mean_force_ratio();
+        if settled && ratio <= SEATING_FORCE_RATIO {
+            return Ok(true);
+        }
+        if e.step >= SEATING_MAX_STEPS {
+            return Err(LabError::SeatingUnsettled {
+                steps: e.step,
+                stress_mpa: self.confining_stress() * 1e-6,
+                target_mpa: target * 1e-6,
+                ratio,
+            });
+        }
+        Ok(false)
+    }
+
+    /// The stress each wall takes from the specimen (Pa, compression positive): its normal
+    /// force over its loaded length, the side-wall separation for the platens (0, 1) and the
+    /// platen spacing for the side walls (2, 3), unit thickness.
+    pub fn wall_stress(&self, k: usize) -> f64 {
+        let w = &self.specimen.engine.walls;
+        match k {
+            0 => -w[0].force[1] / self.side_separation(),
+            1 => w[1].force[1] / self.side_separation(),
+            2 => -w[2].force[0] / self.spacing(),
+            _ => w[3].force[0] / self.spacing(),
+        }
+    }
+
+    /// PFC's wall servo on walls `first..last`: each moves inwards at
+    /// v = clamp(alpha (sigma_t - sigma) A / (K dt), -cap, cap) (v = G (sigma - sigma_t) with
+    /// G = alpha A / (K dt) and the sign turned to the inward direction), sigma its stress
+    /// ([`LabTest::wall_stress`]), A its loaded length times the unit thickness, K the summed
+    /// normal stiffness of its loaded contacts, alpha = [`SEATING_SERVO_GAIN`]; a wall that
+    /// touches nothing approaches at the cap. Returns whether every wall is within
+    /// [`SEATING_STRESS_TOLERANCE`] of the target.
+    fn servo_walls(&mut self, first: usize, last: usize, target: f64, cap: f64) -> bool {
+        let mut stiffness = [0.0; 4];
+        for c in &self.specimen.engine.wall_contacts {
+            if c.fn_ > 0.0 && (c.wall as usize) < 4 {
+                stiffness[c.wall as usize] += c.kn;
+            }
+        }
+        let (h, w) = (self.spacing(), self.side_separation());
+        let mut settled = true;
+        for k in first..last {
+            let sigma = self.wall_stress(k);
+            let area = if k < 2 { w } else { h };
+            let dt = self.specimen.engine.dt;
+            let v = if stiffness[k] > 0.0 {
+                (SEATING_SERVO_GAIN * (target - sigma) * area / (stiffness[k] * dt))
+                    .clamp(-cap, cap)
+            } else {
+                cap
+            };
+            let inward = [[0.0, 1.0], [0.0, -1.0], [1.0, 0.0], [-1.0, 0.0]][k];
+            self.specimen.engine.walls[k].velocity = [inward[0] * v, inward[1] * v];
+            settled &= (sigma - target).abs() <= SEATING_STRESS_TOLERANCE * target;
+        }
+        settled
+    }
+
+    /// Side-wall separation (m): the biaxial specimen's current width; the initial width of
+    /// the other tests.
+    pub fn side_separation(&self) -> f64 {
+        let w = &self.specimen.engine.walls;
+        if self.params.kind == TestKind::Biaxial {
+            w[3].p0[0] - w[2].p0[0]
+        } else {
+            self.width
+        }
+    }
+
+    /// Confining stress sigma_3 (Pa, compression positive): the mean of the side walls'
+    /// stresses in a biaxial test, 0 otherwise.
+    pub fn confining_stress(&self) -> f64 {
+        if self.params.kind == TestKind::Biaxial {
+            0.5 * (self.wall_stress(2) + self.wall_stress(3))
+        } else {
+            0.0
+        }
+    }
+
+    /// Separation of the direct-tension grips' mean heights (m).
+    fn grip_separation(&self) -> f64 {
+        let x = &self.specimen.engine.particles.x;
+        let mean = |v: &[u32]| {
+            if v.is_empty() {
+                0.0
+            } else {
+                v.iter().map(|&i| x[i as usize][1]).sum::<f64>() / v.len() as f64
+            }
+        };
+        mean(&self.grips.1) - mean(&self.grips.0)
+    }
+
+    /// The tensile force per unit thickness (N/m) the grips take from the specimen:
+    /// (F_bottom,y - F_top,y) / 2, each grip's force the sum of its particles' contact forces
+    /// (those between two of its particles cancel). The particles' resultants are those of the
+    /// last motion pass, one step old inside [`LabTest::advance`].
+    fn grip_force(&self) -> f64 {
+        let f = &self.specimen.engine.particles.force;
+        let sum = |v: &[u32]| v.iter().map(|&i| f[i as usize][1]).sum::<f64>();
+        0.5 * (sum(&self.grips.0) - sum(&self.grips.1))
+    }
+
+    /// The length the axial strain is measured over (m): the platen spacing at first contact
+    /// (at the start of loading for the biaxial test), or the free length between the grips.
+    fn gauge_length(&self) -> f64 {
+        if self.params.kind == TestKind::Tension {
+            self.w0
+        } else {
+            self.h0
+        }
+    }
+
+    /// The biaxial test's start of loading: the confinement strains are kept, the strains'
+    /// references reset to the confined specimen, and the curve restarts there.
+    fn start_loading_biaxial(&mut self) -> Result<(), LabError> {
+        let (h, w) = (self.spacing(), self.side_separation());
+        let [h1, w1] = self.first_contact;
+        self.h0 = h;
+        self.w0 = w;
+        self.acceleration_time = LOADING_ACCELERATION_TRANSITS * self.h0 / self.wave_speed();
+        self.confinement = Some([(h1 - h) / h1, (w1 - w) / w1]);
+        self.curve.clear();
+        self.record()
     }
 
     /// The platens start loading from rest (they are at rest after seating) and reach the
@@ -700,14 +1173,29 @@ impl LabTest {
         }
     }
 
+    /// Sets the speed of each platen (closing), or of each grip (opening) in direct tension.
     fn set_platen_speed(&mut self, v: f64) {
+        if self.params.kind == TestKind::Tension {
+            self.grip_speed = v;
+            let p = &mut self.specimen.engine.particles;
+            for &i in &self.grips.0 {
+                p.v[i as usize] = [0.0, -v];
+            }
+            for &i in &self.grips.1 {
+                p.v[i as usize] = [0.0, v];
+            }
+            return;
+        }
         let w = &mut self.specimen.engine.walls;
         w[0].velocity = [0.0, v];
         w[1].velocity = [0.0, -v];
     }
 
-    /// Current platen speed (m/s).
+    /// Current platen speed (m/s); the grips' speed in direct tension.
     pub fn platen_speed(&self) -> f64 {
+        if self.params.kind == TestKind::Tension {
+            return self.grip_speed;
+        }
         self.specimen.engine.walls[0].velocity[1]
     }
 
@@ -749,7 +1237,8 @@ impl LabTest {
             SlowdownRamp::Steps(n) => ((step - s0) as f64 / n as f64).min(1.0),
             SlowdownRamp::Strain(e) => {
                 // T = e h0 / (v_fast + v), per-platen speeds
-                let duration = e * self.h0 / (p.platen_velocity * (p.fast_factor + 1.0));
+                let duration =
+                    e * self.gauge_length() / (p.platen_velocity * (p.fast_factor + 1.0));
                 if duration > 0.0 {
                     ((time - t0) / duration).min(1.0)
                 } else {
@@ -783,22 +1272,38 @@ impl LabTest {
 
     /// Platen spacing (m).
     pub fn spacing(&self) -> f64 {
+        if self.params.kind == TestKind::Tension {
+            return self.grip_separation();
+        }
         let w = &self.specimen.engine.walls;
         w[1].p0[1] - w[0].p0[1]
     }
 
-    /// Axial strain (h_0 - h)/h_0.
+    /// Axial strain: (h_0 - h)/h_0 from the platen spacing (compression positive); direct
+    /// tension (s - s_0)/L_0, s the grips' separation and L_0 the free length between them
+    /// (extension positive).
     pub fn axial_strain(&self) -> f64 {
-        (self.h0 - self.spacing()) / self.h0
+        if self.params.kind == TestKind::Tension {
+            (self.grip_separation() - self.grip_s0) / self.w0
+        } else {
+            (self.h0 - self.spacing()) / self.h0
+        }
     }
 
-    /// Axial stress (Pa, compression positive): UCS F/W; Brazilian 2F/(pi D t).
+    /// Axial stress (Pa): UCS F/W (compression positive); Brazilian 2F/(pi D t); biaxial
+    /// sigma_1 = F/w with w the current side-wall separation; direct tension F/W (tension
+    /// positive). F is the mean of the two platens' (grips') forces per unit thickness.
     pub fn axial_stress(&self) -> f64 {
         let w = &self.specimen.engine.walls;
-        let f = 0.5 * (w[1].force[1] - w[0].force[1]);
         match self.params.kind {
-            TestKind::Ucs => f / self.width,
-            TestKind::Bts => 2.0 * f / (std::f64::consts::PI * self.width),
+            TestKind::Ucs => 0.5 * (w[1].force[1] - w[0].force[1]) / self.width,
+            TestKind::Bts => {
+                let f = 0.5 * (w[1].force[1] - w[0].force[1]);
+                2.0 * f / (std::f64::consts::PI * self.width)
+            }
+            TestKind::Biaxial => 0.5 * (w[1].force[1] - w[0].force[1]) / self.side_separation(),
+            TestKind::Tension => self.grip_force() / self.width,
+            TestKind::None => 0.0,
         }
     }
 
@@ -823,7 +1328,11 @@ impl LabTest {
     /// strain with the platen strain; (0, platen strain) for a Brazilian test.
     fn lateral_and_local_axial(&self) -> (f64, f64) {
         match (self.params.kind, self.params.lateral_strain) {
-            (TestKind::Bts, _) => (0.0, self.axial_strain()),
+            (TestKind::Bts | TestKind::Tension | TestKind::None, _) => (0.0, self.axial_strain()),
+            (TestKind::Biaxial, _) => (
+                (self.side_separation() - self.w0) / self.w0,
+                self.axial_strain(),
+            ),
             (TestKind::Ucs, LateralStrain::Circles) => {
                 let e = self.circles_strain();
                 (e[0][0], -e[1][1])
@@ -892,6 +1401,7 @@ impl LabTest {
             friction: en.friction,
             damping: en.damping,
             bond_break: en.bond_break,
+            confining_stress: self.confining_stress(),
         });
         Ok(())
     }
@@ -940,15 +1450,33 @@ impl LabTest {
                         self.loading_step = Some(self.specimen.engine.step);
                         self.loading_time = Some(self.specimen.engine.time);
                         self.set_platen_speed(0.0);
+                        if self.params.kind == TestKind::Biaxial {
+                            self.start_loading_biaxial()?;
+                        }
                     }
                 }
                 Phase::Loading => {
+                    // sigma_3 (0 without confinement): the peak is that of sigma_1, the stop
+                    // compares the deviatoric stress q = sigma_1 - sigma_3 with its peak
+                    let conf = self.confining_stress();
+                    if self.params.kind == TestKind::Biaxial {
+                        let pc = self.params.confining_stress;
+                        let err = (self.wall_stress(2) - pc)
+                            .abs()
+                            .max((self.wall_stress(3) - pc).abs())
+                            / pc;
+                        self.confining_max_error = self.confining_max_error.max(err);
+                        self.confining_sum.0 += conf;
+                        self.confining_sum.1 += 1;
+                    }
                     if stress > self.peak {
                         self.peak = stress;
                         self.peak_strain = strain;
+                        self.peak_confining = conf;
                     }
-                    if self.peak > 2.0 * self.params.seating_stress
-                        && stress < self.params.stop_fraction * self.peak
+                    let q_peak = self.peak - self.peak_confining;
+                    if q_peak > 2.0 * self.params.seating_stress
+                        && stress - conf < self.params.stop_fraction * q_peak
                         && strain > self.peak_strain
                     {
                         if self.cracks.is_empty() {
@@ -975,6 +1503,12 @@ impl LabTest {
             if self.phase == Phase::Loading {
                 self.accelerate();
                 self.control_rate();
+                if self.params.kind == TestKind::Biaxial {
+                    let cap = SERVO_VELOCITY_CAP
+                        * self.params.platen_velocity
+                        * self.params.fast_factor.max(1.0);
+                    self.servo_walls(2, 4, self.params.confining_stress, cap);
+                }
             }
             if self.specimen.engine.step.is_multiple_of(every) || self.phase == Phase::Done {
                 self.record()?;
@@ -996,36 +1530,54 @@ impl LabTest {
         Ok(self.result())
     }
 
+    /// The loading's curve points (for the biaxial test the whole curve, which restarts at
+    /// the start of loading).
+    fn loading_curve(&self) -> &[CurvePoint] {
+        &self.curve
+    }
+
+    /// Young's modulus (Pa) read by `method` from the deviatoric stress against the axial
+    /// strain ([`modulus`]); None for a test that reads none.
+    pub fn youngs_modulus_by(&self, method: ModulusMethod) -> Option<f64> {
+        if !self.params.kind.has_modulus() {
+            return None;
+        }
+        modulus(
+            self.loading_curve(),
+            self.peak - self.peak_confining,
+            self.peak_strain,
+            method,
+        )
+        .0
+    }
+
     /// Results from the recorded curve.
     pub fn result(&self) -> TestResult {
-        let read = (self.params.kind == TestKind::Ucs)
+        let kind = self.params.kind;
+        let curve = self.loading_curve();
+        // the deviatoric peak q = sigma_1 - sigma_3 (the peak itself without confinement)
+        let q_peak = self.peak - self.peak_confining;
+        let read = kind
+            .has_modulus()
             .then(|| {
-                modulus_reading_point(
-                    &self.curve,
-                    self.peak,
-                    self.peak_strain,
-                    self.params.modulus_method,
-                )
+                modulus_reading_point(curve, q_peak, self.peak_strain, self.params.modulus_method)
             })
             .flatten();
-        let (e_mod, nu) = if self.params.kind == TestKind::Ucs {
-            let (e, n) = modulus(
-                &self.curve,
-                self.peak,
-                self.peak_strain,
-                self.params.modulus_method,
-            );
-            (e, n)
+        let (e_mod, nu) = if kind.has_modulus() {
+            let (e, n) = modulus(curve, q_peak, self.peak_strain, self.params.modulus_method);
+            (e, n.filter(|_| kind.has_lateral_strain()))
         } else {
             (None, None)
         };
+        let compression = kind.has_lateral_strain();
+        let biaxial = kind == TestKind::Biaxial;
         TestResult {
-            kind: self.params.kind,
+            kind,
             peak_stress: self.peak,
             strain_at_peak: self.peak_strain,
             youngs_modulus: e_mod,
             poisson_ratio: nu,
-            peak_force: (self.params.kind == TestKind::Bts)
+            peak_force: (kind == TestKind::Bts)
                 .then(|| self.peak * std::f64::consts::PI * self.width / 2.0),
             crack_counts: CrackCounts::of(&self.cracks),
             steps: self.specimen.engine.step,
@@ -1037,8 +1589,113 @@ impl LabTest {
             }),
             modulus_read: read.map(|c| (c.step, c.axial_stress)),
             modulus_read_speed: read.map(|c| self.speed_factor_at(c)),
+            tensile_strength: matches!(kind, TestKind::Bts | TestKind::Tension)
+                .then_some(self.peak),
+            confining_stress: (biaxial && self.confining_sum.1 > 0)
+                .then(|| self.confining_sum.0 / self.confining_sum.1 as f64),
+            confining_stress_max_error: (biaxial && self.confining_sum.1 > 0)
+                .then_some(self.confining_max_error),
+            confinement_strain: self.confinement,
+            crack_initiation_stress: compression
+                .then(|| match self.params.crack_initiation {
+                    CrackInitiation::Volumetric => {
+                        crack_initiation_volumetric(curve, q_peak, self.peak_strain)
+                    }
+                    CrackInitiation::CrackCount => crack_initiation_count(curve, self.peak_strain),
+                })
+                .flatten(),
+            crack_damage_stress: compression
+                .then(|| crack_damage(curve, self.peak_strain))
+                .flatten(),
         }
     }
+}
+
+/// The pre-peak branch of a curve: the points up to the strain at the peak.
+fn pre_peak(curve: &[CurvePoint], peak_strain: f64) -> Vec<&CurvePoint> {
+    curve
+        .iter()
+        .filter(|c| c.axial_strain <= peak_strain)
+        .collect()
+}
+
+/// Least-squares line y = a + b x through the points; None with fewer than two distinct x.
+pub fn least_squares(pts: impl Iterator<Item = (f64, f64)> + Clone) -> Option<(f64, f64)> {
+    let n = pts.clone().count() as f64;
+    if n < 2.0 {
+        return None;
+    }
+    let mx = pts.clone().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.clone().map(|p| p.1).sum::<f64>() / n;
+    let sxy: f64 = pts.clone().map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = pts.map(|(x, _)| (x - mx).powi(2)).sum();
+    (sxx > 0.0).then(|| (my - sxy / sxx * mx, sxy / sxx))
+}
+
+/// Crack-damage stress CD (Pa): sigma_1 at the largest area strain
+/// ([`CurvePoint::volumetric_strain`], compression positive) of the pre-peak branch, where
+/// the volumetric strain reverses from compaction to dilation (Bieniawski 1967; Martin and
+/// Chandler 1994). None when its largest value is the last pre-peak point (no reversal before
+/// the peak) or the branch has fewer than three points.
+pub fn crack_damage(curve: &[CurvePoint], peak_strain: f64) -> Option<f64> {
+    let pre = pre_peak(curve, peak_strain);
+    if pre.len() < 3 {
+        return None;
+    }
+    let mut best = 0;
+    for (k, c) in pre.iter().enumerate() {
+        if c.volumetric_strain() > pre[best].volumetric_strain() {
+            best = k;
+        }
+    }
+    (best + 1 < pre.len()).then(|| pre[best].axial_stress)
+}
+
+/// Crack-initiation stress CI (Pa) by the crack volumetric strain (Martin and Chandler 1994;
+/// [`CrackInitiation::Volumetric`]): the elastic area strain eps_v^el = a + C q is the
+/// least-squares line of eps_v against q = sigma_1 - sigma_3 over [`CI_FIT_RANGE`] of
+/// `q_peak` (in 2D, C = (1 - nu) / E), the crack volumetric strain is eps_v - eps_v^el, and CI
+/// is sigma_1 at the first pre-peak point above the fit range from which on the crack
+/// volumetric strain stays below -[`CI_VOLUMETRIC_TOLERANCE`] C q_peak (dilatant cracking) up
+/// to the peak. None without a fit or when it never departs before the peak.
+pub fn crack_initiation_volumetric(
+    curve: &[CurvePoint],
+    q_peak: f64,
+    peak_strain: f64,
+) -> Option<f64> {
+    let pre = pre_peak(curve, peak_strain);
+    let (lo, hi) = (CI_FIT_RANGE.0 * q_peak, CI_FIT_RANGE.1 * q_peak);
+    let (a, c) = least_squares(
+        pre.iter()
+            .filter(|p| p.deviatoric_stress() >= lo && p.deviatoric_stress() <= hi)
+            .map(|p| (p.deviatoric_stress(), p.volumetric_strain())),
+    )?;
+    if c <= 0.0 {
+        return None;
+    }
+    let tol = CI_VOLUMETRIC_TOLERANCE * c * q_peak;
+    let above: Vec<&&CurvePoint> = pre.iter().filter(|p| p.deviatoric_stress() > hi).collect();
+    let crack = |p: &CurvePoint| p.volumetric_strain() - (a + c * p.deviatoric_stress());
+    // the last point still within the tolerance; CI is the next one
+    let last_within = above.iter().rposition(|p| crack(p) >= -tol);
+    let k = last_within.map_or(0, |k| k + 1);
+    above.get(k).map(|p| p.axial_stress)
+}
+
+/// Crack-initiation stress CI (Pa) from the crack count ([`CrackInitiation::CrackCount`]):
+/// sigma_1 at the first pre-peak point whose cumulative crack count reaches
+/// [`CI_CRACK_FRACTION`] of the count at the last pre-peak point (at least one crack). None
+/// without cracks before the peak.
+pub fn crack_initiation_count(curve: &[CurvePoint], peak_strain: f64) -> Option<f64> {
+    let pre = pre_peak(curve, peak_strain);
+    let n_peak = pre.last()?.cracks;
+    if n_peak == 0 {
+        return None;
+    }
+    let threshold = ((CI_CRACK_FRACTION * n_peak as f64).ceil() as usize).max(1);
+    pre.iter()
+        .find(|p| p.cracks >= threshold)
+        .map(|p| p.axial_stress)
 }
 
 fn p_rmax(r: &[f64]) -> f64 {
@@ -1056,16 +1713,20 @@ pub fn modulus_reading_point(
 ) -> Option<&CurvePoint> {
     let pre = || curve.iter().filter(move |c| c.axial_strain <= peak_strain);
     let in_range = |lo: f64, hi: f64| {
-        pre().rfind(|c| c.axial_stress >= lo * peak && c.axial_stress <= hi * peak)
+        pre().rfind(|c| c.deviatoric_stress() >= lo * peak && c.deviatoric_stress() <= hi * peak)
     };
     match method {
-        ModulusMethod::Secant50 => pre().find(|c| c.axial_stress >= 0.5 * peak),
+        ModulusMethod::Secant50 => pre().find(|c| c.deviatoric_stress() >= 0.5 * peak),
         ModulusMethod::Tangent50 => in_range(0.4, 0.6),
         ModulusMethod::LinearFit => in_range(0.1, 0.5),
     }
 }
 
-/// Young's modulus and Poisson's ratio from the pre-peak branch of the curve.
+/// Young's modulus and Poisson's ratio from the pre-peak branch of the curve: E from the
+/// deviatoric stress q = sigma_1 - sigma_3 ([`CurvePoint::deviatoric_stress`], the axial stress
+/// without confinement) against the axial strain, nu = lateral over local axial strain;
+/// `peak` is the deviatoric peak. Under a constant sigma_3 an elastic specimen gives
+/// d eps_a = dq / E and d eps_l = nu dq / E (closed form; docs/lab-tests.md).
 pub fn modulus(
     curve: &[CurvePoint],
     peak: f64,
@@ -1082,7 +1743,7 @@ pub fn modulus(
     let fit = |lo: f64, hi: f64| -> (Option<f64>, Option<f64>) {
         let pts: Vec<&&CurvePoint> = pre
             .iter()
-            .filter(|c| c.axial_stress >= lo * peak && c.axial_stress <= hi * peak)
+            .filter(|c| c.deviatoric_stress() >= lo * peak && c.deviatoric_stress() <= hi * peak)
             .collect();
         if pts.len() < 2 {
             return (None, None);
@@ -1095,14 +1756,14 @@ pub fn modulus(
             let sxx: f64 = pts.iter().map(|c| (xs(c) - mx).powi(2)).sum();
             (sxx > 0.0).then(|| sxy / sxx)
         };
-        let e = slope(&|c| c.axial_stress, &|c| c.axial_strain);
+        let e = slope(&|c| c.deviatoric_stress(), &|c| c.axial_strain);
         let nu = slope(&|c| c.lateral_strain, &|c| c.local_axial_strain);
         (e, nu)
     };
     match method {
         ModulusMethod::Secant50 => match modulus_reading_point(curve, peak, peak_strain, method) {
             Some(c) if c.axial_strain > 0.0 => (
-                Some(c.axial_stress / c.axial_strain),
+                Some(c.deviatoric_stress() / c.axial_strain),
                 (c.local_axial_strain > 0.0).then(|| c.lateral_strain / c.local_axial_strain),
             ),
             _ => (None, None),

@@ -8,7 +8,8 @@
 
 mod common;
 
-use feldspar_lab::{specimen_params, test_params, LabTest, Phase, SlowdownRamp};
+use feldspar_config::{specimen_params, test_params};
+use feldspar_lab::{LabTest, Phase, SlowdownRamp};
 
 /// The small lattice with the adaptive schedule, `ramp` and the time-step safety factor
 /// `safety`, seated and accelerated to the fast speed, with the slow-down started by hand then

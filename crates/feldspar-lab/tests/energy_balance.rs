@@ -18,8 +18,8 @@ fn ucs_energy_balance_closes_within_one_percent() {
         ],
     )
     .unwrap();
-    let s = feldspar_specimen::build(&feldspar_lab::specimen_params(&c)).unwrap();
-    let mut tp = feldspar_lab::test_params(&c).unwrap();
+    let s = feldspar_specimen::build(&feldspar_config::specimen_params(&c)).unwrap();
+    let mut tp = feldspar_config::test_params(&c).unwrap();
     tp.record_every = 100;
     assert_eq!(tp.kind, TestKind::Ucs);
     let mut t = LabTest::new(s, tp).unwrap();

@@ -6,7 +6,8 @@
 
 mod common;
 
-use feldspar_lab::{specimen_params, test_params, LabTest};
+use feldspar_config::{specimen_params, test_params};
+use feldspar_lab::LabTest;
 
 /// (E, nu, time step, steps) of the small lattice UCS test; checks on the way that the scale
 /// reached the test and multiplied the disks' moments of inertia.

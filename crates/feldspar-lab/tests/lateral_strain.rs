@@ -7,7 +7,8 @@
 
 mod common;
 
-use feldspar_lab::{specimen_params, test_params, LabTest, LateralStrain};
+use feldspar_config::{specimen_params, test_params};
+use feldspar_lab::{LabTest, LateralStrain};
 
 fn lattice_nu(method: &str) -> f64 {
     let c = common::small_lattice(&[format!("test.lateral_strain={method}")]);

@@ -6,7 +6,8 @@
 
 mod common;
 
-use feldspar_lab::{specimen_params, test_params, LabError, LabTest, Phase};
+use feldspar_config::{specimen_params, test_params};
+use feldspar_lab::{LabError, LabTest, Phase};
 
 /// The small lattice with `platen_emod` platens and bonds too strong to break, loaded to a
 /// strain of 1e-4.

@@ -35,7 +35,7 @@ fn elastic_modulus(
     platen_velocity: f64,
 ) -> f64 {
     let c = feldspar_config::parse_str("", "stiffness-reading", overrides).unwrap();
-    let mut sp = feldspar_lab::specimen_params(&c);
+    let mut sp = feldspar_config::specimen_params(&c);
     for m in &mut sp.minerals {
         m.bond.pb_ten = f64::INFINITY;
         m.bond.pb_coh = f64::INFINITY;

@@ -37,8 +37,18 @@ use crate::error::CliError;
 /// The prefix of a built-in base job or study: `example:NAME`.
 pub const EXAMPLE_PREFIX: &str = "example:";
 
-/// The tests a study may run, in the order they are listed by default.
-pub const TESTS: [&str; 2] = ["ucs", "bts"];
+/// The tests a study may run, in the order they are listed by default: every test kind of
+/// feldspar-lab but `"none"` ([`TestKind::name`]).
+pub const TESTS: [&str; 4] = ["ucs", "bts", "biaxial", "tension"];
+
+/// [`TESTS`] for messages: `"ucs", "bts", "biaxial", "tension"`.
+fn tests_list() -> String {
+    TESTS
+        .iter()
+        .map(|t| format!("{t:?}"))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
 
 /// Characters allowed in a case name (they become part of a folder name).
 const NAME_CHARS: &str = "letters, digits, '.', '_' and '-'";
@@ -366,7 +376,7 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Study, 
                 if !TESTS.contains(&k.as_str()) {
                     return Err(e.at(
                         &format!("base.{k}"),
-                        format!("unknown test {k:?}; the tests are \"ucs\" and \"bts\""),
+                        format!("unknown test {k:?}; the tests are {}", tests_list()),
                         Some(base_span.clone()),
                     ));
                 }
@@ -436,17 +446,18 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Study, 
             .map_err(|err| CliError::Input(format!("{origin}: {key} = {spec:?}: {err}")))?
             .test
             .kind;
-        let kind_name = match kind {
-            TestKind::Ucs => "ucs",
-            TestKind::Bts => "bts",
-            TestKind::None => {
-                return Err(e.at(
-                    &key,
-                    format!("{spec} has test.kind = \"none\" (specimen only); a study needs a ucs or bts job"),
-                    Some(base_span.clone()),
-                ))
-            }
-        };
+        if kind == TestKind::None {
+            return Err(e.at(
+                &key,
+                format!(
+                    "{spec} has test.kind = \"none\" (specimen only); a study needs a job of \
+                     one of {}",
+                    tests_list()
+                ),
+                Some(base_span.clone()),
+            ));
+        }
+        let kind_name = kind.name();
         if let Some(t) = test {
             if t != kind_name {
                 return Err(e.at(
@@ -464,7 +475,11 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Study, 
         None => jobs.iter().map(|j| j.0.clone()).collect(),
         Some(t) => {
             if t.get_ref().is_empty() {
-                return Err(e.at("tests", "empty; allowed: \"ucs\", \"bts\"", Some(t.span())));
+                return Err(e.at(
+                    "tests",
+                    format!("empty; allowed: {}", tests_list()),
+                    Some(t.span()),
+                ));
             }
             let mut v: Vec<String> = Vec::new();
             for s in t.get_ref() {
@@ -472,7 +487,7 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Study, 
                 if !TESTS.contains(&name.as_str()) {
                     return Err(e.at(
                         "tests",
-                        format!("unknown test {name:?}; allowed: \"ucs\", \"bts\""),
+                        format!("unknown test {name:?}; allowed: {}", tests_list()),
                         Some(s.span()),
                     ));
                 }

@@ -1,10 +1,15 @@
-//! From a job configuration ([`feldspar_config::Config`]) to specimen and test parameters.
+//! From a job configuration ([`Config`](crate::Config)) to the parameters of the library
+//! crates: the specimen's ([`SpecimenParams`]) and the test's ([`TestParams`]).
+//!
+//! The option types that both sides share (the test kind, the modulus and lateral-strain
+//! methods, the joint normal) are the library crates' own, named in the job file by their serde
+//! names; the rest is mapped here, field by field.
 
-use crate::test::{LateralStrain, ModulusMethod, SlowdownRamp, TestKind, TestParams};
-use feldspar_config as cfg;
+use crate as cfg;
 use feldspar_core::{
     BondMaterial, DampingVelocity, JointKinematics, LinearMaterial, Settings, TimestepMethod,
 };
+use feldspar_lab::{SlowdownRamp, TestParams};
 use feldspar_specimen::genesis::{PackingRelaxation, RadiusBin, RadiusDistribution};
 use feldspar_specimen::specimen::{
     JointSpec, MineralSpec, SpecimenParams, SpecimenShape, StiffnessReading,
@@ -142,11 +147,10 @@ fn radius_distribution(s: &cfg::SpecimenConfig) -> RadiusDistribution {
 /// Test parameters of a job; `None` when `test.kind = "none"`.
 pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
     let t = &c.test;
-    let kind = match t.kind {
-        cfg::TestKind::Ucs => TestKind::Ucs,
-        cfg::TestKind::Bts => TestKind::Bts,
-        cfg::TestKind::None => return None,
-    };
+    if t.kind == cfg::TestKind::None {
+        return None;
+    }
+    let kind = t.kind;
     Some(TestParams {
         kind,
         platen_velocity: c.platen_velocity(),
@@ -155,11 +159,7 @@ pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
         max_strain: t.max_strain,
         platen_emod: t.platen_emod,
         platen_fric: t.platen_fric,
-        modulus_method: match t.modulus_method {
-            cfg::ModulusMethod::Secant50 => ModulusMethod::Secant50,
-            cfg::ModulusMethod::Tangent50 => ModulusMethod::Tangent50,
-            cfg::ModulusMethod::LinearFit => ModulusMethod::LinearFit,
-        },
+        modulus_method: t.modulus_method,
         record_every: 200,
         // adaptive loading: 4x faster until the first crack, then a ramp down to the set rate
         fast_factor: if t.adaptive_rate { 4.0 } else { 1.0 },
@@ -167,11 +167,19 @@ pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
             cfg::AdaptiveRamp::Strain(e) => SlowdownRamp::Strain(e),
             cfg::AdaptiveRamp::Steps(n) => SlowdownRamp::Steps(n),
         },
-        lateral_strain: match t.lateral_strain {
-            cfg::LateralStrainMethod::Circles => LateralStrain::Circles,
-            cfg::LateralStrainMethod::Outermost => LateralStrain::Outermost,
-        },
+        lateral_strain: t.lateral_strain,
         inertia_scale: c.numerics.rotational_inertia_scale,
+        confining_stress: if kind == cfg::TestKind::Biaxial {
+            t.confining_stress
+        } else {
+            0.0
+        },
+        grip_length: if kind == cfg::TestKind::Tension {
+            t.grip_length
+        } else {
+            0.0
+        },
+        crack_initiation: t.crack_initiation,
     })
 }
 
