@@ -556,6 +556,7 @@ pub fn write_test_files(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(),
         "damping",
         "bond_break",
         "local_axial_strain",
+        "confining_stress_mpa",
     ]);
     for c in &lab.curve {
         curve.push_row([
@@ -572,6 +573,7 @@ pub fn write_test_files(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(),
             Cell::Num(c.damping),
             Cell::Num(c.bond_break),
             Cell::Num(c.local_axial_strain),
+            Cell::Num(c.confining_stress / 1e6),
         ]);
     }
     curve.write(&dir.join("curve.csv"))?;

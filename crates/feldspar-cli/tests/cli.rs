@@ -128,6 +128,9 @@ fn bad_configs_exit_2_with_one_line_and_write_nothing() {
         ("unknown-key.toml", "specimen.widht"),
         ("wrong-unit.toml", "test.loading_rate"),
         ("bts-rectangle.toml", "test.kind"),
+        ("biaxial-disk.toml", "test.kind"),
+        ("biaxial-negative-confining.toml", "test.confining_stress"),
+        ("tension-long-grips.toml", "test.grip_length"),
         ("fractions-sum.toml", "minerals"),
         ("negative-seed.toml", "seed"),
     ];

@@ -1,7 +1,7 @@
 //! Commented example job files, shipped in the binary.
 
 /// The examples: (name, one-line description, TOML text).
-static EXAMPLES: [(&str, &str, &str); 5] = [
+static EXAMPLES: [(&str, &str, &str); 7] = [
     (
         "alashan-ucs",
         "UCS of Alashan granite, grain-based model, quick resolution; every key spelled out",
@@ -11,6 +11,16 @@ static EXAMPLES: [(&str, &str, &str); 5] = [
         "alashan-bts",
         "Brazilian test of a 40 mm Alashan granite disk, grain-based model",
         include_str!("examples/alashan-bts.toml"),
+    ),
+    (
+        "alashan-biaxial",
+        "biaxial (confined) compression of Alashan granite at sigma_3 = 10 MPa, quick resolution",
+        include_str!("examples/alashan-biaxial.toml"),
+    ),
+    (
+        "alashan-tension",
+        "direct tension of Alashan granite between particle grips, quick resolution",
+        include_str!("examples/alashan-tension.toml"),
     ),
     (
         "lattice-ucs",

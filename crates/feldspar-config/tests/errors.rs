@@ -291,3 +291,53 @@ fn rotational_inertia_scale_is_one_to_a_hundred() {
         Some("numerics.rotational_inertia_scale")
     );
 }
+
+/// Bad biaxial and tension set-ups: one line naming the file, the key and what is allowed.
+#[test]
+fn biaxial_and_tension_errors_name_the_key() {
+    let cases = [
+        (
+            "[test]\nkind = \"biaxial\"\n",
+            "test.confining_stress",
+            "a biaxial test needs a confining stress > 0",
+        ),
+        (
+            "[test]\nkind = \"biaxial\"\nconfining_stress = \"-5 MPa\"\n",
+            "test.confining_stress",
+            "must be a finite number >= 0 Pa",
+        ),
+        (
+            "[specimen]\nshape = \"disk\"\n[test]\nkind = \"biaxial\"\nconfining_stress = \"5 MPa\"\n",
+            "test.kind",
+            "a biaxial test needs specimen.shape = \"rectangle\" or \"lattice\", not \"disk\"",
+        ),
+        (
+            "[specimen]\nshape = \"disk\"\n[test]\nkind = \"tension\"\n",
+            "test.kind",
+            "a tension test needs specimen.shape",
+        ),
+        (
+            "[test]\nkind = \"tension\"\ngrip_length = \"40 mm\"\n",
+            "test.grip_length",
+            "below half the height (0.04 m)",
+        ),
+        (
+            "[test]\nkind = \"triaxial\"\n",
+            "test.kind",
+            "use \"ucs\", \"bts\", \"none\", \"biaxial\" or \"tension\"",
+        ),
+        (
+            "[test]\ncrack_initiation = \"acoustic\"\n",
+            "test.crack_initiation",
+            "\"volumetric\" or \"crack_count\"",
+        ),
+    ];
+    for (text, key, want) in cases {
+        let e = err(text);
+        let m = e.to_string();
+        assert_eq!(e.key(), Some(key), "{m}");
+        assert!(m.starts_with("jobs/x.toml: "), "{m}");
+        assert!(m.contains(want), "{m}");
+        assert!(!m.contains('\n'), "{m}");
+    }
+}

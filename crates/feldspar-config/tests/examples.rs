@@ -143,3 +143,35 @@ fn grain_presets_have_the_study_means_and_widening_spread() {
     }
     assert_eq!(GrainPreset::E.diameters(), (2.4e-3, 5.6e-3));
 }
+
+/// The biaxial and tension examples: the UCS job's specimen and micro-parameters, their own
+/// test, and parameters that reach the lab.
+#[test]
+fn alashan_biaxial_and_tension_are_the_ucs_specimen() {
+    let u = default_config();
+    let b = parse_str(example("alashan-biaxial"), "alashan-biaxial.toml", &[]).unwrap();
+    assert_eq!(b.test.kind, TestKind::Biaxial);
+    assert_eq!(b.test.confining_stress, 10e6);
+    let t = parse_str(example("alashan-tension"), "alashan-tension.toml", &[]).unwrap();
+    assert_eq!(t.test.kind, TestKind::Tension);
+    assert_eq!(t.test.grip_length, 8e-3);
+    for c in [&b, &t] {
+        assert_eq!(c.specimen, u.specimen);
+        assert_eq!(c.grains, u.grains);
+        assert_eq!(c.minerals, u.minerals);
+        assert_eq!(c.smooth_joint, u.smooth_joint);
+    }
+    let tp = feldspar_config::test_params(&b).unwrap();
+    assert_eq!(
+        (tp.kind, tp.confining_stress, tp.grip_length),
+        (TestKind::Biaxial, 10e6, 0.0)
+    );
+    let tp = feldspar_config::test_params(&t).unwrap();
+    assert_eq!(
+        (tp.kind, tp.confining_stress, tp.grip_length),
+        (TestKind::Tension, 0.0, 8e-3)
+    );
+    // the UCS job's parameters carry no confinement and no grips
+    let tp = feldspar_config::test_params(&u).unwrap();
+    assert_eq!((tp.confining_stress, tp.grip_length), (0.0, 0.0));
+}

@@ -36,7 +36,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(
     rename_all = "lowercase",
-    expecting = "one of \"ucs\", \"bts\", \"biaxial\", \"tension\" or \"none\""
+    expecting = "one of \"ucs\", \"bts\", \"none\", \"biaxial\" or \"tension\""
 )]
 pub enum TestKind {
     /// Uniaxial compression between two platens.
