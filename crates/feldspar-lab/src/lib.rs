@@ -11,9 +11,11 @@
 #![warn(missing_docs)]
 
 pub mod cracks;
+pub mod envelope;
 pub mod test;
 
 pub use cracks::{Crack, CrackCounts, CrackLocation, CrackMode};
+pub use envelope::{hoek_brown, mohr_coulomb, HoekBrown, MohrCoulomb, Peak};
 pub use test::{
     CrackInitiation, CurvePoint, LabError, LabTest, LateralStrain, MeasurementCircle,
     ModulusMethod, Phase, Schedule, SlowdownRamp, Status, TestKind, TestParams, TestResult,
