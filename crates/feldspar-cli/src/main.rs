@@ -114,14 +114,16 @@ Examples:
 
 const RUN_ABOUT: &str = "\
 Runs one job from a TOML job file (see `feldspar example`): builds the specimen (or loads the
-one named by specimen.load), then runs the test (test.kind: \"ucs\", \"bts\", or \"none\" for the
-specimen only). A bad job file prints one line `error: ...` and exits with code 2 before
+one named by specimen.load), then runs the test (test.kind: \"ucs\", \"bts\", \"biaxial\", \"tension\", or \"none\"
+for the specimen only). A bad job file prints one line `error: ...` and exits with code 2 before
 anything is written. Results are identical for any --threads.
 
 Files written in the output folder (default ./feldspar-out/<job file stem>):
   summary.json          the results: test, peak_stress_mpa, strain_at_peak, youngs_modulus_gpa
                         and poisson_ratio (UCS; moduli_gpa: E by each test.modulus_method),
-                        tensile_strength_mpa (BTS), cracks by type,
+                        tensile_strength_mpa (BTS, tension), confining_stress_mpa and
+                        confining_stress_max_error (biaxial), crack_initiation_stress_mpa
+                        and crack_damage_stress_mpa (UCS, biaxial), cracks by type,
                         particles, contacts, steps, wall_seconds, seed, threads, version,
                         stop_reason, platen_velocity, resolution, and with the adaptive
                         schedule: where it slowed down (slowdown_step, slowdown_stress_mpa),
@@ -485,24 +487,40 @@ fn run_table(s: &outputs::Summary, out: &Path) -> String {
         s.rmin_mm,
         s.seed
     );
-    match s.test.as_str() {
-        "ucs" => {
+    // the lines a kind has: its strength, then what its summary holds
+    if let Some(kind) = feldspar_lab::TestKind::ALL
+        .into_iter()
+        .find(|k| k.name() == s.test)
+    {
+        t += &format!(
+            "  {:<18}{} MPa at {} % strain\n",
+            kind.strength_label(),
+            f(s.peak_stress_mpa, 2),
+            f(s.strain_at_peak.map(|e| 100.0 * e), 3)
+        );
+        if let Some(s3) = s.confining_stress_mpa {
             t += &format!(
-                "  UCS               {} MPa at {} % strain\n",
-                f(s.peak_stress_mpa, 2),
-                f(s.strain_at_peak.map(|e| 100.0 * e), 3)
+                "  sigma_3           {s3:.3} MPa held (largest error {:.2} %)\n",
+                100.0 * s.confining_stress_max_error.unwrap_or(0.0)
             );
+        }
+        if kind.has_modulus() {
             t += &format!("  Young's modulus   {} GPa\n", f(s.youngs_modulus_gpa, 2));
+        }
+        if kind.has_lateral_strain() {
             t += &format!("  Poisson's ratio   {}\n", f(s.poisson_ratio, 3));
         }
-        "bts" => {
-            t += &format!(
-                "  BTS               {} MPa at {} % strain\n",
-                f(s.tensile_strength_mpa, 2),
-                f(s.strain_at_peak.map(|e| 100.0 * e), 3)
-            );
+        for (name, v) in [
+            ("CI", s.crack_initiation_stress_mpa),
+            ("CD", s.crack_damage_stress_mpa),
+        ] {
+            if let (Some(v), Some(p)) = (v, s.peak_stress_mpa) {
+                t += &format!(
+                    "  {name}                {v:.2} MPa ({:.2} of the peak)\n",
+                    v / p
+                );
+            }
         }
-        _ => {}
     }
     let c = s.cracks;
     t += &format!(

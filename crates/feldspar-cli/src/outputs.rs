@@ -651,14 +651,10 @@ fn write_test_figures(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(), C
     let strain: Vec<f64> = lab.curve.iter().map(|c| 100.0 * c.axial_strain).collect();
     let stress: Vec<f64> = lab.curve.iter().map(|c| c.axial_stress / 1e6).collect();
     let kind = lab.params.kind;
-    let mut title = format!(
-        "{}: {} {peak:.2} MPa at {:.3} % strain",
-        kind.title(),
-        kind.peak_name(),
-        100.0 * r.strain_at_peak
-    );
-    if let Some(s3) = r.confining_stress {
-        title.push_str(&format!(", sigma_3 {:.2} MPa", s3 / 1e6));
+    let mut title = format!("{}: {} {peak:.2} MPa", kind.title(), kind.peak_name());
+    match r.confining_stress {
+        Some(s3) => title.push_str(&format!(", sigma_3 {:.2} MPa", s3 / 1e6)),
+        None => title.push_str(&format!(" at {:.3} % strain", 100.0 * r.strain_at_peak)),
     }
     if let Some(e) = r.youngs_modulus {
         title.push_str(&format!(", E {:.1} GPa", e / 1e9));

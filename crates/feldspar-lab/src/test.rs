@@ -96,6 +96,18 @@ impl TestKind {
         }
     }
 
+    /// What its strength is called in result tables: "UCS", "BTS", "peak sigma_1",
+    /// "tensile strength".
+    pub fn strength_label(self) -> &'static str {
+        match self {
+            TestKind::Ucs => "UCS",
+            TestKind::Bts => "BTS",
+            TestKind::None => "",
+            TestKind::Biaxial => "peak sigma_1",
+            TestKind::Tension => "tensile strength",
+        }
+    }
+
     /// What its peak stress is called in figures.
     pub fn peak_name(self) -> &'static str {
         match self {

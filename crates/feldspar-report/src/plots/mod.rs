@@ -8,6 +8,7 @@
 //! needed.
 
 mod bars;
+mod envelope;
 mod line;
 mod map;
 mod raster;
@@ -17,6 +18,7 @@ mod text;
 pub mod colours;
 
 pub use bars::{error_bars, stacked_bars, ErrorSeries, StackedBars, XAxis};
+pub use envelope::{mohr_circles, strength_envelope};
 pub use line::{line_plot, stress_strain, PlotAxes, Series};
 pub use map::{mineral_map, mineral_map_sized, Crack2, MineralMap, DEFAULT_MAP_LONG_SIDE_PX};
 pub use rose::{rose_diagrams, Rose};
