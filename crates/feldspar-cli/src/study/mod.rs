@@ -11,6 +11,7 @@
 //! The format, the folder layout and the resume rules are in `docs/studies.md`.
 
 pub mod collect;
+pub mod envelope;
 pub mod examples;
 pub mod report;
 pub mod runner;
@@ -246,6 +247,7 @@ fn example(name: Option<String>) -> Result<(), CliError> {
 pub fn collect_all(dir: &Path) -> Result<collect::Collected, CliError> {
     let c = collect::collect(dir)?;
     collect::write_tables(dir, &c)?;
+    envelope::write_files(dir, envelope::envelope(dir, &c).as_ref())?;
     report::write_report(dir, &c)?;
     Ok(c)
 }

@@ -299,6 +299,9 @@ pub fn figures(dir: &Path, c: &Collected) -> Result<Vec<Figure>, CliError> {
             });
         }
     }
+    if let Some(env) = super::envelope::envelope(dir, c) {
+        out.extend(super::envelope::figures(&fig_dir, &env)?);
+    }
     Ok(out)
 }
 
@@ -483,6 +486,10 @@ pub fn html(dir: &Path, c: &Collected, figures: &[Figure]) -> Result<String, Cli
         let _ = writeln!(h, "</tr>");
     }
     let _ = writeln!(h, "</table>");
+
+    if let Some(env) = super::envelope::envelope(dir, c) {
+        h.push_str(&super::envelope::html_section(&env));
+    }
 
     // figures
     let _ = writeln!(h, "<h2>Figures</h2>");
