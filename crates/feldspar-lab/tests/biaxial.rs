@@ -75,9 +75,9 @@ fn confined_lattice_follows_the_closed_form() {
         "confinement strains: walls {ea:.4e} {el:.4e}, interior {:.4e} {:.4e}, closed form {want:.4e}",
         bi[0][0], bi[0][1]
     );
-    // within 6 %: the interior of this 20-disk-wide lattice is 5 % softer vertically than
-    // the closed form in the UCS test as well (its interior strain at the end, printed, over
-    // the platen stress), an effect of its size; the lateral strain is within 0.5 %
+    // within 6 %: the free sides' edge columns of this 20-disk-wide lattice have fewer bonds
+    // and carry less of the vertical load, so its interior carries more (tests/tension.rs
+    // measures the edge effect, 5.6 % at this width); the lateral strain is within 0.5 %
     for got in bi[0] {
         assert!((got - want).abs() < 0.06 * want, "{got} against {want}");
     }
