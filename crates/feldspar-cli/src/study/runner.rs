@@ -397,11 +397,14 @@ pub fn run_all(
                     done_count += 1;
                     main.set_position(done_count as u64);
                     let what = match run_state(&dir) {
-                        RunState::Done(s) => match (s.peak_stress_mpa, s.tensile_strength_mpa) {
-                            (_, Some(b)) => format!("BTS {b:.2} MPa"),
-                            (Some(u), None) => format!("UCS {u:.2} MPa"),
-                            _ => String::new(),
-                        },
+                        RunState::Done(s) => {
+                            let label = feldspar_lab::TestKind::ALL
+                                .into_iter()
+                                .find(|k| k.name() == s.test)
+                                .map_or("peak", |k| k.strength_label());
+                            s.peak_stress_mpa
+                                .map_or(String::new(), |p| format!("{label} {p:.2} MPa"))
+                        }
                         _ => String::new(),
                     };
                     say(format!(
