@@ -296,19 +296,17 @@ impl Config {
                 ),
             ));
         }
-        if matches!(t.kind, TestKind::Biaxial | TestKind::Tension) {
-            if s.shape == Shape::Disk {
-                return Err(Fault::new(
-                    ErrorKind::Conflict,
-                    "test.kind",
-                    format!(
-                        "a {} test needs specimen.shape = {}, not \"disk\"",
-                        t.kind.name(),
-                        t.kind.shapes()
-                    ),
-                )
-                .near("specimen.shape"));
-            }
+        if matches!(t.kind, TestKind::Biaxial | TestKind::Tension) && s.shape == Shape::Disk {
+            return Err(Fault::new(
+                ErrorKind::Conflict,
+                "test.kind",
+                format!(
+                    "a {} test needs specimen.shape = {}, not \"disk\"",
+                    t.kind.name(),
+                    t.kind.shapes()
+                ),
+            )
+            .near("specimen.shape"));
         }
         if t.kind == TestKind::Tension {
             check("test.grip_length", t.grip_length, "m", R::Positive)?;

@@ -65,6 +65,9 @@ fn elastic_modulus(
         ramp: feldspar_lab::SlowdownRamp::Steps(0),
         inertia_scale: 1.0,
         lateral_strain: LateralStrain::Circles,
+        confining_stress: 0.0,
+        grip_length: 0.0,
+        crack_initiation: Default::default(),
     };
     let mut t = LabTest::new(s, tp).unwrap();
     t.run(5000, |_| {}).unwrap();
