@@ -26,8 +26,10 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// engine settings and the configuration hold the active skin, the engine its sleeping linear
 /// candidates. 9: each bond holds its radii's reciprocal product q. 10: the engine settings and
 /// the configuration hold the damping velocity. 11: smooth joints and their configuration hold their
-/// kinematics.
-pub const FORMAT: u32 = 12;
+/// kinematics. 12: the seating servo and the loading's acceleration. 13: the test parameters
+/// and the configuration hold the confining stress, the grip length and the crack-initiation
+/// method; the test its side walls' and grips' state and each curve point its sigma_3.
+pub const FORMAT: u32 = 13;
 
 const MAGIC: &[u8; 8] = b"FLDCKPT1";
 
