@@ -138,10 +138,12 @@ Files written in the output folder (default ./feldspar-out/<job file stem>):
                         the energy terms (boundary_work, strain_energy, kinetic_energy,
                         friction, damping, bond_break; J per m of thickness), then
                         local_axial_strain (the axial strain in the measurement circles that
-                        give the lateral strain, see test.lateral_strain; nu is their ratio)
+                        give the lateral strain, see test.lateral_strain; nu is their ratio),
+                        confining_stress_mpa (sigma_3 on the side walls of a biaxial test)
   cracks.csv            one row per microcrack: step, time, axial_strain, axial_stress_mpa, x,
                         y, size (m), inclination_deg, mode, location, mineral_1, mineral_2
-  stress_strain.png     axial stress against axial (and, for UCS, lateral) strain
+  stress_strain.png     axial stress against axial (and, for UCS and biaxial tests, lateral
+                        and volumetric) strain, with the CI and CD stresses marked
   cracks_map.png        mineral map with the cracks, coloured by the four types
   rose.png              rose diagrams of crack inclination, one per type (10 degree bins)
   cracks_vs_strain.png  cumulative cracks of each type against axial strain
