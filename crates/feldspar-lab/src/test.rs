@@ -1864,6 +1864,93 @@ mod tests {
         assert!(e[0][1].abs() < 3e-6, "eps_xy {:e}", e[0][1]);
     }
 
+    /// Crack dilatancy of the synthetic curve: the volumetric strain reverses 60 MPa past CI.
+    const K_CRACK: f64 = 0.8 / (2.0 * 50e9 * 60e6);
+
+    /// A synthetic compression curve: elastic (E, nu, under sigma_3) up to sigma_ci, then a
+    /// crack volumetric strain -k (q - q_ci)^2 that reverses the volumetric strain; cracks at
+    /// a rate that grows from sigma_ci. Points every 1 MPa of q up to the peak q_peak.
+    fn synthetic(sigma_3: f64, q_ci: f64, q_peak: f64) -> Vec<CurvePoint> {
+        let (e, nu, k) = (50e9, 0.2, K_CRACK);
+        (0..=(q_peak / 1e6) as usize)
+            .map(|n| {
+                let q = n as f64 * 1e6;
+                let crack = if q > q_ci {
+                    k * (q - q_ci).powi(2)
+                } else {
+                    0.0
+                };
+                let axial = q / e;
+                CurvePoint {
+                    time: n as f64,
+                    step: n as u64,
+                    axial_strain: axial,
+                    lateral_strain: nu * q / e + crack,
+                    local_axial_strain: axial,
+                    axial_stress: sigma_3 + q,
+                    cracks: if q > q_ci {
+                        ((q - q_ci) / 1e6).powi(2) as usize
+                    } else {
+                        0
+                    },
+                    boundary_work: 0.0,
+                    strain_energy: 0.0,
+                    kinetic_energy: 0.0,
+                    friction: 0.0,
+                    damping: 0.0,
+                    bond_break: 0.0,
+                    confining_stress: sigma_3,
+                }
+            })
+            .collect()
+    }
+
+    /// CI where the crack volumetric strain departs by the stated tolerance, CD at the
+    /// maximum of the volumetric strain: both as the closed forms of the synthetic curve give
+    /// them, with and without confinement.
+    #[test]
+    fn crack_thresholds_of_a_synthetic_curve() {
+        for sigma_3 in [0.0, 10e6] {
+            let (q_ci, q_peak) = (60e6, 150e6);
+            let c = synthetic(sigma_3, q_ci, q_peak);
+            let peak_strain = c.last().unwrap().axial_strain;
+            // eps_v = (1 - nu) q / E - k (q - q_ci)^2: its maximum at
+            // q = q_ci + (1 - nu) / (2 k E)
+            let q_cd = q_ci + 0.8 / (2.0 * K_CRACK * 50e9);
+            let cd = crack_damage(&c, peak_strain).unwrap();
+            assert!(
+                (cd - sigma_3 - q_cd).abs() <= 1e6,
+                "CD {cd} against {}",
+                q_cd + sigma_3
+            );
+            // the crack volumetric strain reaches -0.02 C q_peak, C = (1 - nu) / E, at
+            // q = q_ci + sqrt(0.02 C q_peak / k)
+            let q_tol = q_ci + (0.02 * 0.8 / 50e9 * q_peak / K_CRACK).sqrt();
+            let ci = crack_initiation_volumetric(&c, q_peak, peak_strain).unwrap();
+            assert!(
+                (ci - sigma_3 - q_tol).abs() <= 1e6,
+                "CI {ci} against {}",
+                q_tol + sigma_3
+            );
+            assert!(ci < cd);
+            // the crack count: 5 % of the count at the peak
+            let n_peak = c.last().unwrap().cracks as f64;
+            let q_n = q_ci + (0.05 * n_peak).sqrt() * 1e6;
+            let cc = crack_initiation_count(&c, peak_strain).unwrap();
+            assert!(
+                (cc - sigma_3 - q_n).abs() <= 1e6,
+                "CI count {cc} against {}",
+                q_n + sigma_3
+            );
+        }
+        // an elastic curve has no threshold
+        let elastic = synthetic(0.0, 1e12, 100e6);
+        let ps = elastic.last().unwrap().axial_strain;
+        assert_eq!(crack_damage(&elastic, ps), None);
+        assert_eq!(crack_initiation_volumetric(&elastic, 100e6, ps), None);
+        assert_eq!(crack_initiation_count(&elastic, ps), None);
+    }
+
     #[test]
     fn an_empty_circle_measures_nothing() {
         let x0 = cloud(50);
