@@ -1,5 +1,6 @@
 //! A study's failure envelope: where a study has biaxial runs at two or more confining
-//! stresses (UCS runs count as sigma_3 = 0), the Mohr-Coulomb and Hoek-Brown fits of their
+//! stresses (UCS runs count as sigma_3 = 0; runs of one test and seed with the same peak, as
+//! the UCS repeated by a grid over the confining stress, count once), the Mohr-Coulomb and Hoek-Brown fits of their
 //! peaks (`feldspar_lab::envelope`), `envelope.csv` (one row per finished run), `envelope.json`
 //! (the fits), two figures and a section of report.html (docs/lab-tests.md).
 
@@ -74,6 +75,7 @@ pub fn envelope(dir: &Path, c: &Collected) -> Option<Envelope> {
     }
     let runs_dir = runs_dir(dir);
     let mut runs = Vec::new();
+    let mut seeds: Vec<u64> = Vec::new();
     for r in &c.plan.runs {
         if r.test != "ucs" && r.test != "biaxial" {
             continue;
@@ -84,10 +86,19 @@ pub fn envelope(dir: &Path, c: &Collected) -> Option<Envelope> {
         let Some(s1) = s.peak_stress_mpa else {
             continue;
         };
+        let s3 = s.confining_stress_mpa.unwrap_or(0.0);
+        // a grid over test.confining_stress repeats the UCS run (which ignores it) with one
+        // result: a peak already in, of the same test and seed, counts once
+        if runs.iter().zip(&seeds).any(|(o, seed): (&EnvelopeRun, &u64)| {
+            o.test == r.test && *seed == r.seed && o.sigma_1_mpa == s1 && o.sigma_3_mpa == s3
+        }) {
+            continue;
+        }
+        seeds.push(r.seed);
         runs.push(EnvelopeRun {
             run: r.dir.clone(),
             test: r.test.clone(),
-            sigma_3_mpa: s.confining_stress_mpa.unwrap_or(0.0),
+            sigma_3_mpa: s3,
             sigma_1_mpa: s1,
             crack_initiation_stress_mpa: s.crack_initiation_stress_mpa,
             crack_damage_stress_mpa: s.crack_damage_stress_mpa,
