@@ -689,6 +689,65 @@ fn brazilian_and_lattice_tests_run() {
     assert!(read(&d.join("lattice/config.toml")).contains("seed = 3"));
 }
 
+/// The biaxial and tension kinds through the binary on a tiny lattice: their summary fields,
+/// the run table's lines and the figures, with no branch per kind in the CLI.
+#[test]
+fn biaxial_and_tension_tests_run() {
+    let d = TestDir::new("biaxial");
+    let lattice = d.join("lattice.toml");
+    let o = feldspar(d.path(), &["example", "lattice-ucs"]);
+    std::fs::write(&lattice, &o.stdout).unwrap();
+    let small = [
+        "specimen.width=0.004",
+        "specimen.height=0.008",
+        "specimen.rmin=0.0002",
+        "test.strain_rate=1.0",
+        "test.max_strain=4e-4",
+    ];
+    for (kind, extra) in [
+        ("biaxial", "test.confining_stress=2 MPa"),
+        ("tension", "test.grip_length=1 mm"),
+    ] {
+        let mut args = vec!["run".to_string(), lattice.to_str().unwrap().to_string()];
+        for s in small.iter().copied().chain([extra]) {
+            args.extend(["--set".to_string(), s.to_string()]);
+        }
+        args.extend([
+            "--set".into(),
+            format!("test.kind={kind}"),
+            "--out".into(),
+            kind.into(),
+        ]);
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        let o = feldspar(d.path(), &argv);
+        assert_ok(&o);
+        let s: serde_json::Value =
+            serde_json::from_str(&read(&d.join(&format!("{kind}/summary.json")))).unwrap();
+        assert_eq!(s["test"], kind);
+        assert!(s["youngs_modulus_gpa"].as_f64().unwrap() > 10.0, "{s}");
+        assert!(d.join(&format!("{kind}/stress_strain.png")).exists());
+        let table = text(&o.stdout);
+        if kind == "biaxial" {
+            let s3 = s["confining_stress_mpa"].as_f64().unwrap();
+            assert!((s3 - 2.0).abs() < 0.02, "{s}");
+            assert!(
+                s["confining_stress_max_error"].as_f64().unwrap() < 0.05,
+                "{s}"
+            );
+            assert!(s["poisson_ratio"].as_f64().unwrap() > 0.0);
+            assert!(
+                table.contains("peak sigma_1") && table.contains("sigma_3"),
+                "{table}"
+            );
+            assert!(read(&d.join("biaxial/curve.csv")).contains("confining_stress_mpa"));
+        } else {
+            assert_eq!(s["tensile_strength_mpa"], s["peak_stress_mpa"]);
+            assert!(s["poisson_ratio"].is_null() && s.get("confining_stress_mpa").is_none());
+            assert!(table.contains("tensile strength"), "{table}");
+        }
+    }
+}
+
 #[test]
 fn test_kind_none_builds_the_specimen_only() {
     let d = TestDir::new("none");

@@ -89,9 +89,13 @@ pub fn envelope(dir: &Path, c: &Collected) -> Option<Envelope> {
         let s3 = s.confining_stress_mpa.unwrap_or(0.0);
         // a grid over test.confining_stress repeats the UCS run (which ignores it) with one
         // result: a peak already in, of the same test and seed, counts once
-        if runs.iter().zip(&seeds).any(|(o, seed): (&EnvelopeRun, &u64)| {
-            o.test == r.test && *seed == r.seed && o.sigma_1_mpa == s1 && o.sigma_3_mpa == s3
-        }) {
+        if runs
+            .iter()
+            .zip(&seeds)
+            .any(|(o, seed): (&EnvelopeRun, &u64)| {
+                o.test == r.test && *seed == r.seed && o.sigma_1_mpa == s1 && o.sigma_3_mpa == s3
+            })
+        {
             continue;
         }
         seeds.push(r.seed);
