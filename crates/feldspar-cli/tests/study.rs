@@ -432,6 +432,16 @@ fn built_in_studies_list_print_and_validate() {
     );
     assert_code(&o, 0);
     assert!(text(&o.stdout).contains("all valid"));
+    let o = feldspar(
+        d.path(),
+        &["study", "example:alashan-envelope", "--dry-run"],
+    );
+    assert_code(&o, 0);
+    assert!(
+        text(&o.stdout).contains("6 runs (3 cases x 2 tests x seeds), all valid"),
+        "{}",
+        text(&o.stdout)
+    );
     let o = feldspar(d.path(), &["study", "example", "nope"]);
     assert_code(&o, 2);
     let o = feldspar(d.path(), &["study", "--help"]);
@@ -658,5 +668,58 @@ fn the_report_renders_in_headless_chromium() {
     assert!(
         dark > 5_000,
         "no text or table lines drawn ({dark} dark pixels)"
+    );
+}
+
+/// A study of UCS and biaxial runs over the confining stress gets its failure envelope: the
+/// UCS, repeated by the grid with one result, counts once; Mohr-Coulomb and Hoek-Brown fits,
+/// two figures and a report section.
+#[test]
+fn a_biaxial_study_collects_its_failure_envelope() {
+    let d = TestDir::new("envelope");
+    d.write("ucs.toml", TINY_UCS);
+    d.write(
+        "biaxial.toml",
+        &format!("{TINY_UCS}\n[test]\nkind = \"biaxial\"\nconfining_stress = \"1 MPa\"\n"),
+    );
+    d.write(
+        "s.toml",
+        "tests = [\"ucs\", \"biaxial\"]\n[base]\nucs = \"ucs.toml\"\nbiaxial = \"biaxial.toml\"\n\
+         [grid]\n\"test.confining_stress\" = [\"4 MPa\", \"8 MPa\"]\n",
+    );
+    let o = feldspar(
+        d.path(),
+        &["study", "s.toml", "--out", "out", "--jobs", "2", "--quiet"],
+    );
+    assert_code(&o, 0);
+    let out = d.join("out");
+    let csv = read(&out.join("envelope.csv"));
+    assert_eq!(
+        csv.lines().count(),
+        4,
+        "one UCS and two biaxial peaks:\n{csv}"
+    );
+    let env: serde_json::Value = serde_json::from_str(&read(&out.join("envelope.json"))).unwrap();
+    let phi = env["friction_angle_deg"].as_f64().unwrap();
+    let c = env["cohesion_mpa"].as_f64().unwrap();
+    assert!(phi > 10.0 && phi < 80.0 && c > 0.0, "{env}");
+    assert!(env["m_i"].as_f64().unwrap() > 0.0, "{env}");
+    // three peaks, a line of two parameters: a standard error
+    assert!(env["cohesion_se_mpa"].as_f64().unwrap() >= 0.0);
+    for f in ["envelope.png", "mohr_circles.png"] {
+        assert!(out.join("figures").join(f).exists(), "{f}");
+    }
+    let html = read(&out.join("report.html"));
+    assert!(html.contains("Failure envelope") && html.contains("Hoek-Brown m_i"));
+    // the held confining stresses are those of the grid
+    let s3: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(s3[0], 0.0);
+    assert!(
+        (s3[1] - 4.0).abs() < 0.2 && (s3[2] - 8.0).abs() < 0.4,
+        "{s3:?}"
     );
 }
