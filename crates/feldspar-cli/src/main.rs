@@ -118,14 +118,16 @@ Examples:
 
 const RUN_ABOUT: &str = "\
 Runs one job from a TOML job file (see `feldspar example`): builds the specimen (or loads the
-one named by specimen.load), then runs the test (test.kind: \"ucs\", \"bts\", or \"none\" for the
-specimen only). A bad job file prints one line `error: ...` and exits with code 2 before
+one named by specimen.load), then runs the test (test.kind: \"ucs\", \"bts\", \"biaxial\", \"tension\", or \"none\"
+for the specimen only). A bad job file prints one line `error: ...` and exits with code 2 before
 anything is written. Results are identical for any --threads.
 
 Files written in the output folder (default ./feldspar-out/<job file stem>):
   summary.json          the results: test, peak_stress_mpa, strain_at_peak, youngs_modulus_gpa
                         and poisson_ratio (UCS; moduli_gpa: E by each test.modulus_method),
-                        tensile_strength_mpa (BTS), cracks by type,
+                        tensile_strength_mpa (BTS, tension), confining_stress_mpa and
+                        confining_stress_max_error (biaxial), crack_initiation_stress_mpa
+                        and crack_damage_stress_mpa (UCS, biaxial), cracks by type,
                         particles, contacts, steps, wall_seconds, seed, threads, version,
                         stop_reason, platen_velocity, resolution, and with the adaptive
                         schedule: where it slowed down (slowdown_step, slowdown_stress_mpa),
@@ -140,10 +142,12 @@ Files written in the output folder (default ./feldspar-out/<job file stem>):
                         the energy terms (boundary_work, strain_energy, kinetic_energy,
                         friction, damping, bond_break; J per m of thickness), then
                         local_axial_strain (the axial strain in the measurement circles that
-                        give the lateral strain, see test.lateral_strain; nu is their ratio)
+                        give the lateral strain, see test.lateral_strain; nu is their ratio),
+                        confining_stress_mpa (sigma_3 on the side walls of a biaxial test)
   cracks.csv            one row per microcrack: step, time, axial_strain, axial_stress_mpa, x,
                         y, size (m), inclination_deg, mode, location, mineral_1, mineral_2
-  stress_strain.png     axial stress against axial (and, for UCS, lateral) strain
+  stress_strain.png     axial stress against axial (and, for UCS and biaxial tests, lateral
+                        and volumetric) strain, with the CI and CD stresses marked
   cracks_map.png        mineral map with the cracks, coloured by the four types
   rose.png              rose diagrams of crack inclination, one per type (10 degree bins)
   cracks_vs_strain.png  cumulative cracks of each type against axial strain
@@ -489,24 +493,40 @@ fn run_table(s: &outputs::Summary, out: &Path) -> String {
         s.rmin_mm,
         s.seed
     );
-    match s.test.as_str() {
-        "ucs" => {
+    // the lines a kind has: its strength, then what its summary holds
+    if let Some(kind) = feldspar_lab::TestKind::ALL
+        .into_iter()
+        .find(|k| k.name() == s.test)
+    {
+        t += &format!(
+            "  {:<18}{} MPa at {} % strain\n",
+            kind.strength_label(),
+            f(s.peak_stress_mpa, 2),
+            f(s.strain_at_peak.map(|e| 100.0 * e), 3)
+        );
+        if let Some(s3) = s.confining_stress_mpa {
             t += &format!(
-                "  UCS               {} MPa at {} % strain\n",
-                f(s.peak_stress_mpa, 2),
-                f(s.strain_at_peak.map(|e| 100.0 * e), 3)
+                "  sigma_3           {s3:.3} MPa held (largest error {:.2} %)\n",
+                100.0 * s.confining_stress_max_error.unwrap_or(0.0)
             );
+        }
+        if kind.has_modulus() {
             t += &format!("  Young's modulus   {} GPa\n", f(s.youngs_modulus_gpa, 2));
+        }
+        if kind.has_lateral_strain() {
             t += &format!("  Poisson's ratio   {}\n", f(s.poisson_ratio, 3));
         }
-        "bts" => {
-            t += &format!(
-                "  BTS               {} MPa at {} % strain\n",
-                f(s.tensile_strength_mpa, 2),
-                f(s.strain_at_peak.map(|e| 100.0 * e), 3)
-            );
+        for (name, v) in [
+            ("CI", s.crack_initiation_stress_mpa),
+            ("CD", s.crack_damage_stress_mpa),
+        ] {
+            if let (Some(v), Some(p)) = (v, s.peak_stress_mpa) {
+                t += &format!(
+                    "  {name}                {v:.2} MPa ({:.2} of the peak)\n",
+                    v / p
+                );
+            }
         }
-        _ => {}
     }
     let c = s.cracks;
     t += &format!(

@@ -242,12 +242,12 @@ fn packing_relaxation_is_fire_unless_local_damping_is_asked_for() {
 
 #[test]
 fn lateral_strain_is_measured_by_circles_unless_outermost_is_asked_for() {
-    use feldspar_config::LateralStrainMethod;
+    use feldspar_config::LateralStrain;
     let c = feldspar_config::parse_str("", "x.toml", &[]).unwrap();
-    assert_eq!(c.test.lateral_strain, LateralStrainMethod::Circles);
+    assert_eq!(c.test.lateral_strain, LateralStrain::Circles);
     let c = feldspar_config::parse_str("[test]\nlateral_strain = \"outermost\"\n", "x.toml", &[])
         .unwrap();
-    assert_eq!(c.test.lateral_strain, LateralStrainMethod::Outermost);
+    assert_eq!(c.test.lateral_strain, LateralStrain::Outermost);
     let e = err("[test]\nlateral_strain = \"gauges\"\n");
     assert_eq!(e.key(), Some("test.lateral_strain"));
     assert_eq!(e.kind(), Some(ErrorKind::InvalidValue));
@@ -290,4 +290,54 @@ fn rotational_inertia_scale_is_one_to_a_hundred() {
         err("[numerics]\nrotational_inertia_scale = \"fast\"\n").key(),
         Some("numerics.rotational_inertia_scale")
     );
+}
+
+/// Bad biaxial and tension set-ups: one line naming the file, the key and what is allowed.
+#[test]
+fn biaxial_and_tension_errors_name_the_key() {
+    let cases = [
+        (
+            "[test]\nkind = \"biaxial\"\n",
+            "test.confining_stress",
+            "a biaxial test needs a confining stress > 0",
+        ),
+        (
+            "[test]\nkind = \"biaxial\"\nconfining_stress = \"-5 MPa\"\n",
+            "test.confining_stress",
+            "must be a finite number >= 0 Pa",
+        ),
+        (
+            "[specimen]\nshape = \"disk\"\n[test]\nkind = \"biaxial\"\nconfining_stress = \"5 MPa\"\n",
+            "test.kind",
+            "a biaxial test needs specimen.shape = \"rectangle\" or \"lattice\", not \"disk\"",
+        ),
+        (
+            "[specimen]\nshape = \"disk\"\n[test]\nkind = \"tension\"\n",
+            "test.kind",
+            "a tension test needs specimen.shape",
+        ),
+        (
+            "[test]\nkind = \"tension\"\ngrip_length = \"40 mm\"\n",
+            "test.grip_length",
+            "below half the height (0.04 m)",
+        ),
+        (
+            "[test]\nkind = \"triaxial\"\n",
+            "test.kind",
+            "use \"ucs\", \"bts\", \"none\", \"biaxial\" or \"tension\"",
+        ),
+        (
+            "[test]\ncrack_initiation = \"acoustic\"\n",
+            "test.crack_initiation",
+            "\"volumetric\" or \"crack_count\"",
+        ),
+    ];
+    for (text, key, want) in cases {
+        let e = err(text);
+        let m = e.to_string();
+        assert_eq!(e.key(), Some(key), "{m}");
+        assert!(m.starts_with("jobs/x.toml: "), "{m}");
+        assert!(m.contains(want), "{m}");
+        assert!(!m.contains('\n'), "{m}");
+    }
 }

@@ -35,7 +35,7 @@ fn elastic_modulus(
     platen_velocity: f64,
 ) -> f64 {
     let c = feldspar_config::parse_str("", "stiffness-reading", overrides).unwrap();
-    let mut sp = feldspar_lab::specimen_params(&c);
+    let mut sp = feldspar_config::specimen_params(&c);
     for m in &mut sp.minerals {
         m.bond.pb_ten = f64::INFINITY;
         m.bond.pb_coh = f64::INFINITY;
@@ -65,6 +65,9 @@ fn elastic_modulus(
         ramp: feldspar_lab::SlowdownRamp::Steps(0),
         inertia_scale: 1.0,
         lateral_strain: LateralStrain::Circles,
+        confining_stress: 0.0,
+        grip_length: 0.0,
+        crack_initiation: Default::default(),
     };
     let mut t = LabTest::new(s, tp).unwrap();
     t.run(5000, |_| {}).unwrap();

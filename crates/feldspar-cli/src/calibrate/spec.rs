@@ -33,7 +33,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use feldspar_calibrate::{Binding, Method, Metric, Parameter, Problem, Role, Stage, Target};
-use feldspar_config::{Config, TestKind};
+use feldspar_config::Config;
 use serde::Deserialize;
 use toml::Spanned;
 
@@ -286,11 +286,7 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Calibra
         };
         let cfg = feldspar_config::parse_str(&text_b, &origin_b, &[])
             .map_err(|err| CliError::Input(format!("{origin}: {key} = {s:?}: {err}")))?;
-        let kind = match cfg.test.kind {
-            TestKind::Ucs => "ucs",
-            TestKind::Bts => "bts",
-            TestKind::None => "none",
-        };
+        let kind = cfg.test.kind.name();
         if kind != test {
             return Err(e.at(
                 &key,
