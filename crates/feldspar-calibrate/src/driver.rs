@@ -187,6 +187,10 @@ fn residuals(problem: &Problem, ev: &Evaluation, targets: &[usize]) -> Option<Ve
         .collect()
 }
 
+/// The finite-difference step in search coordinates when the Jacobian is measured (ln 1.25:
+/// a factor of 1.25 on a log-scale parameter), at most a quarter of the range.
+pub const FD_STEP: f64 = 0.223_143_551_314_209_7;
+
 struct Run<'a, E: Evaluate> {
     problem: &'a Problem,
     eval: &'a mut E,
@@ -312,6 +316,7 @@ fn run_stage<E: Evaluate>(
         .collect();
     let mut current = mine[0];
     let mut steps = 0;
+    let mut refreshed = false;
     while !done(run, &mine) && steps < problem.newton_steps {
         let ev = &run.history[current];
         let Some(r) = residuals(problem, ev, targets) else {
@@ -337,8 +342,53 @@ fn run_stage<E: Evaluate>(
         }
         if improved {
             current = k;
-        } else {
+            continue;
+        }
+        // the step failed: the Jacobian is wrong in a direction the steps have not explored
+        // (Broyden's update only learns along the steps taken). Measure it once by finite
+        // differences along every parameter from the best point, then step again.
+        if refreshed || mine.len() + free.len() > budget {
             break;
+        }
+        refreshed = true;
+        let base = run.history[current].x.clone();
+        let u0 = coords(&base);
+        let mut axis = Vec::new();
+        let mut moves = Vec::new();
+        for j in 0..free.len() {
+            let (lo, hi) = problem.parameters[free[j]].coord_bounds();
+            let h = FD_STEP.min(0.25 * (hi - lo));
+            let mut uj = u0.clone();
+            uj[j] = if u0[j] + h <= hi {
+                u0[j] + h
+            } else {
+                u0[j] - h
+            };
+            moves.push(uj[j] - u0[j]);
+            axis.push((point(&base, &uj), Phase::Design));
+        }
+        let ks = run.measure(si, targets, axis)?;
+        mine.extend(&ks);
+        let Some(r0) = residuals(problem, &run.history[current], targets) else {
+            break;
+        };
+        for (j, &kj) in ks.iter().enumerate() {
+            if let Some(rj) = residuals(problem, &run.history[kj], targets) {
+                for i in 0..targets.len() {
+                    jac.set(i, j, (rj[i] - r0[i]) / moves[j]);
+                }
+            }
+        }
+        if let Some(&kb) = ks
+            .iter()
+            .filter(|&&kj| run.history[kj].objective < run.history[current].objective)
+            .min_by(|&&a, &&b| {
+                run.history[a]
+                    .objective
+                    .total_cmp(&run.history[b].objective)
+            })
+        {
+            current = kb;
         }
     }
 
@@ -396,10 +446,20 @@ fn run_stage<E: Evaluate>(
             }
             let proposals = ego.suggest(&xd, &yd);
             let room = budget - mine.len();
-            let mut points = Vec::new();
-            for row in proposals.rows().into_iter().take(room) {
+            let mut points: Vec<(Vec<f64>, Phase)> = Vec::new();
+            for row in proposals.rows() {
                 let u: Vec<f64> = ArrayView1::to_vec(&row);
-                points.push((point(&base_of(run, &mine), &u), Phase::Global));
+                let x = point(&base_of(run, &mine), &u);
+                // a point measured before (the surrogate's belief has settled there) is not
+                // measured again: the seeds are the same, so the values would be too
+                let seen = mine
+                    .iter()
+                    .map(|&k| &run.history[k].x)
+                    .chain(points.iter().map(|(p, _)| p))
+                    .any(|y| same_point(problem, free, y, &x));
+                if !seen && points.len() < room {
+                    points.push((x, Phase::Global));
+                }
             }
             if points.is_empty() {
                 break;
@@ -409,6 +469,15 @@ fn run_stage<E: Evaluate>(
     }
     let spent = mine.len();
     Ok((best_of(&run.history, &mine), spent))
+}
+
+/// Whether two points coincide in the stage's coordinates to within 1e-4 of each range.
+fn same_point(problem: &Problem, free: &[usize], a: &[f64], b: &[f64]) -> bool {
+    free.iter().all(|&p| {
+        let par = &problem.parameters[p];
+        let (lo, hi) = par.coord_bounds();
+        (par.to_coord(a[p]) - par.to_coord(b[p])).abs() <= 1e-4 * (hi - lo)
+    })
 }
 
 /// The point whose non-free parameters the proposals keep (all points of a stage share them).

@@ -116,3 +116,55 @@ fn the_budget_is_respected_and_an_unmet_target_is_reported() {
         .unwrap();
     assert!((best.x[1] - 4.0).abs() < 1e-6, "{:?}", best.x);
 }
+
+/// Two tensile strengths the first guess cannot tell apart (both have the role "tension"),
+/// though one moves the UCS more and the other the BTS: UCS = 90 MPa a^0.63 b^0.17,
+/// BTS = 11 MPa a^0.47 b^0.53, as the bonds inside grains and the joints on their boundaries
+/// do in the grain-based model.
+struct TwoTensions;
+
+impl feldspar_calibrate::Evaluate for TwoTensions {
+    type Error = String;
+    fn evaluate(
+        &mut self,
+        points: &[Vec<f64>],
+        _needs: feldspar_calibrate::Needs,
+    ) -> Result<Vec<feldspar_calibrate::Observation>, String> {
+        use feldspar_calibrate::Metric;
+        Ok(points
+            .iter()
+            .map(|x| {
+                let (a, b) = (x[0], x[1]);
+                let mut o = feldspar_calibrate::Observation::default();
+                o.samples
+                    .insert(Metric::Ucs, vec![90e6 * a.powf(0.63) * b.powf(0.17)]);
+                o.samples
+                    .insert(Metric::Bts, vec![11e6 * a.powf(0.47) * b.powf(0.53)]);
+                o
+            })
+            .collect())
+    }
+}
+
+#[test]
+fn a_failed_step_measures_the_jacobian_and_the_steps_go_on() {
+    use feldspar_calibrate::analytic::factor;
+    let mut p = alashan_like(Method::Newton, 0.03, 12);
+    p.targets = vec![p.targets[2].clone(), p.targets[3].clone()]; // UCS 136, BTS 9.4 MPa
+    p.parameters = vec![
+        factor("bond_tension", "minerals.quartz.pb_ten", 0.3, 4.0),
+        factor("joint_tension", "smooth_joint.sj_ten", 0.1, 4.0),
+    ];
+    p.stages = vec![Stage {
+        name: "strength".into(),
+        targets: vec![0, 1],
+        parameters: vec![0, 1],
+        budget: 12,
+    }];
+    p.newton_steps = 6;
+    let o = calibrate(&p, &mut TwoTensions, &mut |_| {}).unwrap();
+    assert!(o.converged, "{:#?}", o.history);
+    // the guess moves both strengths alike; only the measured Jacobian separates them
+    assert!(o.history.iter().any(|e| e.phase == Phase::Design));
+    assert!(o.x[0] > 1.5 && o.x[1] < 0.7, "{:?}", o.x);
+}

@@ -184,7 +184,11 @@ pub fn run(a: CalibrateArgs, signals: &Signals) -> Result<(), CliError> {
         };
         let all: Vec<usize> = (0..cal.problem.targets.len()).collect();
         let needs = cal.problem.needs(&all);
-        let obs = feldspar_calibrate::Evaluate::evaluate(&mut v, &[outcome.x.clone()], needs)?;
+        let obs = feldspar_calibrate::Evaluate::evaluate(
+            &mut v,
+            std::slice::from_ref(&outcome.x),
+            needs,
+        )?;
         Some(output::Validation::of(&cal, &obs[0]))
     };
     let written = output::write_all(&out, &cal, &outcome, validation.as_ref(), &runs)?;

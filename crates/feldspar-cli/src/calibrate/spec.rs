@@ -644,11 +644,7 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Calibra
                 None,
             ));
         }
-        let share = if without > 0 {
-            (budget - given) / without
-        } else {
-            0
-        };
+        let share = (budget - given).checked_div(without).unwrap_or(0);
         for (i, s) in raw.stage.iter().enumerate() {
             let span = Some(s.span());
             let s = s.get_ref();
