@@ -5,54 +5,9 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{TINY_BTS, TINY_UCS};
+use common::{TINY_BTS, TINY_CALIBRATION, TINY_UCS};
 
 const BIN: &str = env!("CARGO_BIN_EXE_feldspar");
-
-/// E, UCS and BTS of the tiny specimens (seed 1: about 31 GPa, 92 MPa and 10.5 MPa at the
-/// base values) moved to values the stiffness, cohesion and tension factors reach.
-const TINY_CALIBRATION: &str = r#"
-name = "tiny"
-seeds = [1]
-validation_seeds = [2]
-budget = 12
-
-[base]
-ucs = "ucs.toml"
-bts = "bts.toml"
-
-[targets]
-youngs_modulus = { value = "45 GPa", tolerance = 0.05 }
-ucs = { value = "110 MPa", tolerance = 0.05 }
-bts = { value = "12 MPa", tolerance = 0.08 }
-
-[[parameter]]
-name = "stiffness"
-scale = ["minerals.*.emod", "minerals.*.pb_emod"]
-bounds = [0.5, 3.0]
-
-[[parameter]]
-name = "cohesion"
-scale = ["minerals.*.pb_coh", "smooth_joint.sj_coh"]
-bounds = [0.5, 3.0]
-
-[[parameter]]
-name = "tension"
-scale = ["minerals.*.pb_ten", "smooth_joint.sj_ten"]
-bounds = [0.3, 3.0]
-
-[[stage]]
-name = "elastic"
-targets = ["youngs_modulus"]
-parameters = ["stiffness"]
-budget = 4
-
-[[stage]]
-name = "strength"
-targets = ["ucs", "bts"]
-parameters = ["cohesion", "tension"]
-budget = 8
-"#;
 
 struct TestDir(PathBuf);
 

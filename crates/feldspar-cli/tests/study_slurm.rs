@@ -15,7 +15,7 @@ use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{csv_without_wall, SLOW_STUDY, TINY_BTS, TINY_STUDY, TINY_UCS};
+use common::{csv_without_wall, SLOW_STUDY, TINY_BTS, TINY_CALIBRATION, TINY_STUDY, TINY_UCS};
 
 const BIN: &str = env!("CARGO_BIN_EXE_feldspar");
 
@@ -401,6 +401,60 @@ fn a_study_runs_as_a_slurm_job_array_and_resumes_its_stopped_tasks() {
     assert_eq!(
         csv_without_wall(&d.join("slow/study.csv")),
         csv_without_wall(&d.join("slow-local/study.csv"))
+    );
+
+    // a calibration submitted as one job ends as it does here
+    std::fs::write(d.join("cal.toml"), TINY_CALIBRATION).unwrap();
+    let t0 = Instant::now();
+    let o = c
+        .cmd(BIN)
+        .args([
+            "calibrate",
+            "cal.toml",
+            "--slurm",
+            "--out",
+            "cal-slurm",
+            "--jobs",
+            "2",
+        ])
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    assert_code(&o, 0);
+    let s = text(&o.stdout);
+    // "submitted calibration NAME as job ID (N CPUs); ..."
+    let words: Vec<&str> = s.split_whitespace().collect();
+    let job = words[words
+        .iter()
+        .position(|w| *w == "job")
+        .unwrap_or_else(|| panic!("{s}"))
+        + 1];
+    c.wait(&[job]);
+    eprintln!(
+        "calibration job done in {:.1} s",
+        t0.elapsed().as_secs_f64()
+    );
+    assert_done(&c, job, 1);
+    let o = feldspar(
+        &d,
+        &["calibrate", "cal.toml", "--out", "cal-local", "--quiet"],
+    );
+    assert_code(&o, 0);
+    // the same file but for where it came from (the job names it by its absolute path)
+    let without_source = |p: &Path| -> Vec<String> {
+        read(p)
+            .lines()
+            .filter(|l| !l.trim_start().starts_with("\"source\""))
+            .map(str::to_string)
+            .collect()
+    };
+    assert_eq!(
+        without_source(&d.join("cal-slurm/calibration.json")),
+        without_source(&d.join("cal-local/calibration.json"))
+    );
+    assert_eq!(
+        read(&d.join("cal-slurm/history.csv")),
+        read(&d.join("cal-local/history.csv"))
     );
     drop(c);
 }

@@ -18,6 +18,8 @@
 //!
 //! [`examples()`] lists the commented example jobs; [`Config::to_toml_string`] writes a
 //! configuration back with every value spelled out.
+
+#![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
 mod de;
