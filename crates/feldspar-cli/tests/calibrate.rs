@@ -1,64 +1,19 @@
 //! End-to-end tests of `feldspar calibrate` on the tiny specimens (a second or two per run).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::path::Path;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{TINY_BTS, TINY_CALIBRATION, TINY_UCS};
+use common::{assert_code, feldspar, read, TestDir, BIN, TINY_BTS, TINY_CALIBRATION, TINY_UCS};
 
-const BIN: &str = env!("CARGO_BIN_EXE_feldspar");
-
-struct TestDir(PathBuf);
-
-impl TestDir {
-    fn new(tag: &str) -> TestDir {
-        let p = std::env::temp_dir().join(format!(
-            "feldspar-calibrate-test-{}-{tag}",
-            std::process::id()
-        ));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        std::fs::write(p.join("ucs.toml"), TINY_UCS).unwrap();
-        std::fs::write(p.join("bts.toml"), TINY_BTS).unwrap();
-        std::fs::write(p.join("cal.toml"), TINY_CALIBRATION).unwrap();
-        TestDir(p)
-    }
-    fn join(&self, p: &str) -> PathBuf {
-        self.0.join(p)
-    }
-}
-
-impl Drop for TestDir {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-}
-
-fn feldspar(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .output()
-        .expect("the feldspar binary runs")
-}
-
-#[track_caller]
-fn assert_code(o: &Output, code: i32) {
-    assert_eq!(
-        o.status.code(),
-        Some(code),
-        "stdout:\n{}\nstderr:\n{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+/// A test folder with the tiny base jobs and the tiny calibration as cal.toml.
+fn with_calibration(tag: &str) -> TestDir {
+    let d = TestDir::new(tag);
+    d.write("ucs.toml", TINY_UCS);
+    d.write("bts.toml", TINY_BTS);
+    d.write("cal.toml", TINY_CALIBRATION);
+    d
 }
 
 fn json(p: &Path) -> serde_json::Value {
@@ -67,9 +22,9 @@ fn json(p: &Path) -> serde_json::Value {
 
 #[test]
 fn a_calibration_meets_its_targets_writes_its_outputs_and_resumes_to_the_same_result() {
-    let d = TestDir::new("full");
+    let d = with_calibration("full");
     let o = feldspar(
-        &d.0,
+        d.path(),
         &[
             "calibrate",
             "cal.toml",
@@ -125,7 +80,7 @@ fn a_calibration_meets_its_targets_writes_its_outputs_and_resumes_to_the_same_re
     // the calibrated job files give the calibrated values: the UCS of seed 1, bit for bit
     let job = out.join("calibrated-ucs.toml");
     let o = feldspar(
-        &d.0,
+        d.path(),
         &["run", job.to_str().unwrap(), "--out", "again", "--quiet"],
     );
     assert_code(&o, 0);
@@ -136,7 +91,7 @@ fn a_calibration_meets_its_targets_writes_its_outputs_and_resumes_to_the_same_re
     assert_eq!(e, targets[0]["mean"].as_f64().unwrap());
     let job = out.join("calibrated-bts.toml");
     let o = feldspar(
-        &d.0,
+        d.path(),
         &[
             "run",
             job.to_str().unwrap(),
@@ -163,7 +118,7 @@ fn a_calibration_meets_its_targets_writes_its_outputs_and_resumes_to_the_same_re
             "2",
             "--quiet",
         ])
-        .current_dir(&d.0)
+        .current_dir(d.path())
         .stdin(Stdio::null())
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -191,7 +146,7 @@ fn a_calibration_meets_its_targets_writes_its_outputs_and_resumes_to_the_same_re
         assert_eq!(status.code(), Some(0));
     }
     let o = feldspar(
-        &d.0,
+        d.path(),
         &[
             "calibrate",
             "cal.toml",
@@ -215,7 +170,7 @@ fn a_calibration_meets_its_targets_writes_its_outputs_and_resumes_to_the_same_re
 
 #[test]
 fn bad_calibrations_exit_2_before_any_run() {
-    let d = TestDir::new("bad");
+    let d = with_calibration("bad");
     let cases: [(&str, &str, &str); 8] = [
         ("[targets]", "[targets]\nhardness = { value = 3, tolerance = 0.1 }\n[targets.x]\nvalue = 1\ntolerance = 0.1\n[oops]", "unknown"),
         ("youngs_modulus = { value = \"45 GPa\", tolerance = 0.05 }", "youngs_modulus = { value = \"45 GPa\", tolerance = 0.05 }\nstrength = { value = 1, tolerance = 0.1 }", "targets.strength: unknown target \"strength\""),
@@ -230,7 +185,7 @@ fn bad_calibrations_exit_2_before_any_run() {
         assert!(TINY_CALIBRATION.contains(from), "{from}");
         let text = TINY_CALIBRATION.replacen(from, to, 1);
         std::fs::write(d.join("bad.toml"), text).unwrap();
-        let o = feldspar(&d.0, &["calibrate", "bad.toml", "--out", "out"]);
+        let o = feldspar(d.path(), &["calibrate", "bad.toml", "--out", "out"]);
         assert_code(&o, 2);
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(
@@ -246,15 +201,15 @@ fn bad_calibrations_exit_2_before_any_run() {
 
 #[test]
 fn built_in_calibrations_list_print_and_validate() {
-    let d = TestDir::new("examples");
-    let o = feldspar(&d.0, &["calibrate", "example"]);
+    let d = with_calibration("examples");
+    let o = feldspar(d.path(), &["calibrate", "example"]);
     assert_code(&o, 0);
     assert!(String::from_utf8_lossy(&o.stdout).contains("alashan-calibrate"));
-    let o = feldspar(&d.0, &["calibrate", "example", "alashan-calibrate"]);
+    let o = feldspar(d.path(), &["calibrate", "example", "alashan-calibrate"]);
     assert_code(&o, 0);
     std::fs::write(d.join("a.toml"), &o.stdout).unwrap();
     for src in ["a.toml", "example:alashan-calibrate"] {
-        let o = feldspar(&d.0, &["calibrate", src, "--dry-run"]);
+        let o = feldspar(d.path(), &["calibrate", src, "--dry-run"]);
         assert_code(&o, 0);
         let s = String::from_utf8_lossy(&o.stdout);
         assert!(
@@ -264,7 +219,7 @@ fn built_in_calibrations_list_print_and_validate() {
     }
     assert!(!d.join("feldspar-out").exists(), "--dry-run writes nothing");
     let o = feldspar(
-        &d.0,
+        d.path(),
         &[
             "calibrate",
             "cal.toml",

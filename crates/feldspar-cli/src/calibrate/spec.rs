@@ -38,7 +38,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::error::CliError;
-use crate::study::spec::{example_job, example_names, key_at, Errors, EXAMPLE_PREFIX};
+use crate::study::spec::{key_at, read_base_job, Errors, EXAMPLE_PREFIX};
 
 /// The keys of a calibration file, for messages.
 const KEYS: &str = "name, description, base, set, targets, parameter, stage, seeds, \
@@ -257,33 +257,7 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Calibra
             ));
         }
         let s = spec.get_ref();
-        let (origin_b, text_b) = if let Some(n) = s.strip_prefix(EXAMPLE_PREFIX) {
-            let t = example_job(n).ok_or_else(|| {
-                e.at(
-                    &key,
-                    format!(
-                        "no built-in example {n:?}; the examples are {}",
-                        example_names()
-                    ),
-                    Some(spec.span()),
-                )
-            })?;
-            (s.clone(), t.to_string())
-        } else {
-            let p = dir.join(s);
-            let t = std::fs::read_to_string(&p).map_err(|err| {
-                e.at(
-                    &key,
-                    format!(
-                        "cannot read the job file {} ({err}); a path is relative to the \
-                         calibration file, or use \"example:NAME\"",
-                        p.display()
-                    ),
-                    Some(spec.span()),
-                )
-            })?;
-            (p.display().to_string(), t)
-        };
+        let (origin_b, text_b) = read_base_job(s, dir, &key, "calibration", &e, spec.span())?;
         let cfg = feldspar_config::parse_str(&text_b, &origin_b, &[])
             .map_err(|err| CliError::Input(format!("{origin}: {key} = {s:?}: {err}")))?;
         let kind = cfg.test.kind.name();

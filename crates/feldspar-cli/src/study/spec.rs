@@ -245,6 +245,47 @@ pub(crate) fn key_at(text: &str, offset: usize) -> Option<String> {
         .map(|(_, k)| k)
 }
 
+/// A base job named by a study or calibration file at `key`: `example:NAME` or a path relative
+/// to the file's folder `dir`; returns its origin (for messages) and its text. `what` names the
+/// file's kind in the message ("study", "calibration").
+pub(crate) fn read_base_job(
+    spec: &str,
+    dir: &Path,
+    key: &str,
+    what: &str,
+    e: &Errors<'_>,
+    span: std::ops::Range<usize>,
+) -> Result<(String, String), CliError> {
+    if let Some(n) = spec.strip_prefix(EXAMPLE_PREFIX) {
+        let t = example_job(n).ok_or_else(|| {
+            e.at(
+                key,
+                format!(
+                    "no built-in example {n:?}; the examples are {}",
+                    example_names()
+                ),
+                Some(span.clone()),
+            )
+        })?;
+        Ok((spec.to_string(), t.to_string()))
+    } else {
+        let p = dir.join(spec);
+        let t = std::fs::read_to_string(&p).map_err(|err| {
+            e.at(
+                key,
+                format!(
+                    "cannot read the job file {} ({err}); a path is relative to the {what} \
+                     file, or use \"example:NAME\" ({})",
+                    p.display(),
+                    example_names()
+                ),
+                Some(span.clone()),
+            )
+        })?;
+        Ok((p.display().to_string(), t))
+    }
+}
+
 /// The text of a built-in example job, if `name` is one.
 pub(crate) fn example_job(name: &str) -> Option<&'static str> {
     feldspar_config::examples()
@@ -417,34 +458,7 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Study, 
         let key = test
             .as_ref()
             .map_or("base".to_string(), |t| format!("base.{t}"));
-        let (origin_b, text_b) = if let Some(n) = spec.strip_prefix(EXAMPLE_PREFIX) {
-            let t = example_job(n).ok_or_else(|| {
-                e.at(
-                    &key,
-                    format!(
-                        "no built-in example {n:?}; the examples are {}",
-                        example_names()
-                    ),
-                    Some(base_span.clone()),
-                )
-            })?;
-            (spec.clone(), t.to_string())
-        } else {
-            let p = dir.join(spec);
-            let t = std::fs::read_to_string(&p).map_err(|err| {
-                e.at(
-                    &key,
-                    format!(
-                        "cannot read the job file {} ({err}); a path is relative to the study \
-                         file, or use \"example:NAME\" ({})",
-                        p.display(),
-                        example_names()
-                    ),
-                    Some(base_span.clone()),
-                )
-            })?;
-            (p.display().to_string(), t)
-        };
+        let (origin_b, text_b) = read_base_job(spec, dir, &key, "study", &e, base_span.clone())?;
         // the test a job runs is its test.kind
         let kind = feldspar_config::parse_str(&text_b, &origin_b, &[])
             .map_err(|err| CliError::Input(format!("{origin}: {key} = {spec:?}: {err}")))?

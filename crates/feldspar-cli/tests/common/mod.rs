@@ -66,6 +66,18 @@ pub fn feldspar(dir: &Path, args: &[&str]) -> Output {
         .expect("the feldspar binary runs")
 }
 
+/// Asserts the exit code, printing both streams when it differs.
+#[track_caller]
+pub fn assert_code(o: &Output, code: i32) {
+    assert_eq!(
+        o.status.code(),
+        Some(code),
+        "stdout:\n{}\nstderr:\n{}",
+        text(&o.stdout),
+        text(&o.stderr)
+    );
+}
+
 /// Output bytes as text.
 pub fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()
