@@ -51,6 +51,7 @@ Examples:
   feldspar specimen ucs.toml                 build and look at a specimen only
   feldspar bench --particles 5000 --json     time the engine
   feldspar study example:alashan-grain-size-quick --out gs   a study: cases x tests x seeds
+  feldspar calibrate example:alashan-calibrate --out cal     micro-parameters to laboratory values
 
 Exit codes: 0 done, 1 runtime failure (e.g. numerical instability), 2 bad input (job file,
 flags, refused output folder), 130 interrupted (a checkpoint was written; see `run --resume`).";

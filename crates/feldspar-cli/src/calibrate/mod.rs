@@ -55,7 +55,8 @@ ends as an uninterrupted one would.
 
 Outputs in DIR: calibration.json (the result, its values with their standard errors, the
 history), history.csv, calibrated-ucs.toml and calibrated-bts.toml (job files `feldspar run`
-takes, every key spelled out), figures/convergence.png, figures/parameters.png and report.html.
+takes, every key spelled out), figures/convergence.png, figures/parameter-NAME.png (each
+parameter against the objective) and report.html.
 
 Exit codes: 0 every target met, 1 not met within the budget (the outputs say which) or a run
 failed, 2 bad input, 130 interrupted (run the same command again to continue).";
