@@ -15,6 +15,25 @@ use feldspar_specimen::specimen::{
     JointSpec, MineralSpec, SpecimenParams, SpecimenShape, StiffnessReading,
 };
 
+/// Porosity of genesis' initial cloud of disks (PFC `pk_nc`; fistPkg's PB example uses 0.08):
+/// the disks are drawn at this porosity before the relaxation and the grain scaling to the
+/// installation stress.
+pub const CLOUD_POROSITY: f64 = 0.08;
+/// Bonding gap (m): pairs whose gap is at most this are bonded at installation (fistPkg
+/// `pbm_igap` = 0, so only touching pairs are bonded).
+pub const INSTALLATION_GAP: f64 = 0.0;
+/// Whether genesis grows floaters (disks with fewer than three contacts) until they have three,
+/// as fistPkg does before bonding.
+pub const ELIMINATE_FLOATERS: bool = true;
+/// The largest overlap, as a fraction of the smaller radius, before a run stops as numerically
+/// unstable (an overlap of half a radius is far beyond any quasi-static contact).
+pub const MAX_OVERLAP_RATIO: f64 = 0.5;
+/// Steps between the recorded points of a test's curve (curve.csv, the figures, the moduli).
+pub const RECORD_EVERY: u64 = 200;
+/// The adaptive loading's speed-up until the first crack (`test.adaptive_rate`): the platens
+/// move this many times faster, then ramp down to the loading rate (docs/loading-rate.md).
+pub const ADAPTIVE_FAST_FACTOR: f64 = 4.0;
+
 /// Specimen parameters of a job. Minerals come in the configuration's fixed mineral order.
 pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
     let s = &c.specimen;
@@ -74,7 +93,7 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
         rmin,
         rmax_ratio: s.rmax_ratio,
         installation_stress: s.installation_stress,
-        cloud_porosity: 0.08,
+        cloud_porosity: CLOUD_POROSITY,
         minerals,
         joint: JointSpec {
             sj_kn_factor: j.sj_kn_factor,
@@ -97,9 +116,9 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
             sj_rmul: j.sj_rmul,
         },
         grains,
-        installation_gap: 0.0,
+        installation_gap: INSTALLATION_GAP,
         radii: radius_distribution(s),
-        eliminate_floaters: true,
+        eliminate_floaters: ELIMINATE_FLOATERS,
         packing_relaxation: match s.packing_relaxation {
             cfg::PackingRelaxation::Fire => PackingRelaxation::Fire,
             cfg::PackingRelaxation::LocalDamping => PackingRelaxation::LocalDamping,
@@ -119,7 +138,7 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
             skin: c.numerics.skin * rmin,
             active_skin: Some(c.numerics.active_skin * rmin),
             fixed_dt: None,
-            max_overlap_ratio: 0.5,
+            max_overlap_ratio: MAX_OVERLAP_RATIO,
             track_energy: c.numerics.energy,
         },
     }
@@ -160,9 +179,12 @@ pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
         platen_emod: t.platen_emod,
         platen_fric: t.platen_fric,
         modulus_method: t.modulus_method,
-        record_every: 200,
-        // adaptive loading: 4x faster until the first crack, then a ramp down to the set rate
-        fast_factor: if t.adaptive_rate { 4.0 } else { 1.0 },
+        record_every: RECORD_EVERY,
+        fast_factor: if t.adaptive_rate {
+            ADAPTIVE_FAST_FACTOR
+        } else {
+            1.0
+        },
         ramp: match t.adaptive_ramp {
             cfg::AdaptiveRamp::Strain(e) => SlowdownRamp::Strain(e),
             cfg::AdaptiveRamp::Steps(n) => SlowdownRamp::Steps(n),
