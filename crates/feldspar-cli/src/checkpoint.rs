@@ -28,8 +28,10 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// the configuration hold the damping velocity. 11: smooth joints and their configuration hold their
 /// kinematics. 12: the seating servo and the loading's acceleration. 13: the test parameters
 /// and the configuration hold the confining stress, the grip length and the crack-initiation
-/// method; the test its side walls' and grips' state and each curve point its sigma_3.
-pub const FORMAT: u32 = 13;
+/// method; the test its side walls' and grips' state and each curve point its sigma_3. 14: the
+/// configuration holds the engine's and the specimen's own option types (the time-step
+/// method's variants in the engine's order).
+pub const FORMAT: u32 = 14;
 
 const MAGIC: &[u8; 8] = b"FLDCKPT1";
 

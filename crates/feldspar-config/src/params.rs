@@ -6,14 +6,10 @@
 //! names; the rest is mapped here, field by field.
 
 use crate as cfg;
-use feldspar_core::{
-    BondMaterial, DampingVelocity, JointKinematics, LinearMaterial, Settings, TimestepMethod,
-};
+use feldspar_core::{BondMaterial, LinearMaterial, Settings};
 use feldspar_lab::{SlowdownRamp, TestParams};
-use feldspar_specimen::genesis::{PackingRelaxation, RadiusBin, RadiusDistribution};
-use feldspar_specimen::specimen::{
-    JointSpec, MineralSpec, SpecimenParams, SpecimenShape, StiffnessReading,
-};
+use feldspar_specimen::genesis::{RadiusBin, RadiusDistribution};
+use feldspar_specimen::specimen::{JointSpec, MineralSpec, SpecimenParams, SpecimenShape};
 
 /// Porosity of genesis' initial cloud of disks (PFC `pk_nc`; fistPkg's PB example uses 0.08):
 /// the disks are drawn at this porosity before the relaxation and the grain scaling to the
@@ -98,14 +94,8 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
         joint: JointSpec {
             sj_kn_factor: j.sj_kn_factor,
             sj_ks_factor: j.sj_ks_factor,
-            reading: match j.stiffness_reading {
-                cfg::StiffnessReading::A => StiffnessReading::A,
-                cfg::StiffnessReading::B => StiffnessReading::B,
-            },
-            kinematics: match j.kinematics {
-                cfg::JointKinematics::ContactPoint => JointKinematics::ContactPoint,
-                cfg::JointKinematics::Centres => JointKinematics::Centres,
-            },
+            reading: j.stiffness_reading,
+            kinematics: j.kinematics,
             normal: j.normal,
             between: j.between,
             sj_ten: j.sj_ten,
@@ -119,22 +109,13 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
         installation_gap: INSTALLATION_GAP,
         radii: radius_distribution(s),
         eliminate_floaters: ELIMINATE_FLOATERS,
-        packing_relaxation: match s.packing_relaxation {
-            cfg::PackingRelaxation::Fire => PackingRelaxation::Fire,
-            cfg::PackingRelaxation::LocalDamping => PackingRelaxation::LocalDamping,
-        },
+        packing_relaxation: s.packing_relaxation,
         seed: c.seed,
         settings: Settings {
             damping: c.numerics.damping,
-            damping_velocity: match c.numerics.damping_velocity {
-                cfg::DampingVelocity::HalfStep => DampingVelocity::HalfStep,
-                cfg::DampingVelocity::Predicted => DampingVelocity::Predicted,
-            },
+            damping_velocity: c.numerics.damping_velocity,
             timestep_safety: c.numerics.timestep_safety,
-            timestep_method: match c.numerics.timestep_method {
-                cfg::TimestepMethod::Eigenvalue => TimestepMethod::Eigenvalue,
-                cfg::TimestepMethod::Pfc => TimestepMethod::Pfc,
-            },
+            timestep_method: c.numerics.timestep_method,
             skin: c.numerics.skin * rmin,
             active_skin: Some(c.numerics.active_skin * rmin),
             fixed_dt: None,
@@ -208,6 +189,7 @@ pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::PackingRelaxation;
 
     #[test]
     fn radius_bins_reach_the_specimen_params() {

@@ -6,8 +6,10 @@ use std::path::PathBuf;
 
 // The lab's own option types (one definition per concept, as the specimen's): a test kind is
 // defined in feldspar-lab and named here.
+pub use feldspar_core::{DampingVelocity, JointKinematics, TimestepMethod};
 pub use feldspar_lab::{CrackInitiation, LateralStrain, ModulusMethod, TestKind};
-pub use feldspar_specimen::specimen::{JointNormal, JointsBetween};
+pub use feldspar_specimen::genesis::PackingRelaxation;
+pub use feldspar_specimen::specimen::{JointNormal, JointsBetween, StiffnessReading};
 use serde::{Deserialize, Serialize};
 
 /// The mineral names a `[minerals.<name>]` table may use, in Feldspar's fixed order (the order of
@@ -101,22 +103,6 @@ pub enum Packing {
     /// Servo-controlled walls move in until the installation stress is reached
     /// (`pk_procCode = 0`).
     BoundaryContraction,
-}
-
-/// How the packing stages of genesis step to their static states (`specimen.packing_relaxation`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(
-    rename_all = "snake_case",
-    expecting = "one of \"fire\" or \"local_damping\""
-)]
-pub enum PackingRelaxation {
-    /// FIRE (Bitzek et al. 2006): undamped motion with velocity mixing, velocities reset when
-    /// the power turns negative. The default: half the steps of local damping, and a step count
-    /// that grows little with the number of disks.
-    Fire,
-    /// PFC's local damping (coefficient 0.5 while packing), as fistPkg; Feldspar's specimens
-    /// before 2026-12-16 were packed this way.
-    LocalDamping,
 }
 
 /// The specimen: its shape, size, particle sizes and genesis.
@@ -288,35 +274,6 @@ pub struct MineralConfig {
     pub max_diameter: Option<f64>,
 }
 
-/// Which reference stiffness the smooth-joint stiffness factors multiply
-/// (docs/reference/grain-structure-and-genesis.md).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(expecting = "one of \"A\" or \"B\"")]
-pub enum StiffnessReading {
-    /// (A) `sj_kn = sj_kn_factor * k̄n` with k̄n = Ē*/(R1+R2), the parallel-bond stiffness per
-    /// area the contact would have inside a grain (mean of the two minerals' values).
-    A,
-    /// (B) the reference is the total stiffness per bond area of a bonded intra-grain contact,
-    /// k̄n + kn/Ā.
-    B,
-}
-
-/// Which relative motion a smooth joint sees and where its force acts (an open point of
-/// docs/reference/contact-models.md, smooth joint; `feldspar_core::JointKinematics`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(
-    rename_all = "snake_case",
-    expecting = "one of \"contact_point\" or \"centres\""
-)]
-pub enum JointKinematics {
-    /// PFC's reading (the default): the relative displacement of the contact point, rotations
-    /// included, and the force at the contact point with its lever-arm moments on the disks.
-    ContactPoint,
-    /// YADE JCFpm's reading: the relative translation of the centres, and the force on the
-    /// centres with no moment.
-    Centres,
-}
-
 /// Bonded smooth joints on grain boundaries, PFC names; one set for every boundary.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -403,42 +360,6 @@ pub enum AdaptiveRamp {
     /// `test.adaptive_ramp_steps`: the ramp in steps, a whole number >= 0. Its physical
     /// length changes with the time step (resolution, safety factor, time-step method).
     Steps(u64),
-}
-
-/// Which velocity's sign the local damping force F_d = -damping |F| sign(v) takes
-/// (`numerics.damping_velocity`); see `feldspar_core::DampingVelocity`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(
-    rename_all = "snake_case",
-    expecting = "one of \"half_step\" or \"predicted\""
-)]
-pub enum DampingVelocity {
-    /// v(t - dt/2), half a step old: PFC's local damping (the default). The highest mode then
-    /// sees the stiffness times 1 + damping, so the stable step is 2 / sqrt((1 + damping)
-    /// lambda_max).
-    HalfStep,
-    /// The undamped prediction v(t - dt/2) + F dt / m of v(t + dt/2): the same damping for slow
-    /// motion, and the stable step stays the undamped 2 / sqrt(lambda_max), 1.30x longer at
-    /// damping 0.7. E and nu come out the same in about 1.3x fewer steps, and the quick
-    /// strengths within path noise; the paper-resolution UCS peaks came out 0-4 % above the
-    /// half-step ones on seed 1 and 0.8 % below on seed 2 (docs/loading-rate.md),
-    /// so until more realizations settle it, it is for runs compared among themselves.
-    Predicted,
-}
-
-/// How the critical time step that `numerics.timestep_safety` multiplies is found
-/// (`numerics.timestep_method`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(
-    rename_all = "snake_case",
-    expecting = "one of \"eigenvalue\" or \"pfc\""
-)]
-pub enum TimestepMethod {
-    /// The integrator's own stability limit 2 / sqrt((1 + damping) lambda_max), from the largest
-    /// eigenvalue of the assembly's stiffness (the default).
-    Eigenvalue,
-    /// PFC's estimate, min over particles of sqrt(m / sum k).
-    Pfc,
 }
 
 /// The test and its control.

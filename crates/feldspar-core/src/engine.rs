@@ -85,6 +85,10 @@ impl Default for Settings {
 /// 2 / omega_max (the test `predicted_damping_keeps_the_undamped_limit`). For slow motion, where F dt / m is small
 /// against v, the two signs agree, so a quasi-static test sees the same damping.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"half_step\" or \"predicted\""
+)]
 pub enum DampingVelocity {
     /// sign(v(t - dt/2)): PFC's local damping.
     #[default]
@@ -95,6 +99,10 @@ pub enum DampingVelocity {
 
 /// How the engine finds the critical time step that `timestep_safety` multiplies.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"eigenvalue\" or \"pfc\""
+)]
 pub enum TimestepMethod {
     /// PFC's estimate min over particles of sqrt(m / k_t) and sqrt(I / k_r)
     /// ([`Engine::critical_timestep`], docs/reference/contact-models.md, numerics).

@@ -507,7 +507,10 @@ fn scale_to_pressure(
 
 /// How the packing stages step towards their static states.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"fire\" or \"local_damping\""
+)]
 pub enum PackingRelaxation {
     /// FIRE ([`crate::fire`]): undamped motion with velocity mixing and a reset whenever the
     /// power turns negative. The default: half the steps of local damping at 14,000-57,000

@@ -60,6 +60,7 @@ pub struct MineralSpec {
 
 /// Which reference stiffness the smooth-joint stiffness factors multiply (see module docs).
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(expecting = "one of \"A\" or \"B\"")]
 pub enum StiffnessReading {
     /// f times the parallel-bond stiffness per area.
     A,

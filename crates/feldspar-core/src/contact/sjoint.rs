@@ -65,6 +65,10 @@ pub struct JointMaterial {
 
 /// Which relative motion a smooth joint sees and where its force acts (module docs).
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(
+    rename_all = "snake_case",
+    expecting = "one of \"contact_point\" or \"centres\""
+)]
 pub enum JointKinematics {
     /// PFC's reading (the default): the relative displacement of the contact point,
     /// dd = (v_2 + w_2 x (x_c - x_2) - v_1 - w_1 x (x_c - x_1)) dt, and the force at x_c, with its
