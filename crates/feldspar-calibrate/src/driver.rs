@@ -449,7 +449,7 @@ fn run_stage<E: Evaluate>(
             let mut points: Vec<(Vec<f64>, Phase)> = Vec::new();
             for row in proposals.rows() {
                 let u: Vec<f64> = ArrayView1::to_vec(&row);
-                let x = point(&base_of(run, &mine), &u);
+                let x = point(&base, &u);
                 // a point measured before (the surrogate's belief has settled there) is not
                 // measured again: the seeds are the same, so the values would be too
                 let seen = mine
@@ -478,9 +478,4 @@ fn same_point(problem: &Problem, free: &[usize], a: &[f64], b: &[f64]) -> bool {
         let (lo, hi) = par.coord_bounds();
         (par.to_coord(a[p]) - par.to_coord(b[p])).abs() <= 1e-4 * (hi - lo)
     })
-}
-
-/// The point whose non-free parameters the proposals keep (all points of a stage share them).
-fn base_of<E: Evaluate>(run: &Run<'_, E>, mine: &[usize]) -> Vec<f64> {
-    run.history[mine[0]].x.clone()
 }

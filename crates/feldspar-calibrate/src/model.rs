@@ -301,8 +301,7 @@ pub fn number(v: f64) -> String {
     if v.is_infinite() {
         if v > 0.0 { "inf" } else { "-inf" }.to_string()
     } else {
-        let s = format!("{v:?}");
-        s
+        format!("{v:?}")
     }
 }
 

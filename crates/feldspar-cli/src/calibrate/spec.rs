@@ -38,7 +38,7 @@ use serde::Deserialize;
 use toml::Spanned;
 
 use crate::error::CliError;
-use crate::study::spec::{key_at, read_base_job, Errors, EXAMPLE_PREFIX};
+use crate::study::spec::{read_base_job, Errors, EXAMPLE_PREFIX};
 
 /// The keys of a calibration file, for messages.
 const KEYS: &str = "name, description, base, set, targets, parameter, stage, seeds, \
@@ -219,22 +219,9 @@ pub fn value_at(config: &Config, key: &str) -> Option<f64> {
 pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Calibration, CliError> {
     let e = Errors { origin, text };
     let raw: RawCalibration = toml::from_str(text).map_err(|err| {
-        let message = err
-            .message()
-            .lines()
-            .next()
-            .unwrap_or("")
-            .trim()
-            .to_string();
-        let key = err
-            .span()
-            .and_then(|r| key_at(text, r.start))
-            .unwrap_or_default();
-        e.at(
-            &key,
-            format!("{message} (a calibration file has the keys {KEYS})"),
-            err.span(),
-        )
+        e.toml_error(&err, |_| {
+            format!(" (a calibration file has the keys {KEYS})")
+        })
     })?;
     let name = raw.name.clone().unwrap_or_else(|| stem.to_string());
 

@@ -199,6 +199,28 @@ impl Errors<'_> {
         };
         CliError::Input(format!("{}: {key}{}{loc}", self.origin, message.as_ref()))
     }
+
+    /// A TOML or schema error of the file: its first line, at the key written last before the
+    /// error, followed by `hint(message)`.
+    pub(crate) fn toml_error(
+        &self,
+        err: &toml::de::Error,
+        hint: impl FnOnce(&str) -> String,
+    ) -> CliError {
+        let message = err
+            .message()
+            .lines()
+            .next()
+            .unwrap_or("")
+            .trim()
+            .to_string();
+        let key = err
+            .span()
+            .and_then(|r| key_at(self.text, r.start))
+            .unwrap_or_default();
+        let hint = hint(&message);
+        self.at(&key, format!("{message}{hint}"), err.span())
+    }
 }
 
 fn line_col(text: &str, offset: usize) -> (usize, usize) {
@@ -378,24 +400,15 @@ pub fn load(source: &str) -> Result<Study, CliError> {
 pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Study, CliError> {
     let e = Errors { origin, text };
     let raw: RawStudy = toml::from_str(text).map_err(|err| {
-        let message = err
-            .message()
-            .lines()
-            .next()
-            .unwrap_or("")
-            .trim()
-            .to_string();
-        let key = err
-            .span()
-            .and_then(|r| key_at(text, r.start))
-            .unwrap_or_default();
-        let hint = if message.contains("expected one of") {
-            ""
-        } else {
-            " (a study file has the keys name, description, base, tests, seeds, realizations, \
-             set, [[case]], [grid], [reference])"
-        };
-        e.at(&key, format!("{message}{hint}"), err.span())
+        e.toml_error(&err, |message| {
+            if message.contains("expected one of") {
+                String::new()
+            } else {
+                " (a study file has the keys name, description, base, tests, seeds, \
+                 realizations, set, [[case]], [grid], [reference])"
+                    .to_string()
+            }
+        })
     })?;
 
     let name = raw
