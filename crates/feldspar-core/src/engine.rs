@@ -1,9 +1,8 @@
 //! The engine: state, building API and the step (order in the crate docs).
 
-use crate::contact::pbond::{
-    contact_energy, radius_reciprocal, BondClass, BondCoeffs, BondMaterial,
-};
-use crate::contact::sjoint::{joint_energy, JointMaterial};
+use crate::contact::pbond::{radius_reciprocal, BondClass, BondCoeffs, BondMaterial};
+use crate::contact::sjoint::JointMaterial;
+use crate::contact::store::{BondStore, ContactStore, JointStore, LinearStore, WallStore};
 use crate::contact::{
     BondProps, BondState, BondStatus, JointProps, JointState, LinearContact, LinearMaterial, Pair,
     Slot, WallContact,
@@ -22,6 +21,30 @@ use crate::team::{chunk_range, members, step_chunks, team_chunks, Chunks, Claims
 use crate::walls::Wall;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
+
+/// Runs `$body` once for each contact store, in slot order (parallel bonds, smooth joints,
+/// linear contacts, wall contacts), with `$s` bound to the store's [`ContactStore`] view and
+/// `$first` to the slot of its first contact. This list and the force pass
+/// ([`Engine::force_pass`]) are the only places that name every store.
+macro_rules! for_each_store {
+    ($engine:expr, |$s:ident, $first:ident| $body:block) => {{
+        let engine: &Engine = $engine;
+        let mut first = 0usize;
+        for_each_store!(@one engine, first, bond_store, $s, $first, $body);
+        for_each_store!(@one engine, first, joint_store, $s, $first, $body);
+        for_each_store!(@one engine, first, linear_store, $s, $first, $body);
+        for_each_store!(@one engine, first, wall_store, $s, $first, $body);
+        let _ = first;
+    }};
+    (@one $engine:ident, $next:ident, $view:ident, $s:ident, $first:ident, $body:block) => {{
+        let $s = $engine.$view();
+        #[allow(unused_variables)]
+        let $first = $next;
+        $next += $s.len();
+        $body
+    }};
+}
+pub(crate) use for_each_store;
 
 /// Numerical settings of the engine.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize, PartialEq)]
@@ -1213,10 +1236,20 @@ impl Engine {
             w.force[1] -= f[1];
         }
         if self.acc[..cb].iter().any(|a| a.flag) {
-            self.collect_bond_events();
+            let states = &mut self.bond_state;
+            let broken = Self::broken_in_pass(&self.acc, 0, nb, |k| {
+                std::mem::take(&mut states[k].just_broke)
+            });
+            let events = self.failure_events(&self.bond_store(), &broken, 0);
+            self.events.extend(events);
         }
         if self.acc[cb..cb + cj].iter().any(|a| a.flag) {
-            self.collect_joint_events(cb);
+            let states = &mut self.joint_state;
+            let broken = Self::broken_in_pass(&self.acc, cb, nj, |k| {
+                std::mem::take(&mut states[k].just_broke)
+            });
+            let events = self.failure_events(&self.joint_store(), &broken, nb);
+            self.events.extend(events);
         }
     }
 
@@ -1315,45 +1348,30 @@ impl Engine {
         }
     }
 
-    fn collect_bond_events(&mut self) {
-        let states = &mut self.bond_state;
-        let broken = Self::broken_in_pass(&self.acc, 0, self.bonds.len(), |k| {
-            std::mem::take(&mut states[k].just_broke)
-        });
-        for k in broken {
-            let (b, s) = (self.bonds[k], self.bond_state[k]);
-            let rbar = self.bond_coeffs(k).rbar;
-            let ev = self.event(
-                b.i,
-                b.j,
-                None,
-                s.status,
-                BondModel::ParallelBond,
-                2.0 * rbar,
-                self.break_energy[k],
-            );
-            self.events.push(ev);
-        }
-    }
-
-    fn collect_joint_events(&mut self, cb: usize) {
-        let states = &mut self.joint_state;
-        let broken = Self::broken_in_pass(&self.acc, cb, self.joints.len(), |k| {
-            std::mem::take(&mut states[k].just_broke)
-        });
-        for k in broken {
-            let (jp, s) = (self.joints[k], self.joint_state[k]);
-            let ev = self.event(
-                jp.i,
-                jp.j,
-                Some(jp.nj),
-                s.status,
-                BondModel::SmoothJoint,
-                2.0 * jp.radius,
-                self.break_energy[self.bonds.len() + k],
-            );
-            self.events.push(ev);
-        }
+    /// The failure events of the contacts `broken` (in contact order) of `store`, whose break
+    /// energies start at `first_slot` in the scratch (bonds, then joints).
+    fn failure_events(
+        &self,
+        store: &impl ContactStore,
+        broken: &[usize],
+        first_slot: usize,
+    ) -> Vec<BondBreak> {
+        broken
+            .iter()
+            .filter_map(|&k| {
+                let f = store.failure(k)?;
+                let (i, j) = store.ends(k);
+                Some(self.event(
+                    i,
+                    j,
+                    f.normal,
+                    f.status,
+                    f.model,
+                    f.size,
+                    self.break_energy[first_slot + k],
+                ))
+            })
+            .collect()
     }
 
     /// Kinematics of the pair (i, j).
@@ -1409,25 +1427,23 @@ impl Engine {
         }
         carried.extend(self.linear.iter().copied());
         carried.sort_unstable_by_key(|c| (c.i, c.j));
-        // 2. permanent partners (bonds and joints) are excluded from the search.
+        // 2. the partners of persistent contacts (bonds and joints) are excluded from the search.
+        let mut persistent: Vec<(u32, u32)> = Vec::new();
+        for_each_store!(self, |store, _first| {
+            if store.persistent() {
+                persistent.extend((0..store.len()).map(|k| store.ends(k)));
+            }
+        });
         let mut pstart = vec![0u32; n + 1];
-        for b in &self.bonds {
-            pstart[b.i as usize + 1] += 1;
-        }
-        for jt in &self.joints {
-            pstart[jt.i as usize + 1] += 1;
+        for &(a, _) in &persistent {
+            pstart[a as usize + 1] += 1;
         }
         for i in 0..n {
             pstart[i + 1] += pstart[i];
         }
         let mut fill = pstart.clone();
         let mut partners = vec![0u32; pstart[n] as usize];
-        for (a, b) in self
-            .bonds
-            .iter()
-            .map(|b| (b.i, b.j))
-            .chain(self.joints.iter().map(|j| (j.i, j.j)))
-        {
+        for &(a, b) in &persistent {
             partners[fill[a as usize] as usize] = b;
             fill[a as usize] += 1;
         }
@@ -1535,19 +1551,58 @@ impl Engine {
     /// merged. The time step sums over them in this order, so that it does not depend on the
     /// split.
     pub fn linear_in_order(&self) -> impl Iterator<Item = &LinearContact> + '_ {
-        let (mut a, mut b) = self.linear.split_at(self.sleeping_linear());
-        std::iter::from_fn(move || {
-            let take_a = match (a.first(), b.first()) {
-                (Some(x), Some(y)) => (x.i, x.j) < (y.i, y.j),
-                (Some(_), None) => true,
-                (None, Some(_)) => false,
-                (None, None) => return None,
-            };
-            let run = if take_a { &mut a } else { &mut b };
-            let (first, rest) = run.split_first()?;
-            *run = rest;
-            Some(first)
-        })
+        self.linear_store().in_order()
+    }
+
+    /// Checks that every contact store is consistent and indexes only particles, walls and
+    /// bond classes that exist ([`ContactStore::valid`]): what a decoded file must pass before
+    /// the engine steps it, as the step indexes without bounds checks in its vector kernels.
+    pub fn check_contacts(&self) -> Result<(), &'static str> {
+        let (n, walls) = (self.particles.len(), self.walls.len());
+        let mut result = Ok(());
+        for_each_store!(self, |store, _first| {
+            if result.is_ok() {
+                if !store.consistent() {
+                    result = Err("contact arrays of different lengths");
+                } else if !(0..store.len()).all(|k| store.valid(k, n, walls)) {
+                    result = Err("contact index out of range");
+                }
+            }
+        });
+        result
+    }
+
+    /// The parallel bonds as [`ContactStore`].
+    pub(crate) fn bond_store(&self) -> BondStore<'_> {
+        BondStore {
+            props: &self.bonds,
+            state: &self.bond_state,
+            classes: &self.bond_classes,
+            radii: &self.particles.r,
+        }
+    }
+
+    /// The smooth joints as [`ContactStore`].
+    pub(crate) fn joint_store(&self) -> JointStore<'_> {
+        JointStore {
+            props: &self.joints,
+            state: &self.joint_state,
+        }
+    }
+
+    /// The linear contacts and candidates as [`ContactStore`].
+    pub(crate) fn linear_store(&self) -> LinearStore<'_> {
+        LinearStore {
+            contacts: &self.linear,
+            sleeping: self.sleeping_linear(),
+        }
+    }
+
+    /// The wall contacts as [`ContactStore`].
+    pub(crate) fn wall_store(&self) -> WallStore<'_> {
+        WallStore {
+            contacts: &self.wall_contacts,
+        }
     }
 
     /// Split [`Engine::linear`], given in (i, j) order, into the sleeping candidates (front) and
@@ -1652,27 +1707,19 @@ impl Engine {
         let p = &self.particles;
         let mut kt = vec![0.0; n];
         let mut kr = vec![0.0; n];
-        let mut add = |i: usize, kn: f64, ks: f64, kb: f64| {
+        let mut add = |i: u32, kn: f64, ks: f64, kb: f64| {
+            let i = i as usize;
             kt[i] += kn.max(ks);
             kr[i] += ks * p.r[i] * p.r[i] + kb;
         };
-        for (k, b) in self.bonds.iter().enumerate() {
-            let c = self.bond_coeffs(k);
-            let (kn, ks) = (c.kn + c.kbn_a, c.ks + c.kbs_a);
-            add(b.i as usize, kn, ks, c.kbn_i);
-            add(b.j as usize, kn, ks, c.kbn_i);
-        }
-        for jt in &self.joints {
-            add(jt.i as usize, jt.kn_a, jt.ks_a, 0.0);
-            add(jt.j as usize, jt.kn_a, jt.ks_a, 0.0);
-        }
-        for c in self.linear_in_order() {
-            add(c.i as usize, c.kn, c.ks, 0.0);
-            add(c.j as usize, c.kn, c.ks, 0.0);
-        }
-        for c in &self.wall_contacts {
-            add(c.p as usize, c.kn, c.ks, 0.0);
-        }
+        for_each_store!(self, |store, _first| {
+            store.for_each_springs(|s| {
+                if let Some(i) = s.i {
+                    add(i, s.kn, s.ks, s.kb);
+                }
+                add(s.j, s.kn, s.ks, s.kb);
+            });
+        });
         let mut dt = f64::INFINITY;
         for i in 0..n {
             if kt[i] > 0.0 {
@@ -1712,19 +1759,11 @@ impl Engine {
 
     /// Strain energy stored in all springs, bonds and joints (J).
     pub fn strain_energy(&self) -> f64 {
-        let b = det_sum(self.bonds.len(), |k| {
-            contact_energy(&self.bond_coeffs(k), &self.bond_state[k])
+        let mut total = 0.0;
+        for_each_store!(self, |store, _first| {
+            total += det_sum(store.len(), |k| store.strain_energy(k));
         });
-        let j = det_sum(self.joints.len(), |k| {
-            joint_energy(&self.joints[k], &self.joint_state[k])
-        });
-        let l = det_sum(self.linear.len(), |k| self.linear[k].strain_energy());
-        let w = det_sum(self.wall_contacts.len(), |k| {
-            let c = &self.wall_contacts[k];
-            crate::contact::linear::spring_energy(c.fn_, c.kn)
-                + crate::contact::linear::spring_energy(c.fs, c.ks)
-        });
-        b + j + l + w
+        total
     }
 
     /// The energy ledger with the kinetic and strain snapshots filled in.

@@ -21,12 +21,8 @@ impl Engine {
             }
         };
         let mut k = 0;
-        let ends = self
-            .bonds
-            .iter()
-            .map(|c| (c.i, c.j))
-            .chain(self.joints.iter().map(|c| (c.i, c.j)))
-            .chain(self.linear.iter().map(|c| (c.i, c.j)));
+        let ball_ball = self.contact_count() - self.wall_contacts.len();
+        let ends = self.slot_ends().take(ball_ball);
         for (i, j) in ends {
             let f = slots[k].f();
             k += 1;

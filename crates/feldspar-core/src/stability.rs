@@ -48,8 +48,8 @@
 //! [`LANCZOS_MARGIN`]. All sums are serial, in index order: the result does not depend on the
 //! number of threads.
 
-use crate::contact::BondStatus;
-use crate::engine::{DampingVelocity, Engine};
+use crate::contact::store::{ContactStore, Direction};
+use crate::engine::{for_each_store, DampingVelocity, Engine};
 use crate::math::*;
 use crate::particles::{FIX_ROTATION, FIX_TRANSLATION};
 
@@ -190,44 +190,41 @@ impl Engine {
             let half_gap = 0.5 * (dist - r1 - r2);
             (n, r1 + half_gap, r2 + half_gap)
         };
-        for (k, b) in self.bonds.iter().enumerate() {
-            let c = self.bond_coeffs(k);
-            let (n, d1, d2) = centre_line(b.i, b.j);
-            let ends = Ends::pair(b.i, b.j, n, d1, d2);
-            if self.bond_state[k].status == BondStatus::Bonded {
-                ends.add(u, out, n, c.kn + c.kbn_a, c.ks + c.kbs_a, c.kbn_i);
-            } else {
-                ends.add(u, out, n, c.kn, c.ks, 0.0);
-            }
-        }
-        for jt in &self.joints {
-            let (n, d1, d2) = centre_line(jt.i, jt.j);
-            // a joint that sees the centres' translation alone has no lever arms
-            let (d1, d2) = if jt.centres { (0.0, 0.0) } else { (d1, d2) };
-            Ends::pair(jt.i, jt.j, n, d1, d2).add(u, out, jt.nj, jt.kn_a, jt.ks_a, 0.0);
-        }
-        for c in self.linear_in_order() {
-            let (n, d1, d2) = centre_line(c.i, c.j);
-            Ends::pair(c.i, c.j, n, d1, d2).add(u, out, n, c.kn, c.ks, 0.0);
-        }
-        for c in &self.wall_contacts {
-            let x = p.x[c.p as usize];
-            let d = sub(x, self.walls[c.wall as usize].closest_point(x));
-            let dist = norm(d);
-            if dist == 0.0 {
-                continue;
-            }
-            let n = [d[0] / dist, d[1] / dist];
-            let d2 = p.r[c.p as usize] + 0.5 * (dist - p.r[c.p as usize]);
-            let ends = Ends {
-                i: None,
-                j: c.p as usize,
-                t: [-n[1], n[0]],
-                d1: 0.0,
-                d2,
-            };
-            ends.add(u, out, n, c.kn, c.ks, 0.0);
-        }
+        for_each_store!(self, |store, _first| {
+            store.for_each_springs(|s| {
+                let (ends, e) = match (s.direction, s.i) {
+                    (Direction::Wall(w), _) => {
+                        let x = p.x[s.j as usize];
+                        let d = sub(x, self.walls[w as usize].closest_point(x));
+                        let dist = norm(d);
+                        if dist == 0.0 {
+                            return;
+                        }
+                        let n = [d[0] / dist, d[1] / dist];
+                        let r = p.r[s.j as usize];
+                        let ends = Ends {
+                            i: None,
+                            j: s.j as usize,
+                            t: [-n[1], n[0]],
+                            d1: 0.0,
+                            d2: r + 0.5 * (dist - r),
+                        };
+                        (ends, n)
+                    }
+                    (_, None) => return,
+                    (Direction::CentreLine, Some(i)) => {
+                        let (n, d1, d2) = centre_line(i, s.j);
+                        (Ends::pair(i, s.j, n, d1, d2), n)
+                    }
+                    (Direction::Fixed { normal, lever_arms }, Some(i)) => {
+                        let (n, d1, d2) = centre_line(i, s.j);
+                        let (d1, d2) = if lever_arms { (d1, d2) } else { (0.0, 0.0) };
+                        (Ends::pair(i, s.j, n, d1, d2), normal)
+                    }
+                };
+                ends.add(u, out, e, s.kn, s.ks, s.kb);
+            });
+        });
     }
 }
 

@@ -2,19 +2,19 @@
 //! engine's own slot order (bonds, joints, linear contacts, wall contacts), so that callers do
 //! not re-derive the layout of the slots.
 
-use crate::engine::Engine;
+use crate::contact::store::ContactStore;
+use crate::engine::{for_each_store, Engine};
 
 impl Engine {
     /// (end 1, end 2) of every slot in slot order ([`Engine::slots`]): bonds, joints, linear
     /// contacts (sleepers first, [`Engine::linear`]), wall contacts; end 1 of a wall contact is
     /// `u32::MAX`, end 2 its particle.
     pub fn slot_ends(&self) -> impl Iterator<Item = (u32, u32)> + '_ {
-        self.bonds
-            .iter()
-            .map(|c| (c.i, c.j))
-            .chain(self.joints.iter().map(|c| (c.i, c.j)))
-            .chain(self.linear.iter().map(|c| (c.i, c.j)))
-            .chain(self.wall_contacts.iter().map(|c| (u32::MAX, c.p)))
+        let mut ends = Vec::with_capacity(self.contact_count());
+        for_each_store!(self, |store, _first| {
+            ends.extend((0..store.len()).map(|k| store.ends(k)));
+        });
+        ends.into_iter()
     }
 
     /// Average stress of each particle, [sigma_xx, sigma_yy, sigma_xy] in Pa, tension

@@ -979,22 +979,7 @@ impl LabTest {
             e.set_wall_velocity(k, [0.0, if k == 0 { v } else { -v }]);
             settled &= (force[k] / scale - target).abs() <= SEATING_STRESS_TOLERANCE * target;
         }
-        if !e.steps().is_multiple_of(SEATING_CHECK_EVERY) {
-            return Ok(false);
-        }
-        let ratio = e.mean_force_ratio();
-        if settled && ratio <= SEATING_FORCE_RATIO {
-            return Ok(true);
-        }
-        if e.steps() >= SEATING_MAX_STEPS {
-            return Err(LabError::SeatingUnsettled {
-                steps: e.steps(),
-                stress_mpa: self.axial_stress() * 1e-6,
-                target_mpa: target * 1e-6,
-                ratio,
-            });
-        }
-        Ok(false)
+        self.settling(settled, target, Self::axial_stress)
     }
 
     /// One step of the biaxial test's confinement (PFC `ct.fis`, `ct_testType = 0`: all walls
@@ -1006,6 +991,19 @@ impl LabTest {
         let target = self.params.confining_stress;
         let cap = self.params.platen_velocity * self.params.fast_factor.max(1.0);
         let settled = self.servo_walls(0, 4, target, cap);
+        self.settling(settled, target, Self::confining_stress)
+    }
+
+    /// The end of a seating or confinement step: checked every [`SEATING_CHECK_EVERY`] steps,
+    /// over (true) when the walls are `settled` and the specimen is at rest
+    /// ([`SEATING_FORCE_RATIO`]); after [`SEATING_MAX_STEPS`] an error that gives the stress
+    /// reached (`stress`) against the `target` (Pa).
+    fn settling(
+        &self,
+        settled: bool,
+        target: f64,
+        stress: impl FnOnce(&Self) -> f64,
+    ) -> Result<bool, LabError> {
         let e = &self.specimen.engine;
         if !e.steps().is_multiple_of(SEATING_CHECK_EVERY) {
             return Ok(false);
@@ -1017,7 +1015,7 @@ impl LabTest {
         if e.steps() >= SEATING_MAX_STEPS {
             return Err(LabError::SeatingUnsettled {
                 steps: e.steps(),
-                stress_mpa: self.confining_stress() * 1e-6,
+                stress_mpa: stress(self) * 1e-6,
                 target_mpa: target * 1e-6,
                 ratio,
             });

@@ -441,20 +441,7 @@ impl Specimen {
         {
             return Err("non-finite position or bad radius".into());
         }
-        let ok = |i: u32, j: u32| (i as usize) < n && (j as usize) < n && i != j;
-        if e.bonds().len() != e.bond_state().len() || e.joints().len() != e.joint_state().len() {
-            return Err("contact arrays of different lengths".into());
-        }
-        if !e.bonds().iter().all(|b| ok(b.i, b.j))
-            || !e.joints().iter().all(|b| ok(b.i, b.j))
-            || !e.linear().iter().all(|b| ok(b.i, b.j))
-            || !e
-                .wall_contacts()
-                .iter()
-                .all(|c| (c.p as usize) < n && (c.wall as usize) < e.walls().len())
-        {
-            return Err("contact index out of range".into());
-        }
+        e.check_contacts()?;
         if let Some(g) = &self.grains {
             if self
                 .grain_of

@@ -83,12 +83,8 @@ pub struct CalibrateArgs {
     /// The calibration folder [default: ./feldspar-out/NAME].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// Runs at once [default: the cores divided by --threads].
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
-    jobs: Option<u16>,
-    /// Threads of each run [default: 1].
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
-    threads: Option<u16>,
+    #[command(flatten)]
+    pool: crate::study::runner::PoolArgs,
     /// Check the file and show the problem; run nothing, write nothing.
     #[arg(long)]
     dry_run: bool,
@@ -127,9 +123,7 @@ pub fn run(a: CalibrateArgs, signals: &Signals) -> Result<(), CliError> {
     let out = a.out.clone().unwrap_or_else(|| {
         Path::new("feldspar-out").join(crate::study::spec::folder_safe(&cal.name))
     });
-    let threads = usize::from(a.threads.unwrap_or(1));
-    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let jobs = a.jobs.map_or_else(|| (cores / threads).max(1), usize::from);
+    let (jobs, threads) = a.pool.resolve();
     if a.dry_run {
         print!("{}", describe(&cal));
         return Ok(());

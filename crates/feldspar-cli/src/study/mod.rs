@@ -82,12 +82,8 @@ pub struct StudyArgs {
     /// The study folder [default: ./feldspar-out/NAME, NAME the study's name].
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// Runs at once [default: the cores divided by --threads].
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
-    jobs: Option<u16>,
-    /// Threads of each run [default: 1, measured faster than fewer runs on more threads].
-    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
-    threads: Option<u16>,
+    #[command(flatten)]
+    pool: runner::PoolArgs,
     /// Run failed runs again (they are kept as failed otherwise: runs are deterministic).
     #[arg(long)]
     retry_failed: bool,
@@ -389,9 +385,7 @@ fn run_study(source: &str, a: &StudyArgs, signals: &Signals) -> Result<(), CliEr
     let out = a.out.clone().unwrap_or_else(|| default_out(&study));
     let _lock = prepare_folder(&out, &study)?;
 
-    let cores = std::thread::available_parallelism().map_or(1, usize::from);
-    let threads = a.threads.map_or(DEFAULT_THREADS, usize::from);
-    let jobs = a.jobs.map_or_else(|| (cores / threads).max(1), usize::from);
+    let (jobs, threads) = a.pool.resolve();
     let opts = runner::RunnerOptions {
         jobs,
         threads,

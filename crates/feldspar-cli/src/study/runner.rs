@@ -25,6 +25,31 @@ use super::state::{
     run_state, runs_dir, Failure, RunState, FAILED_FILE, JOB_FILE, LOG_FILE, RUN_LOCK,
 };
 
+/// How many runs go at once and on how many threads each: the `--jobs` and `--threads`
+/// options of `feldspar study` and `feldspar calibrate`.
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct PoolArgs {
+    /// Runs at once [default: the cores divided by --threads].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    jobs: Option<u16>,
+    /// Threads of each run [default: 1; more runs on one thread each were measured faster than
+    /// fewer runs on more threads, docs/studies.md].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    threads: Option<u16>,
+}
+
+impl PoolArgs {
+    /// (runs at once, threads per run) on this machine.
+    pub fn resolve(&self) -> (usize, usize) {
+        let threads = self.threads.map_or(super::DEFAULT_THREADS, usize::from);
+        let cores = std::thread::available_parallelism().map_or(1, usize::from);
+        let jobs = self
+            .jobs
+            .map_or_else(|| (cores / threads).max(1), usize::from);
+        (jobs, threads)
+    }
+}
+
 /// How the runs are run.
 #[derive(Debug, Clone)]
 pub struct RunnerOptions {

@@ -12,6 +12,7 @@
 pub mod linear;
 pub mod pbond;
 pub mod sjoint;
+pub(crate) mod store;
 pub mod wall;
 
 pub use linear::{LinearContact, LinearMaterial};
