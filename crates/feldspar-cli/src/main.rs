@@ -40,7 +40,7 @@ With no command, `feldspar` runs the main job: the Alashan granite at quick reso
 (rmin 0.4 mm, about 3,500 disks), a UCS test and then a Brazilian test of a 40 mm disk,
 results in ./feldspar-out/ucs/ and ./feldspar-out/bts/ (replacing earlier ones), and a table
 of UCS, BTS, E, Poisson's ratio, UCS/BTS and the four crack types beside the study's model
-values and the laboratory ranges. It takes about 15 seconds on a 2-core machine.";
+values and the laboratory ranges. It takes about half a minute on a 2-core machine.";
 
 const AFTER_HELP: &str = "\
 Examples:
