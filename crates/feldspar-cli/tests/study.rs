@@ -2,92 +2,24 @@
 //! second per run).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use base64::Engine as _;
 
 mod common;
-use common::{csv_without_wall, SLOW_STUDY, TINY_BTS, TINY_STUDY, TINY_UCS};
+use common::{
+    assert_code, csv_without_wall, feldspar, read, text, TestDir, BIN, SLOW_STUDY, TINY_BTS,
+    TINY_STUDY, TINY_UCS,
+};
 
-const BIN: &str = env!("CARGO_BIN_EXE_feldspar");
-
-static COUNTER: AtomicU64 = AtomicU64::new(0);
-
-/// A fresh folder under the system temp dir, removed when the test passes.
-struct TestDir(PathBuf);
-
-impl TestDir {
-    fn new(tag: &str) -> TestDir {
-        let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-        let p = std::env::temp_dir().join(format!(
-            "feldspar-study-test-{}-{n}-{tag}",
-            std::process::id()
-        ));
-        let _ = std::fs::remove_dir_all(&p);
-        std::fs::create_dir_all(&p).unwrap();
-        TestDir(p)
-    }
-
-    fn path(&self) -> &Path {
-        &self.0
-    }
-
-    fn join(&self, p: &str) -> PathBuf {
-        self.0.join(p)
-    }
-
-    fn write(&self, name: &str, text: &str) -> PathBuf {
-        let p = self.0.join(name);
-        std::fs::write(&p, text).unwrap();
-        p
-    }
-
-    /// The tiny base jobs and `study` as s.toml.
-    fn with_study(tag: &str, study: &str) -> TestDir {
-        let d = TestDir::new(tag);
-        d.write("ucs.toml", TINY_UCS);
-        d.write("bts.toml", TINY_BTS);
-        d.write("s.toml", study);
-        d
-    }
-}
-
-impl Drop for TestDir {
-    fn drop(&mut self) {
-        if !std::thread::panicking() {
-            let _ = std::fs::remove_dir_all(&self.0);
-        }
-    }
-}
-
-fn feldspar(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .output()
-        .expect("the feldspar binary runs")
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-#[track_caller]
-fn assert_code(o: &Output, code: i32) {
-    assert_eq!(
-        o.status.code(),
-        Some(code),
-        "stdout:\n{}\nstderr:\n{}",
-        text(&o.stdout),
-        text(&o.stderr)
-    );
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+/// A fresh folder with the tiny base jobs (ucs.toml, bts.toml) and `study` as s.toml.
+fn study_dir(tag: &str, study: &str) -> TestDir {
+    let d = TestDir::new(tag);
+    d.write("ucs.toml", TINY_UCS);
+    d.write("bts.toml", TINY_BTS);
+    d.write("s.toml", study);
+    d
 }
 
 /// The run folders of a study folder, sorted.
@@ -110,7 +42,7 @@ fn sessions(run: &Path) -> usize {
 
 #[test]
 fn a_study_runs_collects_and_keeps_finished_runs() {
-    let d = TestDir::with_study("resume", TINY_STUDY);
+    let d = study_dir("resume", TINY_STUDY);
     let o = feldspar(
         d.path(),
         &["study", "s.toml", "--out", "out", "--jobs", "2"],
@@ -243,7 +175,7 @@ fn a_study_runs_collects_and_keeps_finished_runs() {
 #[test]
 fn an_interrupted_study_resumes_its_runs_from_their_checkpoints() {
     // slow platens so that each run lasts a few seconds
-    let d = TestDir::with_study("interrupt", SLOW_STUDY);
+    let d = study_dir("interrupt", SLOW_STUDY);
     let mut child = Command::new(BIN)
         .args(["study", "s.toml", "--out", "out", "--jobs", "2", "--quiet"])
         .current_dir(d.path())
@@ -319,7 +251,7 @@ name = "ok"
 name = "crush"
 set = { "test.loading_rate" = 200, "test.stop_fraction" = 0.001, "test.max_strain" = 0.5 }
 "#;
-    let d = TestDir::with_study("fail", study);
+    let d = study_dir("fail", study);
     let o = feldspar(d.path(), &["study", "s.toml", "--out", "out", "--quiet"]);
     assert_code(&o, 1);
     assert!(
@@ -390,7 +322,7 @@ fn bad_studies_exit_2_before_anything_runs() {
         ),
     ];
     for (study, wants) in cases {
-        let d = TestDir::with_study("bad", study);
+        let d = study_dir("bad", study);
         let o = feldspar(d.path(), &["study", "s.toml", "--out", "out"]);
         assert_code(&o, 2);
         let e = text(&o.stderr);
@@ -464,7 +396,7 @@ fn built_in_studies_list_print_and_validate() {
 #[test]
 fn submit_writes_a_job_array_of_the_unfinished_runs_and_calls_sbatch() {
     let study = "name = \"sub\"\nbase = \"ucs.toml\"\nseeds = [1, 2]\n";
-    let d = TestDir::with_study("slurm", study);
+    let d = study_dir("slurm", study);
     // a stand-in sbatch that records its arguments and answers with a job id
     let bin = d.join("bin");
     std::fs::create_dir_all(&bin).unwrap();
@@ -542,7 +474,7 @@ fn submit_writes_a_job_array_of_the_unfinished_runs_and_calls_sbatch() {
 #[cfg(target_os = "linux")]
 #[test]
 fn a_study_killed_with_sigkill_leaves_no_orphans_and_resumes() {
-    let d = TestDir::with_study("sigkill", SLOW_STUDY);
+    let d = study_dir("sigkill", SLOW_STUDY);
     let mut child = Command::new(BIN)
         .args(["study", "s.toml", "--out", "out", "--jobs", "2", "--quiet"])
         .current_dir(d.path())
@@ -620,7 +552,7 @@ fn the_report_renders_in_headless_chromium() {
         eprintln!("skipped: no chromium on PATH (apt-get install chromium)");
         return;
     };
-    let d = TestDir::with_study("chromium", TINY_STUDY);
+    let d = study_dir("chromium", TINY_STUDY);
     let o = feldspar(d.path(), &["study", "s.toml", "--out", "out", "--quiet"]);
     assert_code(&o, 0);
     let report = d.join("out/report.html");

@@ -6,9 +6,12 @@
 //! golden`. Keep the golden files of older formats: each must be refused with an error that
 //! names its format and this version's.
 
-use feldspar_core::{BondMaterial, LinearMaterial, Settings};
+use feldspar_core::Settings;
 use feldspar_specimen::specimen::*;
 use std::path::{Path, PathBuf};
+
+mod common;
+use common::mineral;
 
 fn golden_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden")
@@ -21,29 +24,6 @@ fn blessing() -> bool {
 /// The format of this version: the digits after `FSPEC` in [`MAGIC`].
 fn format() -> &'static str {
     std::str::from_utf8(&MAGIC[5..8]).unwrap()
-}
-
-fn mineral(name: &str, fraction: f64, emod: f64) -> MineralSpec {
-    MineralSpec {
-        name: name.into(),
-        linear: LinearMaterial {
-            emod,
-            kratio: 1.5,
-            fric: 0.8,
-            density: 2650.0,
-        },
-        bond: BondMaterial {
-            pb_emod: emod,
-            pb_kratio: 1.5,
-            pb_ten: 50e6,
-            pb_coh: 100e6,
-            pb_fa: 45.0,
-            pb_rmul: 1.0,
-            pb_mcf: 0.2,
-        },
-        fraction,
-        grain_diameters: None,
-    }
 }
 
 /// A grain-based specimen of a few dozen disks: parallel bonds inside the grains and smooth

@@ -20,7 +20,7 @@ fn valid_file() -> &'static Vec<u8> {
             ],
         )
         .unwrap();
-        let s = build(&feldspar_lab_free_params(&c)).unwrap();
+        let s = build(&feldspar_config::specimen_params(&c)).unwrap();
         let dir = std::env::temp_dir().join(format!("feldspar-fuzz-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let f = dir.join("v.bin");
@@ -29,84 +29,6 @@ fn valid_file() -> &'static Vec<u8> {
         std::fs::remove_dir_all(&dir).ok();
         b
     })
-}
-
-/// Specimen parameters for the fuzz specimen without depending on feldspar-lab.
-fn feldspar_lab_free_params(c: &feldspar_config::Config) -> SpecimenParams {
-    let m = &c.minerals["quartz"];
-    SpecimenParams {
-        shape: SpecimenShape::Rectangle {
-            width: c.specimen.width,
-            height: c.specimen.height,
-        },
-        rmin: c.rmin(),
-        rmax_ratio: c.specimen.rmax_ratio,
-        installation_stress: c.specimen.installation_stress,
-        cloud_porosity: 0.08,
-        minerals: vec![
-            MineralSpec {
-                name: "quartz".into(),
-                linear: feldspar_core::LinearMaterial {
-                    emod: m.emod,
-                    kratio: m.kratio,
-                    fric: m.fric,
-                    density: m.density,
-                },
-                bond: feldspar_core::BondMaterial {
-                    pb_emod: m.pb_emod,
-                    pb_kratio: m.pb_kratio,
-                    pb_ten: m.pb_ten,
-                    pb_coh: m.pb_coh,
-                    pb_fa: m.pb_fa,
-                    pb_rmul: m.pb_rmul,
-                    pb_mcf: m.pb_mcf,
-                },
-                fraction: 0.5,
-                grain_diameters: None,
-            },
-            MineralSpec {
-                name: "biotite".into(),
-                linear: feldspar_core::LinearMaterial {
-                    emod: 23e9,
-                    kratio: 3.0,
-                    fric: 0.8,
-                    density: 2850.0,
-                },
-                bond: feldspar_core::BondMaterial {
-                    pb_emod: 23e9,
-                    pb_kratio: 3.0,
-                    pb_ten: 40e6,
-                    pb_coh: 125e6,
-                    pb_fa: 45.0,
-                    pb_rmul: 1.0,
-                    pb_mcf: 0.2,
-                },
-                fraction: 0.5,
-                grain_diameters: None,
-            },
-        ],
-        joint: JointSpec {
-            sj_kn_factor: 0.5,
-            sj_ks_factor: 0.8,
-            reading: StiffnessReading::B,
-            kinematics: feldspar_core::JointKinematics::ContactPoint,
-            normal: JointNormal::CrossedEdge,
-            between: JointsBetween::Grains,
-            sj_ten: 10e6,
-            sj_coh: 60e6,
-            sj_fa: 40.0,
-            sj_fric: 0.8,
-            sj_da: 0.0,
-            sj_rmul: 1.0,
-        },
-        grains: Some((c.grains.min_diameter, c.grains.max_diameter)),
-        installation_gap: 0.0,
-        radii: feldspar_specimen::genesis::RadiusDistribution::Uniform,
-        eliminate_floaters: true,
-        packing_relaxation: feldspar_specimen::genesis::PackingRelaxation::Fire,
-        seed: 3,
-        settings: Default::default(),
-    }
 }
 
 fn try_load(bytes: &[u8]) -> Result<Specimen, SpecimenError> {

@@ -1,30 +1,10 @@
 //! Specimen tests: packing quality, grain overlay rules, determinism, save/load.
 
-use feldspar_core::{BondMaterial, BondStatus, LinearMaterial, Settings};
+use feldspar_core::{BondStatus, Settings};
 use feldspar_specimen::specimen::*;
 
-fn mineral(name: &str, fraction: f64, emod: f64) -> MineralSpec {
-    MineralSpec {
-        name: name.into(),
-        linear: LinearMaterial {
-            emod,
-            kratio: 1.5,
-            fric: 0.8,
-            density: 2650.0,
-        },
-        bond: BondMaterial {
-            pb_emod: emod,
-            pb_kratio: 1.5,
-            pb_ten: 50e6,
-            pb_coh: 100e6,
-            pb_fa: 45.0,
-            pb_rmul: 1.0,
-            pb_mcf: 0.2,
-        },
-        fraction,
-        grain_diameters: None,
-    }
-}
+mod common;
+use common::mineral;
 
 fn params(shape: SpecimenShape, grains: bool) -> SpecimenParams {
     SpecimenParams {

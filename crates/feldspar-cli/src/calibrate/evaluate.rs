@@ -46,10 +46,24 @@ pub struct RunEvaluator<'a> {
     pub runs: Vec<Vec<RunRecord>>,
 }
 
-/// The metrics of one seed from its runs' summaries (NaN where a run failed).
-pub fn seed_metrics(ucs: Option<&Summary>, bts: Option<&Summary>) -> BTreeMap<Metric, f64> {
-    let mut m = BTreeMap::new();
+/// The metrics of one seed from its runs' summaries: every metric that the tests in `needs`
+/// give, NaN where a run failed (`None`) or its summary lacks the value, so that a failed run
+/// counts as a missing value of each metric it would have given.
+pub fn seed_metrics(
+    needs: Needs,
+    ucs: Option<&Summary>,
+    bts: Option<&Summary>,
+) -> BTreeMap<Metric, f64> {
     let nan = f64::NAN;
+    let mut m: BTreeMap<Metric, f64> = Metric::ALL
+        .into_iter()
+        .filter(|k| {
+            let n = k.needs();
+            (needs.ucs || !n.ucs) && (needs.bts || !n.bts)
+        })
+        .map(|k| (k, nan))
+        .collect();
+    let (ucs, bts) = (ucs.filter(|_| needs.ucs), bts.filter(|_| needs.bts));
     if let Some(u) = ucs {
         m.insert(
             Metric::YoungsModulus,
@@ -160,17 +174,7 @@ impl Evaluate for RunEvaluator<'_> {
                 };
                 let u = if needs.ucs { get("ucs") } else { None };
                 let b = if needs.bts { get("bts") } else { None };
-                let mut m = seed_metrics(u.as_ref(), b.as_ref());
-                // a failed run counts as a missing value of every metric it gives
-                if needs.ucs && u.is_none() {
-                    for k in Metric::ALL.into_iter().filter(|k| k.needs().ucs) {
-                        m.insert(k, f64::NAN);
-                    }
-                }
-                if needs.bts && b.is_none() {
-                    m.insert(Metric::Bts, f64::NAN);
-                    m.insert(Metric::UcsBtsRatio, f64::NAN);
-                }
+                let m = seed_metrics(needs, u.as_ref(), b.as_ref());
                 for (k, v) in m {
                     samples.entry(k).or_default().push(v);
                 }
