@@ -140,6 +140,20 @@ pub fn mineral_colour(name: &str) -> [u8; 3] {
         .unwrap_or([150, 150, 150])
 }
 
+/// One empty rose diagram per crack type ([`colours::CRACK_TYPES`], in [`crack_type`]'s
+/// order), with 10-degree bins, for the cracks' inclinations.
+pub fn crack_roses() -> Vec<Rose> {
+    colours::CRACK_TYPES
+        .iter()
+        .map(|(name, colour)| Rose {
+            title: name.to_string(),
+            angles_deg: Vec::new(),
+            bin_deg: 10.0,
+            colour: *colour,
+        })
+        .collect()
+}
+
 /// Index of a crack's type in [`colours::CRACK_TYPES`] order (intragrain tensile, intragrain
 /// shear, intergrain tensile, intergrain shear).
 pub fn crack_type(c: &Crack) -> usize {
@@ -599,15 +613,7 @@ fn write_test_figures(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(), C
         &specimen_map(&lab.specimen, &lab.cracks),
     )?;
 
-    let mut roses: Vec<Rose> = colours::CRACK_TYPES
-        .iter()
-        .map(|(name, colour)| Rose {
-            title: name.to_string(),
-            angles_deg: Vec::new(),
-            bin_deg: 10.0,
-            colour: *colour,
-        })
-        .collect();
+    let mut roses = crack_roses();
     for c in &lab.cracks {
         roses[crack_type(c)].angles_deg.push(c.inclination_deg);
     }

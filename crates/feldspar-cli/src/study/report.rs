@@ -6,8 +6,8 @@ use std::path::{Path, PathBuf};
 
 use base64::Engine as _;
 use feldspar_report::plots::{
-    colours, error_bars, line_plot, rose_diagrams, stacked_bars, ErrorSeries, PlotAxes, Rose,
-    Series, StackedBars, XAxis,
+    colours, error_bars, line_plot, rose_diagrams, stacked_bars, ErrorSeries, PlotAxes, Series,
+    StackedBars, XAxis,
 };
 
 use crate::error::{io_error, CliError};
@@ -268,15 +268,7 @@ pub fn figures(dir: &Path, c: &Collected) -> Result<Vec<Figure>, CliError> {
             if done.is_empty() {
                 continue;
             }
-            let mut roses: Vec<Rose> = colours::CRACK_TYPES
-                .iter()
-                .map(|(name, colour)| Rose {
-                    title: name.to_string(),
-                    angles_deg: Vec::new(),
-                    bin_deg: 10.0,
-                    colour: *colour,
-                })
-                .collect();
+            let mut roses = crate::outputs::crack_roses();
             for r in &done {
                 for (k, a) in crack_angles(&runs_root.join(&r.run.dir).join("cracks.csv")) {
                     roses[k].angles_deg.push(a);
