@@ -9,6 +9,7 @@ use std::path::PathBuf;
 pub use feldspar_core::{DampingVelocity, JointKinematics, TimestepMethod};
 pub use feldspar_lab::{CrackInitiation, LateralStrain, ModulusMethod, TestKind};
 pub use feldspar_specimen::genesis::PackingRelaxation;
+pub use feldspar_specimen::grains::GrainPreset;
 pub use feldspar_specimen::specimen::{JointNormal, JointsBetween, StiffnessReading};
 use serde::{Deserialize, Serialize};
 
@@ -177,44 +178,6 @@ impl SpecimenConfig {
         match self.shape {
             Shape::Disk => self.diameter,
             Shape::Rectangle | Shape::Lattice => self.height,
-        }
-    }
-}
-
-/// A grain-size series of the study (Section 5); the preset sets `min_diameter`/`max_diameter`.
-///
-/// The study gives the mean diameters (A 1.0, B 1.2, C 2.0, D 2.8, E 4.0 mm), that the spread
-/// widens from A to E, and the disk count of the smallest grain; the ranges here are Feldspar's
-/// reading (see [`GrainPreset::diameters`]): A 0.6-1.4, B 0.7-1.7, C 1.2-2.8, D 1.6-4.0,
-/// E 2.4-5.6 mm. The default grains (3-5 mm, mean 4 mm) are the calibration model's.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(expecting = "one of \"A\", \"B\", \"C\", \"D\" or \"E\"")]
-pub enum GrainPreset {
-    /// Mean 1.0 mm: 0.6-1.4 mm.
-    A,
-    /// Mean 1.2 mm: 0.7-1.7 mm.
-    B,
-    /// Mean 2.0 mm: 1.2-2.8 mm.
-    C,
-    /// Mean 2.8 mm: 1.6-4.0 mm.
-    D,
-    /// Mean 4.0 mm: 2.4-5.6 mm.
-    E,
-}
-
-impl GrainPreset {
-    /// (min, max) grain diameter in m. Our reading of the study, which gives the means and the
-    /// particle count of the smallest grain (A 3, B 3, C 18, D 16, E 93 disks of about
-    /// 0.058 mm^2, i.e. smallest grains of about 0.5, 0.5, 1.1, 1.1 and 2.6 mm): uniform
-    /// diameters whose minimum follows those smallest grains and whose width in mm widens from
-    /// A to E. The same table is `feldspar_specimen::grains::series_preset`.
-    pub fn diameters(self) -> (f64, f64) {
-        match self {
-            GrainPreset::A => (0.6e-3, 1.4e-3),
-            GrainPreset::B => (0.7e-3, 1.7e-3),
-            GrainPreset::C => (1.2e-3, 2.8e-3),
-            GrainPreset::D => (1.6e-3, 4.0e-3),
-            GrainPreset::E => (2.4e-3, 5.6e-3),
         }
     }
 }

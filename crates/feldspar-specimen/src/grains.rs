@@ -1226,29 +1226,67 @@ fn assign_minerals(grains: &mut [Grain], targets: &[MineralTarget], rng: &mut Ch
     }
 }
 
-/// Grain-size series of the Alashan study (mean diameters A 1.0, B 1.2, C 2.0, D 2.8, E 4.0 mm; A
-/// most uniform, E widest spread).
+/// A grain-size series of the Alashan study (Section 5), named by its letter in job files
+/// (`grains.preset`).
 ///
-/// The study gives only the mean diameters and the order of spread. **Our reading**: diameters
-/// uniform in A [0.6, 1.4] mm, B [0.7, 1.7] mm, C [1.2, 2.8] mm, D [1.6, 4.0] mm,
-/// E [2.4, 5.6] mm (returned in metres). `name` is the letter, case-insensitive, optionally
-/// prefixed by "series"; anything else gives `None`.
+/// The study gives the mean diameters (A 1.0, B 1.2, C 2.0, D 2.8, E 4.0 mm), that the spread
+/// widens from A to E (A most uniform), and the disk count of the smallest grain (A 3, B 3,
+/// C 18, D 16, E 93 disks of about 0.058 mm^2, i.e. smallest grains of about 0.5, 0.5, 1.1, 1.1
+/// and 2.6 mm). **Our reading** ([`GrainPreset::diameters`]): uniform diameters whose minimum
+/// follows those smallest grains and whose width widens from A to E: A 0.6-1.4, B 0.7-1.7,
+/// C 1.2-2.8, D 1.6-4.0, E 2.4-5.6 mm.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(expecting = "one of \"A\", \"B\", \"C\", \"D\" or \"E\"")]
+pub enum GrainPreset {
+    /// Mean 1.0 mm: 0.6-1.4 mm.
+    A,
+    /// Mean 1.2 mm: 0.7-1.7 mm.
+    B,
+    /// Mean 2.0 mm: 1.2-2.8 mm.
+    C,
+    /// Mean 2.8 mm: 1.6-4.0 mm.
+    D,
+    /// Mean 4.0 mm: 2.4-5.6 mm.
+    E,
+}
+
+impl GrainPreset {
+    /// (min, max) grain diameter in m (the type's docs give the reading).
+    pub fn diameters(self) -> (f64, f64) {
+        match self {
+            GrainPreset::A => (0.6e-3, 1.4e-3),
+            GrainPreset::B => (0.7e-3, 1.7e-3),
+            GrainPreset::C => (1.2e-3, 2.8e-3),
+            GrainPreset::D => (1.6e-3, 4.0e-3),
+            GrainPreset::E => (2.4e-3, 5.6e-3),
+        }
+    }
+
+    /// The series' grain sizes: uniform in [`GrainPreset::diameters`].
+    pub fn distribution(self) -> GrainSizeDistribution {
+        let (min_diameter, max_diameter) = self.diameters();
+        GrainSizeDistribution::Uniform {
+            min_diameter,
+            max_diameter,
+        }
+    }
+}
+
+/// The grain sizes of the series called `name`: its letter, case-insensitive, optionally
+/// prefixed by "series" ("C", "series c", "series-C"); anything else gives `None`.
 pub fn series_preset(name: &str) -> Option<GrainSizeDistribution> {
     let lower = name.trim().to_ascii_lowercase();
     let letter = match lower.strip_prefix("series") {
         Some(rest) => rest.trim_start_matches([' ', '_', '-']),
         None => lower.as_str(),
     };
-    let (min_mm, max_mm) = match letter {
-        "a" => (0.6, 1.4),
-        "b" => (0.7, 1.7),
-        "c" => (1.2, 2.8),
-        "d" => (1.6, 4.0),
-        "e" => (2.4, 5.6),
+    let series = match letter {
+        "a" => GrainPreset::A,
+        "b" => GrainPreset::B,
+        "c" => GrainPreset::C,
+        "d" => GrainPreset::D,
+        "e" => GrainPreset::E,
         _ => return None,
     };
-    Some(GrainSizeDistribution::Uniform {
-        min_diameter: min_mm * 1e-3,
-        max_diameter: max_mm * 1e-3,
-    })
+    Some(series.distribution())
 }
