@@ -46,6 +46,7 @@ const AFTER_HELP: &str = "\
 Examples:
   feldspar                                   the main job (UCS and BTS of Alashan granite)
   feldspar example alashan-ucs > ucs.toml    a commented job file to start from
+  feldspar keys                              every job-file key: type, unit, range, default
   feldspar run ucs.toml --set specimen.resolution=paper --threads 2
   feldspar run --resume feldspar-out/ucs     continue an interrupted run
   feldspar specimen ucs.toml                 build and look at a specimen only
@@ -88,6 +89,10 @@ enum Command {
     /// List the built-in example job files, or print one.
     #[command(long_about = EXAMPLE_ABOUT, after_help = EXAMPLE_AFTER)]
     Example(ExampleArgs),
+    /// Print the reference of every job-file key (Markdown): type, unit, allowed values,
+    /// default, description.
+    #[command(long_about = KEYS_ABOUT, after_help = KEYS_AFTER)]
+    Keys,
     /// Time the engine on a standard bonded specimen.
     #[command(long_about = BENCH_ABOUT, after_help = BENCH_AFTER)]
     Bench(BenchArgs),
@@ -207,6 +212,21 @@ const EXAMPLE_AFTER: &str = "\
 Examples:
   feldspar example
   feldspar example alashan-bts > bts.toml";
+
+const KEYS_ABOUT: &str = "\
+Prints the reference of every job-file key as Markdown, table by table: the dotted key (as
+--set takes it; minerals.NAME.KEY for each mineral, specimen.radius_bins[N].KEY for each
+radius bin), its type and unit (the units a quantity string may carry), the allowed values
+(choices, ranges), the default (with what changes it, e.g. test.kind = \"bts\") and a line on
+what it does. It is generated from the code: the keys, types and choices from the job-file
+schema, the defaults from the resolved default job, the ranges from the validator. The same
+text is docs/job-keys.md; a test fails while the two differ. Nothing is written to disk.";
+
+const KEYS_AFTER: &str = "\
+Examples:
+  feldspar keys | less
+  feldspar keys > docs/job-keys.md      regenerate the documentation page
+  feldspar keys | grep pb_ten";
 
 const BENCH_ABOUT: &str = "\
 Builds a standard bonded specimen (a 40 mm x 80 mm rectangle, rmin 0.1 mm, rmax/rmin 1.55, no
@@ -670,6 +690,15 @@ fn cmd_example(a: ExampleArgs) -> Result<(), CliError> {
     }
 }
 
+fn cmd_keys() -> Result<(), CliError> {
+    use std::io::Write;
+    // a closed pipe (`feldspar keys | head`) is not an error
+    let _ = std::io::stdout()
+        .lock()
+        .write_all(feldspar_config::key_reference().as_bytes());
+    Ok(())
+}
+
 fn cmd_bench(a: BenchArgs) -> Result<(), CliError> {
     set_threads(a.threads)?;
     bench::run(&bench::BenchOptions {
@@ -721,6 +750,7 @@ fn main() -> ExitCode {
         Some(Command::Run(a)) => cmd_run(a, &Signals::install()),
         Some(Command::Specimen(a)) => cmd_specimen(a),
         Some(Command::Example(a)) => cmd_example(a),
+        Some(Command::Keys) => cmd_keys(),
         Some(Command::Bench(a)) => cmd_bench(a),
         Some(Command::Study(a)) => study::run(a, &Signals::install()),
         Some(Command::Calibrate(a)) => calibrate::run(a, &Signals::install()),

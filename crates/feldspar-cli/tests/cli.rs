@@ -184,6 +184,27 @@ fn run_refuses_a_finished_or_unfinished_folder_without_force() {
     assert_ok(&again);
 }
 
+/// `feldspar keys` prints the generated key reference, which is docs/job-keys.md.
+#[test]
+fn keys_prints_the_job_key_reference() {
+    let d = TestDir::new("keys");
+    let o = feldspar(d.path(), &["keys"]);
+    assert_ok(&o);
+    let out = text(&o.stdout);
+    assert_eq!(out, feldspar_config::key_reference());
+    let page = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/job-keys.md");
+    assert_eq!(
+        std::fs::read_to_string(page).unwrap(),
+        out,
+        "docs/job-keys.md is stale: run `feldspar keys > docs/job-keys.md`"
+    );
+    assert!(out.contains("| `minerals.NAME.pb_ten` |"), "{out}");
+    assert!(
+        std::fs::read_dir(d.path()).unwrap().next().is_none(),
+        "keys wrote files"
+    );
+}
+
 #[test]
 fn example_lists_and_prints() {
     let d = TestDir::new("example");

@@ -17,7 +17,9 @@
 //!   column (or the override): see [`ConfigError`].
 //!
 //! [`examples()`] lists the commented example jobs; [`Config::to_toml_string`] writes a
-//! configuration back with every value spelled out.
+//! configuration back with every value spelled out; [`key_reference`] is the reference of every
+//! key (docs/job-keys.md, `feldspar keys`), generated from the schema, the defaults and the
+//! validator.
 
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -27,7 +29,9 @@ mod error;
 mod examples;
 pub mod params;
 mod raw;
+mod reference;
 mod resolve;
+mod schema;
 mod tree;
 mod types;
 pub mod units;
@@ -41,6 +45,7 @@ use serde::Deserialize;
 pub use error::{ConfigError, ErrorKind, Location};
 pub use examples::examples;
 pub use params::{specimen_params, test_params};
+pub use reference::key_reference;
 pub use types::{
     AdaptiveRamp, Config, CrackInitiation, DampingVelocity, GrainPreset, GrainsConfig,
     JointKinematics, JointNormal, JointsBetween, LateralStrain, LoadingRate, MineralConfig,
@@ -48,6 +53,8 @@ pub use types::{
     Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind,
     TimestepMethod, MATERIALS, MINERAL_NAMES,
 };
+
+pub use write::toml_number;
 
 use error::Fault;
 use tree::Node;

@@ -17,6 +17,10 @@ use crate::units::{parse_quantity, QuantityKind};
 /// A unit kind at the type level.
 pub(crate) trait UnitKind {
     const KIND: QuantityKind;
+    /// The newtype-struct name a [`Q`] of this kind deserializes under, so that a deserializer
+    /// can tell the kind (the schema walker of `schema.rs`; the document's deserializer reads
+    /// any newtype struct as its content).
+    const NAME: &'static str;
 }
 
 macro_rules! kinds {
@@ -26,8 +30,19 @@ macro_rules! kinds {
             pub(crate) struct $name;
             impl UnitKind for $name {
                 const KIND: QuantityKind = QuantityKind::$kind;
+                const NAME: &'static str = concat!("feldspar_config::quantity::", stringify!($kind));
             }
         )*
+
+        /// The quantity kind whose [`Q`] deserializes as the newtype struct `name`.
+        pub(crate) fn quantity_kind(name: &str) -> Option<QuantityKind> {
+            $(
+                if name == <$name as UnitKind>::NAME {
+                    return Some(QuantityKind::$kind);
+                }
+            )*
+            None
+        }
     };
 }
 
@@ -107,7 +122,7 @@ impl<K: UnitKind> Visitor<'_> for QVisitor<K> {
 
 impl<'de, K: UnitKind> Deserialize<'de> for Q<K> {
     fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        d.deserialize_any(QVisitor(PhantomData))
+        d.deserialize_newtype_struct(K::NAME, QVisitor(PhantomData))
     }
 }
 
@@ -132,7 +147,7 @@ impl<'de> Deserialize<'de> for Seed {
                     .map_err(|_| E::custom("the seed must be below 2^63"))
             }
         }
-        d.deserialize_any(V)
+        d.deserialize_i64(V)
     }
 }
 
@@ -195,7 +210,7 @@ impl<'de> Deserialize<'de> for RawRadiusBins {
                 Ok(RawRadiusBins(bins))
             }
         }
-        d.deserialize_any(V)
+        d.deserialize_seq(V)
     }
 }
 

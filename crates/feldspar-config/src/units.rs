@@ -103,6 +103,24 @@ const TIME: &[(&str, Scale)] = &[
 ];
 
 impl QuantityKind {
+    /// Every kind, in the order the key reference lists them.
+    pub const ALL: [QuantityKind; 8] = [
+        QuantityKind::Length,
+        QuantityKind::Stress,
+        QuantityKind::Velocity,
+        QuantityKind::StrainRate,
+        QuantityKind::Angle,
+        QuantityKind::Density,
+        QuantityKind::Time,
+        QuantityKind::Dimensionless,
+    ];
+
+    /// Every unit string [`parse_quantity`] accepts for this kind, aliases included
+    /// (`"um"`, `"µm"`, ...); empty for a plain number.
+    pub fn accepted_units(self) -> Vec<&'static str> {
+        self.table().iter().map(|(name, _)| *name).collect()
+    }
+
     /// The name used in messages, with its article ("a length", "an angle").
     pub fn description(self) -> &'static str {
         match self {

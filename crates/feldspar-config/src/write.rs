@@ -5,8 +5,10 @@ use std::fmt::Write as _;
 
 use crate::types::{variant_name as name, AdaptiveRamp, Config, LoadingRate};
 
-/// A float as TOML: the shortest text that reads back as the same `f64`.
-fn num(x: f64) -> String {
+/// A float as a TOML number: the shortest text that reads back as the same `f64` (`inf`,
+/// `-inf` and `nan` as TOML spells them). Job files, `--set` overrides and the calibration's
+/// overrides are written with it.
+pub fn toml_number(x: f64) -> String {
     if x.is_nan() {
         "nan".into()
     } else if x.is_infinite() {
@@ -37,7 +39,7 @@ impl W {
     }
 
     fn f(&mut self, key: &str, x: f64, comment: &str) {
-        self.raw(key, &num(x), comment);
+        self.raw(key, &toml_number(x), comment);
     }
 
     fn s(&mut self, key: &str, v: &str, comment: &str) {
@@ -78,9 +80,9 @@ impl Config {
                 .map(|b| {
                     format!(
                         "{{ lo = {}, hi = {}, volume_fraction = {} }}",
-                        num(b.lo),
-                        num(b.hi),
-                        num(b.volume_fraction)
+                        toml_number(b.lo),
+                        toml_number(b.hi),
+                        toml_number(b.volume_fraction)
                     )
                 })
                 .collect();
