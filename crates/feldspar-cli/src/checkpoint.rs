@@ -30,8 +30,10 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 /// and the configuration hold the confining stress, the grip length and the crack-initiation
 /// method; the test its side walls' and grips' state and each curve point its sigma_3. 14: the
 /// configuration holds the engine's and the specimen's own option types (the time-step
-/// method's variants in the engine's order).
-pub const FORMAT: u32 = 14;
+/// method's variants in the engine's order). 15: the configuration holds the engine's materials,
+/// the specimen's joint set and radius bins (a mineral's density now follows its friction; the
+/// joint's options precede its strengths).
+pub const FORMAT: u32 = 15;
 
 const MAGIC: &[u8; 8] = b"FLDCKPT1";
 

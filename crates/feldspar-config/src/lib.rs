@@ -47,11 +47,11 @@ pub use examples::examples;
 pub use params::{specimen_params, test_params};
 pub use reference::key_reference;
 pub use types::{
-    AdaptiveRamp, Config, CrackInitiation, DampingVelocity, GrainPreset, GrainsConfig,
-    JointKinematics, JointNormal, JointsBetween, LateralStrain, LoadingRate, MineralConfig,
-    ModulusMethod, NumericsConfig, OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution,
-    Shape, SmoothJointConfig, SpecimenConfig, StiffnessReading, TestConfig, TestKind,
-    TimestepMethod, MATERIALS, MINERAL_NAMES,
+    AdaptiveRamp, BondMaterial, Config, CrackInitiation, DampingVelocity, GrainPreset,
+    GrainsConfig, JointKinematics, JointNormal, JointSpec, JointsBetween, LateralStrain,
+    LinearMaterial, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig, OutputConfig,
+    Packing, PackingRelaxation, RadiusBin, Resolution, Shape, SpecimenConfig, StiffnessReading,
+    TestConfig, TestKind, TimestepMethod, MATERIALS, MINERAL_NAMES,
 };
 
 pub use write::toml_number;

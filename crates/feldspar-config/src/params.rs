@@ -2,14 +2,14 @@
 //! crates: the specimen's ([`SpecimenParams`]) and the test's ([`TestParams`]).
 //!
 //! The option types that both sides share (the test kind, the modulus and lateral-strain
-//! methods, the joint normal) are the library crates' own, named in the job file by their serde
-//! names; the rest is mapped here, field by field.
+//! methods, the joint normal) and the structs (the materials, the joint set, the radius bins)
+//! are the library crates' own, held by the configuration as they are; the rest is mapped here.
 
 use crate as cfg;
-use feldspar_core::{BondMaterial, LinearMaterial, Settings};
+use feldspar_core::Settings;
 use feldspar_lab::{SlowdownRamp, TestParams};
-use feldspar_specimen::genesis::{RadiusBin, RadiusDistribution};
-use feldspar_specimen::specimen::{JointSpec, MineralSpec, SpecimenParams, SpecimenShape};
+use feldspar_specimen::genesis::RadiusDistribution;
+use feldspar_specimen::specimen::{MineralSpec, SpecimenParams, SpecimenShape};
 
 /// Porosity of genesis' initial cloud of disks (PFC `pk_nc`; fistPkg's PB example uses 0.08):
 /// the disks are drawn at this porosity before the relaxation and the grain scaling to the
@@ -39,21 +39,8 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
         .filter(|(_, m)| m.fraction > 0.0 || c.minerals.len() == 1)
         .map(|(name, m)| MineralSpec {
             name: name.to_string(),
-            linear: LinearMaterial {
-                emod: m.emod,
-                kratio: m.kratio,
-                fric: m.fric,
-                density: m.density,
-            },
-            bond: BondMaterial {
-                pb_emod: m.pb_emod,
-                pb_kratio: m.pb_kratio,
-                pb_ten: m.pb_ten,
-                pb_coh: m.pb_coh,
-                pb_fa: m.pb_fa,
-                pb_rmul: m.pb_rmul,
-                pb_mcf: m.pb_mcf,
-            },
+            linear: m.linear,
+            bond: m.bond,
             fraction: if c.minerals.len() == 1 {
                 1.0
             } else {
@@ -77,7 +64,6 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
             height: s.height,
         },
     };
-    let j = &c.smooth_joint;
     let grains =
         (c.grains.enabled && s.shape != cfg::Shape::Lattice).then(|| match c.grains.preset {
             Some(p) => p.diameters(),
@@ -91,20 +77,7 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
         installation_stress: s.installation_stress,
         cloud_porosity: CLOUD_POROSITY,
         minerals,
-        joint: JointSpec {
-            sj_kn_factor: j.sj_kn_factor,
-            sj_ks_factor: j.sj_ks_factor,
-            reading: j.stiffness_reading,
-            kinematics: j.kinematics,
-            normal: j.normal,
-            between: j.between,
-            sj_ten: j.sj_ten,
-            sj_coh: j.sj_coh,
-            sj_fa: j.sj_fa,
-            sj_fric: j.sj_fric,
-            sj_da: j.sj_da,
-            sj_rmul: j.sj_rmul,
-        },
+        joint: c.smooth_joint,
         grains,
         installation_gap: INSTALLATION_GAP,
         radii: radius_distribution(s),
@@ -131,16 +104,7 @@ fn radius_distribution(s: &cfg::SpecimenConfig) -> RadiusDistribution {
     if s.radius_bins.is_empty() {
         RadiusDistribution::Uniform
     } else {
-        RadiusDistribution::Bins(
-            s.radius_bins
-                .iter()
-                .map(|b| RadiusBin {
-                    lo: b.lo,
-                    hi: b.hi,
-                    volume_fraction: b.volume_fraction,
-                })
-                .collect(),
-        )
+        RadiusDistribution::Bins(s.radius_bins.clone())
     }
 }
 
@@ -189,7 +153,7 @@ pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::PackingRelaxation;
+    use crate::{PackingRelaxation, RadiusBin};
 
     #[test]
     fn radius_bins_reach_the_specimen_params() {

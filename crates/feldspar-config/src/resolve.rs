@@ -7,10 +7,11 @@ use std::path::PathBuf;
 use crate::error::{ErrorKind, Fault};
 use crate::raw::{Number, RawConfig, RawMineral, RawRadiusBins, RawSmoothJoint};
 use crate::types::{
-    AdaptiveRamp, Config, DampingVelocity, GrainsConfig, JointKinematics, JointNormal,
-    JointsBetween, LateralStrain, LoadingRate, MineralConfig, ModulusMethod, NumericsConfig,
-    OutputConfig, Packing, PackingRelaxation, RadiusBin, Resolution, Shape, SmoothJointConfig,
-    SpecimenConfig, StiffnessReading, TestConfig, TestKind, TimestepMethod, MATERIALS,
+    AdaptiveRamp, BondMaterial, Config, DampingVelocity, GrainsConfig, JointKinematics,
+    JointNormal, JointSpec, JointsBetween, LateralStrain, LinearMaterial, LoadingRate,
+    MineralConfig, ModulusMethod, NumericsConfig, OutputConfig, Packing, PackingRelaxation,
+    RadiusBin, Resolution, Shape, SpecimenConfig, StiffnessReading, TestConfig, TestKind,
+    TimestepMethod, MATERIALS,
 };
 
 /// One mineral of a preset, in the units of the study's Table 1.
@@ -171,12 +172,16 @@ impl PartialMineral {
                 )
             })
         };
-        Ok(MineralConfig {
-            fraction: need(self.fraction, "fraction")?,
-            density: need(self.density, "density")?,
+        // in the job file's order, so that the first missing key is reported
+        let fraction = need(self.fraction, "fraction")?;
+        let density = need(self.density, "density")?;
+        let linear = LinearMaterial {
             emod: need(self.emod, "emod")?,
             kratio: need(self.kratio, "kratio")?,
             fric: need(self.fric, "fric")?,
+            density,
+        };
+        let bond = BondMaterial {
             pb_emod: need(self.pb_emod, "pb_emod")?,
             pb_kratio: need(self.pb_kratio, "pb_kratio")?,
             pb_ten: need(self.pb_ten, "pb_ten")?,
@@ -184,6 +189,11 @@ impl PartialMineral {
             pb_fa: need(self.pb_fa, "pb_fa")?,
             pb_rmul: need(self.pb_rmul, "pb_rmul")?,
             pb_mcf: need(self.pb_mcf, "pb_mcf")?,
+        };
+        Ok(MineralConfig {
+            fraction,
+            linear,
+            bond,
             min_diameter: self.min_diameter,
             max_diameter: self.max_diameter,
         })
@@ -192,8 +202,8 @@ impl PartialMineral {
 
 /// The Alashan smooth joint (Table 1): factors 0.5 / 0.8, 10 MPa, 60 MPa, 40 deg, 0.8; the study
 /// gives no dilation angle or radius multiplier, so PFC's defaults 0 and 1 are used.
-fn alashan_smooth_joint() -> SmoothJointConfig {
-    SmoothJointConfig {
+fn alashan_smooth_joint() -> JointSpec {
+    JointSpec {
         sj_kn_factor: 0.5,
         sj_ks_factor: 0.8,
         // reading A (since 2026-12-18; B before): at the study's resolution (R_min 0.1 mm,
@@ -204,7 +214,7 @@ fn alashan_smooth_joint() -> SmoothJointConfig {
         // continuous at unit
         // factors (feldspar-lab/tests/stiffness_reading.rs) and matched the study's E only at
         // the quick resolution, where 27 % of the contacts lie on boundaries
-        stiffness_reading: StiffnessReading::A,
+        reading: StiffnessReading::A,
         sj_ten: 10e6,
         sj_coh: 60e6,
         sj_fa: 40.0,
@@ -219,11 +229,11 @@ fn alashan_smooth_joint() -> SmoothJointConfig {
 
 /// PFC's property defaults of the smooth-joint model (all 0, `sj_rmul` 1); used only where no
 /// grain boundaries exist, so nothing reads them.
-fn pfc_default_smooth_joint() -> SmoothJointConfig {
-    SmoothJointConfig {
+fn pfc_default_smooth_joint() -> JointSpec {
+    JointSpec {
         sj_kn_factor: 0.0,
         sj_ks_factor: 0.0,
-        stiffness_reading: StiffnessReading::A,
+        reading: StiffnessReading::A,
         sj_ten: 0.0,
         sj_coh: 0.0,
         sj_fa: 0.0,
@@ -238,9 +248,9 @@ fn pfc_default_smooth_joint() -> SmoothJointConfig {
 
 fn smooth_joint(
     raw: Option<RawSmoothJoint>,
-    preset: Option<SmoothJointConfig>,
+    preset: Option<JointSpec>,
     grains_enabled: bool,
-) -> Result<SmoothJointConfig, Fault> {
+) -> Result<JointSpec, Fault> {
     let base = match preset {
         Some(p) => p,
         None => {
@@ -274,10 +284,10 @@ fn smooth_joint(
     let Some(raw) = raw else {
         return Ok(base);
     };
-    Ok(SmoothJointConfig {
+    Ok(JointSpec {
         sj_kn_factor: raw.sj_kn_factor.map_or(base.sj_kn_factor, |q| q.0),
         sj_ks_factor: raw.sj_ks_factor.map_or(base.sj_ks_factor, |q| q.0),
-        stiffness_reading: raw.stiffness_reading.unwrap_or(base.stiffness_reading),
+        reading: raw.stiffness_reading.unwrap_or(base.reading),
         sj_ten: raw.sj_ten.map_or(base.sj_ten, |q| q.0),
         sj_coh: raw.sj_coh.map_or(base.sj_coh, |q| q.0),
         sj_fa: raw.sj_fa.map_or(base.sj_fa, |q| q.0),
@@ -473,7 +483,7 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
     };
     let largest_emod = minerals
         .values()
-        .map(|m| m.emod)
+        .map(|m| m.linear.emod)
         .fold(f64::NEG_INFINITY, f64::max);
     let test = TestConfig {
         kind,

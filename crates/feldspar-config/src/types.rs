@@ -6,10 +6,14 @@ use std::path::PathBuf;
 
 // The lab's own option types (one definition per concept, as the specimen's): a test kind is
 // defined in feldspar-lab and named here.
-pub use feldspar_core::{DampingVelocity, JointKinematics, TimestepMethod};
+pub use feldspar_core::{
+    BondMaterial, DampingVelocity, JointKinematics, LinearMaterial, TimestepMethod,
+};
 pub use feldspar_lab::{CrackInitiation, LateralStrain, ModulusMethod, TestKind};
-pub use feldspar_specimen::genesis::PackingRelaxation;
-pub use feldspar_specimen::specimen::{JointNormal, JointsBetween, StiffnessReading};
+// The radius bin, the materials and the joint set are the library's own structs too: the
+// resolved configuration holds what the specimen and the engine take.
+pub use feldspar_specimen::genesis::{PackingRelaxation, RadiusBin};
+pub use feldspar_specimen::specimen::{JointNormal, JointSpec, JointsBetween, StiffnessReading};
 use serde::{Deserialize, Serialize};
 
 /// The mineral names a `[minerals.<name>]` table may use, in Feldspar's fixed order (the order of
@@ -43,8 +47,11 @@ pub struct Config {
     pub grains: GrainsConfig,
     /// Micro-properties per mineral, keyed by mineral name (one of [`MINERAL_NAMES`]).
     pub minerals: BTreeMap<String, MineralConfig>,
-    /// The bonded smooth joints on every grain boundary.
-    pub smooth_joint: SmoothJointConfig,
+    /// The bonded smooth joints on every grain boundary (`[smooth_joint]`; the job file's
+    /// `stiffness_reading` is [`JointSpec::reading`]). Ranges: factors > 0 (>= 0 when grains are
+    /// disabled), strengths >= 0 (infinite = unbreakable), angles in [0, 90) degrees,
+    /// `sj_fric` >= 0, `sj_rmul` > 0.
+    pub smooth_joint: JointSpec,
     /// The laboratory test to run.
     pub test: TestConfig,
     /// Numerical settings of the time stepping.
@@ -127,6 +134,8 @@ pub struct SpecimenConfig {
     ///
     /// [`lo`]: RadiusBin::lo
     /// [`hi`]: RadiusBin::hi
+    ///
+    /// The bins are the specimen's own [`RadiusBin`]s.
     // always serialised (no skip_serializing_if): checkpoints are bincode, which cannot skip
     #[serde(default)]
     pub radius_bins: Vec<RadiusBin>,
@@ -147,23 +156,6 @@ pub struct SpecimenConfig {
     /// A saved specimen to load instead of generating one. Default none. A relative path is
     /// kept as written (relative to the working directory of the run).
     pub load: Option<PathBuf>,
-}
-
-/// One bin of `specimen.radius_bins` (PFC `ball distribute ... bin`); radii in multiples of
-/// `specimen.rmin`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RadiusBin {
-    /// Smallest radius of the bin, x rmin, >= 1.
-    pub lo: f64,
-    /// Largest radius of the bin, x rmin, in [`lo`, `rmax_ratio`].
-    ///
-    /// [`lo`]: RadiusBin::lo
-    /// [`rmax_ratio`]: SpecimenConfig::rmax_ratio
-    pub hi: f64,
-    /// Fraction of the solid area (PFC's volume fraction in 2D) held by the bin's disks, in
-    /// (0, 1]; the fractions of all bins sum to 1 (within 1e-6).
-    pub volume_fraction: f64,
 }
 
 impl SpecimenConfig {
@@ -238,80 +230,26 @@ pub struct GrainsConfig {
     pub max_diameter: f64,
 }
 
-/// Micro-properties of one mineral (intra-grain linear parallel bonds), PFC names.
+/// Micro-properties of one mineral (intra-grain linear parallel bonds), PFC names. The job
+/// file's flat keys (`[minerals.quartz] emod`, `pb_ten`, ...) fill the engine's own
+/// [`LinearMaterial`] and [`BondMaterial`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MineralConfig {
     /// Area fraction of the specimen, in [0, 1]; the fractions of all minerals sum to 1
     /// (within 1e-6).
     pub fraction: f64,
-    /// Particle density, kg/m3, > 0.
-    pub density: f64,
-    /// Linear contact effective modulus E* (`emod`), Pa, > 0.
-    pub emod: f64,
-    /// Linear contact normal-to-shear stiffness ratio kn/ks (`kratio`), > 0.
-    pub kratio: f64,
-    /// Linear contact friction coefficient (`fric`), >= 0.
-    pub fric: f64,
-    /// Parallel-bond effective modulus Ē* (`pb_emod`), Pa, > 0.
-    pub pb_emod: f64,
-    /// Parallel-bond stiffness ratio k̄n/k̄s (`pb_kratio`), > 0.
-    pub pb_kratio: f64,
-    /// Parallel-bond tensile strength σ̄c (`pb_ten`), Pa, >= 0; infinite = never breaks in
-    /// tension.
-    pub pb_ten: f64,
-    /// Parallel-bond cohesion c̄ (`pb_coh`), Pa, >= 0; infinite = never breaks in shear.
-    pub pb_coh: f64,
-    /// Parallel-bond friction angle φ̄ (`pb_fa`), degrees, in [0, 90).
-    pub pb_fa: f64,
-    /// Parallel-bond radius multiplier λ̄ (`pb_rmul`), > 0.
-    pub pb_rmul: f64,
-    /// Moment-contribution factor β̄ (`pb_mcf`), in [0, 1].
-    pub pb_mcf: f64,
+    /// The linear contact (`emod` Pa > 0, `kratio` > 0, `fric` >= 0) and the particle
+    /// `density` (kg/m3, > 0).
+    pub linear: LinearMaterial,
+    /// The parallel bond: `pb_emod` Pa > 0, `pb_kratio` > 0, `pb_ten` and `pb_coh` Pa >= 0
+    /// (infinite = never breaks in tension or shear), `pb_fa` degrees in [0, 90), `pb_rmul`
+    /// > 0, `pb_mcf` in [0, 1].
+    pub bond: BondMaterial,
     /// Minimum grain diameter of this mineral, m, > 0; none = `grains.min_diameter`.
     pub min_diameter: Option<f64>,
     /// Maximum grain diameter of this mineral, m, >= its minimum; none = `grains.max_diameter`.
     pub max_diameter: Option<f64>,
-}
-
-/// Bonded smooth joints on grain boundaries, PFC names; one set for every boundary.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SmoothJointConfig {
-    /// Normal stiffness factor on the reference stiffness (see `stiffness_reading`),
-    /// dimensionless, > 0 (>= 0 when grains are disabled).
-    pub sj_kn_factor: f64,
-    /// Shear stiffness factor on the reference stiffness, dimensionless, > 0 (>= 0 when grains
-    /// are disabled).
-    pub sj_ks_factor: f64,
-    /// Reading of the stiffness factors. Default `A` (since 2026-12-18; `B` before for the
-    /// alashan-granite preset): the closer of the two to the study's model at its resolution
-    /// (docs/fidelity.md, "Which stiffness reading"); `B` keeps E continuous at unit factors
-    /// (feldspar-lab/tests/stiffness_reading.rs).
-    pub stiffness_reading: StiffnessReading,
-    /// Bond tensile strength (`sj_ten`), Pa, >= 0; infinite = unbreakable in tension.
-    pub sj_ten: f64,
-    /// Bond cohesion (`sj_coh`), Pa, >= 0; infinite = unbreakable in shear.
-    pub sj_coh: f64,
-    /// Bond friction angle (`sj_fa`), degrees, in [0, 90).
-    pub sj_fa: f64,
-    /// Friction coefficient of the unbonded joint (`sj_fric`), >= 0.
-    pub sj_fric: f64,
-    /// Dilation angle (`sj_da`), degrees, in [0, 90).
-    pub sj_da: f64,
-    /// Radius multiplier (`sj_rmul`), > 0.
-    pub sj_rmul: f64,
-    /// Which relative motion the joints see. Default `contact_point` (PFC's reading);
-    /// `centres` is YADE JCFpm's (docs/fidelity.md, "Where the strength goes").
-    pub kinematics: JointKinematics,
-    /// How a joint's normal is chosen. Default `crossed_edge` (since 2026-12-23): the normal of
-    /// the grain edge the contact's centre line crosses, nearest the contact point (PFC's rule);
-    /// `sites` is the direction between the two grains' sites (the rule before).
-    pub normal: JointNormal,
-    /// Which boundaries are joints. Default `grains` (every grain boundary, Potyondy's GBM);
-    /// `minerals` bonds a boundary between two grains of one mineral with that mineral's
-    /// parallel bond (docs/fidelity.md).
-    pub between: JointsBetween,
 }
 
 /// How fast the platens move.

@@ -190,17 +190,17 @@ impl Config {
                 ));
             }
             check(&key("fraction"), m.fraction, "", R::Closed(0.0, 1.0))?;
-            check(&key("density"), m.density, "kg/m3", R::Positive)?;
-            check(&key("emod"), m.emod, "Pa", R::Positive)?;
-            check(&key("kratio"), m.kratio, "", R::Positive)?;
-            check(&key("fric"), m.fric, "", R::NonNegative)?;
-            check(&key("pb_emod"), m.pb_emod, "Pa", R::Positive)?;
-            check(&key("pb_kratio"), m.pb_kratio, "", R::Positive)?;
-            check(&key("pb_ten"), m.pb_ten, "Pa", R::Strength)?;
-            check(&key("pb_coh"), m.pb_coh, "Pa", R::Strength)?;
-            check(&key("pb_fa"), m.pb_fa, "deg", R::ClosedOpen(0.0, 90.0))?;
-            check(&key("pb_rmul"), m.pb_rmul, "", R::Positive)?;
-            check(&key("pb_mcf"), m.pb_mcf, "", R::Closed(0.0, 1.0))?;
+            check(&key("density"), m.linear.density, "kg/m3", R::Positive)?;
+            check(&key("emod"), m.linear.emod, "Pa", R::Positive)?;
+            check(&key("kratio"), m.linear.kratio, "", R::Positive)?;
+            check(&key("fric"), m.linear.fric, "", R::NonNegative)?;
+            check(&key("pb_emod"), m.bond.pb_emod, "Pa", R::Positive)?;
+            check(&key("pb_kratio"), m.bond.pb_kratio, "", R::Positive)?;
+            check(&key("pb_ten"), m.bond.pb_ten, "Pa", R::Strength)?;
+            check(&key("pb_coh"), m.bond.pb_coh, "Pa", R::Strength)?;
+            check(&key("pb_fa"), m.bond.pb_fa, "deg", R::ClosedOpen(0.0, 90.0))?;
+            check(&key("pb_rmul"), m.bond.pb_rmul, "", R::Positive)?;
+            check(&key("pb_mcf"), m.bond.pb_mcf, "", R::Closed(0.0, 1.0))?;
             if let Some(d) = m.min_diameter {
                 check(&key("min_diameter"), d, "m", R::Positive)?;
             }

@@ -126,17 +126,17 @@ impl Config {
         for (name, m) in self.minerals_in_order() {
             w.header(&format!("minerals.{name}"));
             w.f("fraction", m.fraction, "area fraction");
-            w.f("density", m.density, "kg/m3");
-            w.f("emod", m.emod, "Pa, contact E*");
-            w.f("kratio", m.kratio, "kn/ks");
-            w.f("fric", m.fric, "friction coefficient");
-            w.f("pb_emod", m.pb_emod, "Pa, parallel-bond modulus");
-            w.f("pb_kratio", m.pb_kratio, "parallel-bond kn/ks");
-            w.f("pb_ten", m.pb_ten, "Pa, bond tensile strength");
-            w.f("pb_coh", m.pb_coh, "Pa, bond cohesion");
-            w.f("pb_fa", m.pb_fa, "deg, bond friction angle");
-            w.f("pb_rmul", m.pb_rmul, "bond radius multiplier");
-            w.f("pb_mcf", m.pb_mcf, "moment-contribution factor");
+            w.f("density", m.linear.density, "kg/m3");
+            w.f("emod", m.linear.emod, "Pa, contact E*");
+            w.f("kratio", m.linear.kratio, "kn/ks");
+            w.f("fric", m.linear.fric, "friction coefficient");
+            w.f("pb_emod", m.bond.pb_emod, "Pa, parallel-bond modulus");
+            w.f("pb_kratio", m.bond.pb_kratio, "parallel-bond kn/ks");
+            w.f("pb_ten", m.bond.pb_ten, "Pa, bond tensile strength");
+            w.f("pb_coh", m.bond.pb_coh, "Pa, bond cohesion");
+            w.f("pb_fa", m.bond.pb_fa, "deg, bond friction angle");
+            w.f("pb_rmul", m.bond.pb_rmul, "bond radius multiplier");
+            w.f("pb_mcf", m.bond.pb_mcf, "moment-contribution factor");
             if let Some(d) = m.min_diameter {
                 w.f("min_diameter", d, "m, grain size of this mineral");
             }
@@ -166,7 +166,7 @@ impl Config {
             j.sj_ks_factor,
             "on the reference shear stiffness",
         );
-        w.s("stiffness_reading", &name(&j.stiffness_reading), "A | B");
+        w.s("stiffness_reading", &name(&j.reading), "A | B");
         w.f("sj_ten", j.sj_ten, "Pa, bond tensile strength");
         w.f("sj_coh", j.sj_coh, "Pa, bond cohesion");
         w.f("sj_fa", j.sj_fa, "deg, bond friction angle");

@@ -41,23 +41,40 @@ fn default_config_is_the_study() {
     );
     let q = &c.minerals["quartz"];
     assert_eq!(
-        (q.fraction, q.density, q.emod, q.kratio, q.fric),
+        (
+            q.fraction,
+            q.linear.density,
+            q.linear.emod,
+            q.linear.kratio,
+            q.linear.fric
+        ),
         (0.25, 2600.0, 60e9, 1.0, 0.8)
     );
     assert_eq!(
-        (q.pb_emod, q.pb_kratio, q.pb_ten, q.pb_coh),
+        (
+            q.bond.pb_emod,
+            q.bond.pb_kratio,
+            q.bond.pb_ten,
+            q.bond.pb_coh
+        ),
         (60e9, 1.0, 50e6, 90e6)
     );
-    assert_eq!((q.pb_fa, q.pb_rmul, q.pb_mcf), (50.0, 1.0, 0.2));
+    assert_eq!(
+        (q.bond.pb_fa, q.bond.pb_rmul, q.bond.pb_mcf),
+        (50.0, 1.0, 0.2)
+    );
     let b = &c.minerals["biotite"];
     assert_eq!(
-        (b.fraction, b.density, b.emod, b.kratio),
+        (b.fraction, b.linear.density, b.linear.emod, b.linear.kratio),
         (0.10, 2850.0, 23e9, 3.0)
     );
-    assert_eq!((b.pb_ten, b.pb_coh, b.pb_fa), (40e6, 125e6, 45.0));
+    assert_eq!(
+        (b.bond.pb_ten, b.bond.pb_coh, b.bond.pb_fa),
+        (40e6, 125e6, 45.0)
+    );
     let f = &c.minerals["alkali_feldspar"];
     assert_eq!(
-        (f.fraction, f.emod, f.pb_coh, f.pb_fa),
+        (f.fraction, f.linear.emod, f.bond.pb_coh, f.bond.pb_fa),
         (0.5, 45e9, 113e6, 48.0)
     );
     let j = &c.smooth_joint;
@@ -105,7 +122,7 @@ fn lattice_example_is_one_unbreakable_mineral_without_grains() {
     assert_eq!(c.minerals.len(), 1);
     let m = c.minerals.values().next().unwrap();
     assert_eq!(m.fraction, 1.0);
-    assert!(m.pb_ten.is_infinite() && m.pb_coh.is_infinite());
+    assert!(m.bond.pb_ten.is_infinite() && m.bond.pb_coh.is_infinite());
     assert_eq!(c.test.loading_rate, LoadingRate::StrainRate(0.05));
     // each platen: half the strain rate times the height
     assert!((c.platen_velocity() - 0.5 * 0.05 * 0.08).abs() < 1e-15);

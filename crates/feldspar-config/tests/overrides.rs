@@ -30,7 +30,7 @@ fn values_are_toml_or_else_strings() {
     assert_eq!(c.platen_velocity(), 5e-3);
     assert_eq!(c.numerics.damping, 0.5);
     assert!(!c.output.png);
-    assert!(c.minerals["quartz"].pb_ten.is_infinite());
+    assert!(c.minerals["quartz"].bond.pb_ten.is_infinite());
 }
 
 #[test]

@@ -193,8 +193,8 @@ fn a_config_changed_in_code_round_trips() {
     c.specimen.shape = Shape::Disk;
     c.test.loading_rate = LoadingRate::StrainRate(1e-3);
     c.test.modulus_method = ModulusMethod::Tangent50;
-    c.smooth_joint.stiffness_reading = StiffnessReading::B;
-    c.minerals.get_mut("quartz").unwrap().emod = 61.5e9;
+    c.smooth_joint.reading = StiffnessReading::B;
+    c.minerals.get_mut("quartz").unwrap().linear.emod = 61.5e9;
     c.validate().unwrap();
     let again = parse_str(&c.to_toml_string(), "w.toml", &[]).unwrap();
     assert_eq!(c, again);

@@ -110,8 +110,8 @@ fn units_in_a_job_file() {
     assert_eq!(c.specimen.width, 0.05);
     assert_eq!(c.specimen.height, 100.0, "an integer is SI too");
     assert!(close(c.platen_velocity(), 1e-6));
-    assert_eq!(c.minerals["quartz"].pb_fa, 51.0);
-    assert_eq!(c.minerals["quartz"].density, 2600.0);
+    assert_eq!(c.minerals["quartz"].bond.pb_fa, 51.0);
+    assert_eq!(c.minerals["quartz"].linear.density, 2600.0);
     assert_eq!(c.output.checkpoint_interval, 120.0);
 }
 

@@ -201,16 +201,19 @@ pub fn load(source: &str) -> Result<Calibration, CliError> {
     parse(&text, source, &dir, &stem)
 }
 
-/// The value at a dotted key of a resolved configuration (SI), if the key holds a number.
+/// The value at a dotted job-file key of a resolved configuration (SI), if the key holds a
+/// number. Read from the configuration as a job file writes it (`to_toml_string`), so the keys
+/// are the job file's own (`minerals.quartz.pb_coh`), whatever the layout of the structs.
 pub fn value_at(config: &Config, key: &str) -> Option<f64> {
-    let mut v = toml::Value::try_from(config).ok()?;
-    for part in key.split('.') {
-        v = v.get(part)?.clone();
+    let doc: toml::Table = config.to_toml_string().parse().ok()?;
+    let mut parts = key.split('.');
+    let mut v = doc.get(parts.next()?)?;
+    for part in parts {
+        v = v.get(part)?;
     }
     match v {
-        toml::Value::Float(f) => Some(f),
-        toml::Value::Integer(i) => Some(i as f64),
-        toml::Value::String(s) if s == "inf" => Some(f64::INFINITY),
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
         _ => None,
     }
 }
@@ -748,7 +751,7 @@ fn keys_of(p: &Parameter) -> Vec<String> {
 fn effective_kratio(c: &Config) -> f64 {
     let (mut s, mut w) = (0.0, 0.0);
     for m in c.minerals.values() {
-        s += m.fraction * m.pb_kratio;
+        s += m.fraction * m.bond.pb_kratio;
         w += m.fraction;
     }
     if w > 0.0 {

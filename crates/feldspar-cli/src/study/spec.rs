@@ -916,7 +916,7 @@ mod tests {
         assert!(s.runs[0]
             .dir
             .starts_with("kratio_2.0_pb_emod_50_GPa-ucs-s1-"));
-        assert_eq!(s.runs[0].config.minerals["quartz"].kratio, 2.0);
+        assert_eq!(s.runs[0].config.minerals["quartz"].linear.kratio, 2.0);
     }
 
     #[test]
