@@ -28,4 +28,4 @@ pub mod newton;
 pub use driver::{
     calibrate, Estimate, Evaluate, Evaluation, Observation, Outcome, Phase, StageOutcome,
 };
-pub use model::{number, Binding, Method, Metric, Needs, Parameter, Problem, Role, Stage, Target};
+pub use model::{Binding, Method, Metric, Needs, Parameter, Problem, Role, Stage, Target};

@@ -266,14 +266,13 @@ impl Parameter {
         (self.to_coord(self.lo), self.to_coord(self.hi))
     }
 
-    /// The `key=value` overrides (SI numbers) that set this parameter to `v`.
-    pub fn overrides(&self, v: f64) -> Vec<String> {
+    /// The job-file keys this parameter sets at `v`, with their values (SI numbers): the key
+    /// itself, or each scaled key at `v` times its base value. The caller writes them as
+    /// `key=value` overrides (feldspar-cli, with `feldspar_config::toml_number`).
+    pub fn settings(&self, v: f64) -> Vec<(String, f64)> {
         match &self.binding {
-            Binding::Key { key } => vec![format!("{key}={}", number(v))],
-            Binding::Scale { keys } => keys
-                .iter()
-                .map(|(k, base)| format!("{k}={}", number(v * base)))
-                .collect(),
+            Binding::Key { key } => vec![(key.clone(), v)],
+            Binding::Scale { keys } => keys.iter().map(|(k, base)| (k.clone(), v * base)).collect(),
         }
     }
 
@@ -293,15 +292,6 @@ impl Parameter {
         roles.sort();
         roles.dedup();
         roles.iter().map(|&role| metric.sensitivity(role, r)).sum()
-    }
-}
-
-/// A number as a job file reads it back exactly (shortest round-trip form).
-pub fn number(v: f64) -> String {
-    if v.is_infinite() {
-        if v > 0.0 { "inf" } else { "-inf" }.to_string()
-    } else {
-        format!("{v:?}")
     }
 }
 
@@ -381,12 +371,13 @@ impl Problem {
         self.parameters.iter().map(|p| p.start).collect()
     }
 
-    /// The overrides of a point (a value per parameter).
-    pub fn overrides(&self, x: &[f64]) -> Vec<String> {
+    /// The job-file keys a point (a value per parameter) sets, with their values (see
+    /// [`Parameter::settings`]).
+    pub fn settings(&self, x: &[f64]) -> Vec<(String, f64)> {
         self.parameters
             .iter()
             .zip(x)
-            .flat_map(|(p, &v)| p.overrides(v))
+            .flat_map(|(p, &v)| p.settings(v))
             .collect()
     }
 }

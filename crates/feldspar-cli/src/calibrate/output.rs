@@ -149,12 +149,12 @@ pub fn write_history(
             cal.problem.stages[ev.stage].name.clone(),
             ev.phase.name().to_string(),
         ];
-        row.extend(ev.x.iter().map(|v| feldspar_calibrate::number(*v)));
+        row.extend(ev.x.iter().map(|v| feldspar_config::toml_number(*v)));
         for (t, e) in cal.problem.targets.iter().zip(&ev.estimates) {
             match e {
                 Some(e) => {
-                    row.push(feldspar_calibrate::number(e.mean));
-                    row.push(feldspar_calibrate::number(e.standard_error));
+                    row.push(feldspar_config::toml_number(e.mean));
+                    row.push(feldspar_config::toml_number(e.standard_error));
                     row.push(format!("{:.5}", t.relative_error(e.mean)));
                 }
                 None => row.extend([String::new(), String::new(), String::new()]),
@@ -186,7 +186,7 @@ fn calibrated_job(cal: &Calibration, test: &str, x: &[f64]) -> Result<String, Cl
         cal.describe(x),
         cal.seeds
     );
-    for o in cal.problem.overrides(x) {
+    for o in super::spec::overrides(cal.problem.settings(x)) {
         let _ = writeln!(s, "#   {o}");
     }
     s.push('\n');
@@ -254,7 +254,7 @@ pub fn write_all(
         evaluations: outcome.history.len(),
         stages: &outcome.stages,
         parameters,
-        overrides: cal.problem.overrides(&outcome.x),
+        overrides: super::spec::overrides(cal.problem.settings(&outcome.x)),
         targets,
         validation,
         failed_runs,

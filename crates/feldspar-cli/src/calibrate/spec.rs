@@ -146,7 +146,7 @@ impl Calibration {
             .base(test)
             .ok_or_else(|| CliError::Input(format!("{}: no base job for {test}", self.source)))?;
         let mut ov = self.common.clone();
-        ov.extend(self.problem.overrides(x));
+        ov.extend(overrides(self.problem.settings(x)));
         ov.push(format!("seed={seed}"));
         feldspar_config::parse_str(&b.text, &b.origin, &ov).map_err(|e| {
             CliError::Input(format!(
@@ -199,6 +199,15 @@ pub fn load(source: &str) -> Result<Calibration, CliError> {
         (text, dir, crate::stem(path))
     };
     parse(&text, source, &dir, &stem)
+}
+
+/// `key=value` overrides of job-file keys set to SI numbers, each number written so that the
+/// job file's reader gets back exactly the same `f64`.
+pub fn overrides(settings: Vec<(String, f64)>) -> Vec<String> {
+    settings
+        .into_iter()
+        .map(|(key, v)| format!("{key}={}", feldspar_config::toml_number(v)))
+        .collect()
 }
 
 /// The value at a dotted job-file key of a resolved configuration (SI), if the key holds a
@@ -543,7 +552,7 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Calibra
                 roles: roles.clone(),
             };
             for t in bases.iter().map(|b| b.test.as_str()) {
-                resolve(t, &probe.overrides(v)).map_err(|m| {
+                resolve(t, &overrides(probe.settings(v))).map_err(|m| {
                     e.at(
                         &bkey,
                         format!("the base {t} job does not take the bound {v}: {m}"),
