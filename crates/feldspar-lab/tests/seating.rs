@@ -71,7 +71,7 @@ fn stiff_platens_load_the_lattice_elastically_to_the_strain_limit() {
     // lattice 20 disks across
     let (es, eh) = (rs.youngs_modulus.unwrap(), rh.youngs_modulus.unwrap());
     let q = &common::small_lattice(&[]).minerals["quartz"];
-    let (kn, ks) = (q.pb_emod, q.pb_emod / q.pb_kratio);
+    let (kn, ks) = (q.bond.pb_emod, q.bond.pb_emod / q.bond.pb_kratio);
     let closed = 2.0 * 3f64.sqrt() * kn * (kn + ks) / (3.0 * kn + ks);
     eprintln!("E: 3 GPa platens {es:.4e}, 600 GPa {eh:.4e}, closed form {closed:.4e}");
     assert!(es < 0.8 * eh, "E {es} against {eh}");

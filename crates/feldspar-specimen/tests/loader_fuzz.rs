@@ -46,21 +46,8 @@ fn feldspar_lab_free_params(c: &feldspar_config::Config) -> SpecimenParams {
         minerals: vec![
             MineralSpec {
                 name: "quartz".into(),
-                linear: feldspar_core::LinearMaterial {
-                    emod: m.emod,
-                    kratio: m.kratio,
-                    fric: m.fric,
-                    density: m.density,
-                },
-                bond: feldspar_core::BondMaterial {
-                    pb_emod: m.pb_emod,
-                    pb_kratio: m.pb_kratio,
-                    pb_ten: m.pb_ten,
-                    pb_coh: m.pb_coh,
-                    pb_fa: m.pb_fa,
-                    pb_rmul: m.pb_rmul,
-                    pb_mcf: m.pb_mcf,
-                },
+                linear: m.linear,
+                bond: m.bond,
                 fraction: 0.5,
                 grain_diameters: None,
             },
