@@ -5,8 +5,10 @@ use std::fmt::Write as _;
 
 use crate::types::{variant_name as name, AdaptiveRamp, Config, LoadingRate};
 
-/// A float as TOML: the shortest text that reads back as the same `f64`.
-fn num(x: f64) -> String {
+/// A float as a TOML number: the shortest text that reads back as the same `f64` (`inf`,
+/// `-inf` and `nan` as TOML spells them). Job files, `--set` overrides and the calibration's
+/// overrides are written with it.
+pub fn toml_number(x: f64) -> String {
     if x.is_nan() {
         "nan".into()
     } else if x.is_infinite() {
@@ -37,7 +39,7 @@ impl W {
     }
 
     fn f(&mut self, key: &str, x: f64, comment: &str) {
-        self.raw(key, &num(x), comment);
+        self.raw(key, &toml_number(x), comment);
     }
 
     fn s(&mut self, key: &str, v: &str, comment: &str) {
@@ -78,9 +80,9 @@ impl Config {
                 .map(|b| {
                     format!(
                         "{{ lo = {}, hi = {}, volume_fraction = {} }}",
-                        num(b.lo),
-                        num(b.hi),
-                        num(b.volume_fraction)
+                        toml_number(b.lo),
+                        toml_number(b.hi),
+                        toml_number(b.volume_fraction)
                     )
                 })
                 .collect();
@@ -124,17 +126,17 @@ impl Config {
         for (name, m) in self.minerals_in_order() {
             w.header(&format!("minerals.{name}"));
             w.f("fraction", m.fraction, "area fraction");
-            w.f("density", m.density, "kg/m3");
-            w.f("emod", m.emod, "Pa, contact E*");
-            w.f("kratio", m.kratio, "kn/ks");
-            w.f("fric", m.fric, "friction coefficient");
-            w.f("pb_emod", m.pb_emod, "Pa, parallel-bond modulus");
-            w.f("pb_kratio", m.pb_kratio, "parallel-bond kn/ks");
-            w.f("pb_ten", m.pb_ten, "Pa, bond tensile strength");
-            w.f("pb_coh", m.pb_coh, "Pa, bond cohesion");
-            w.f("pb_fa", m.pb_fa, "deg, bond friction angle");
-            w.f("pb_rmul", m.pb_rmul, "bond radius multiplier");
-            w.f("pb_mcf", m.pb_mcf, "moment-contribution factor");
+            w.f("density", m.linear.density, "kg/m3");
+            w.f("emod", m.linear.emod, "Pa, contact E*");
+            w.f("kratio", m.linear.kratio, "kn/ks");
+            w.f("fric", m.linear.fric, "friction coefficient");
+            w.f("pb_emod", m.bond.pb_emod, "Pa, parallel-bond modulus");
+            w.f("pb_kratio", m.bond.pb_kratio, "parallel-bond kn/ks");
+            w.f("pb_ten", m.bond.pb_ten, "Pa, bond tensile strength");
+            w.f("pb_coh", m.bond.pb_coh, "Pa, bond cohesion");
+            w.f("pb_fa", m.bond.pb_fa, "deg, bond friction angle");
+            w.f("pb_rmul", m.bond.pb_rmul, "bond radius multiplier");
+            w.f("pb_mcf", m.bond.pb_mcf, "moment-contribution factor");
             if let Some(d) = m.min_diameter {
                 w.f("min_diameter", d, "m, grain size of this mineral");
             }
@@ -164,7 +166,7 @@ impl Config {
             j.sj_ks_factor,
             "on the reference shear stiffness",
         );
-        w.s("stiffness_reading", &name(&j.stiffness_reading), "A | B");
+        w.s("stiffness_reading", &name(&j.reading), "A | B");
         w.f("sj_ten", j.sj_ten, "Pa, bond tensile strength");
         w.f("sj_coh", j.sj_coh, "Pa, bond cohesion");
         w.f("sj_fa", j.sj_fa, "deg, bond friction angle");

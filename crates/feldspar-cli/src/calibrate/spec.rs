@@ -146,7 +146,7 @@ impl Calibration {
             .base(test)
             .ok_or_else(|| CliError::Input(format!("{}: no base job for {test}", self.source)))?;
         let mut ov = self.common.clone();
-        ov.extend(self.problem.overrides(x));
+        ov.extend(overrides(self.problem.settings(x)));
         ov.push(format!("seed={seed}"));
         feldspar_config::parse_str(&b.text, &b.origin, &ov).map_err(|e| {
             CliError::Input(format!(
@@ -201,16 +201,28 @@ pub fn load(source: &str) -> Result<Calibration, CliError> {
     parse(&text, source, &dir, &stem)
 }
 
-/// The value at a dotted key of a resolved configuration (SI), if the key holds a number.
+/// `key=value` overrides of job-file keys set to SI numbers, each number written so that the
+/// job file's reader gets back exactly the same `f64`.
+pub fn overrides(settings: Vec<(String, f64)>) -> Vec<String> {
+    settings
+        .into_iter()
+        .map(|(key, v)| format!("{key}={}", feldspar_config::toml_number(v)))
+        .collect()
+}
+
+/// The value at a dotted job-file key of a resolved configuration (SI), if the key holds a
+/// number. Read from the configuration as a job file writes it (`to_toml_string`), so the keys
+/// are the job file's own (`minerals.quartz.pb_coh`), whatever the layout of the structs.
 pub fn value_at(config: &Config, key: &str) -> Option<f64> {
-    let mut v = toml::Value::try_from(config).ok()?;
-    for part in key.split('.') {
-        v = v.get(part)?.clone();
+    let doc: toml::Table = config.to_toml_string().parse().ok()?;
+    let mut parts = key.split('.');
+    let mut v = doc.get(parts.next()?)?;
+    for part in parts {
+        v = v.get(part)?;
     }
     match v {
-        toml::Value::Float(f) => Some(f),
-        toml::Value::Integer(i) => Some(i as f64),
-        toml::Value::String(s) if s == "inf" => Some(f64::INFINITY),
+        toml::Value::Float(f) => Some(*f),
+        toml::Value::Integer(i) => Some(*i as f64),
         _ => None,
     }
 }
@@ -540,7 +552,7 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Calibra
                 roles: roles.clone(),
             };
             for t in bases.iter().map(|b| b.test.as_str()) {
-                resolve(t, &probe.overrides(v)).map_err(|m| {
+                resolve(t, &overrides(probe.settings(v))).map_err(|m| {
                     e.at(
                         &bkey,
                         format!("the base {t} job does not take the bound {v}: {m}"),
@@ -748,7 +760,7 @@ fn keys_of(p: &Parameter) -> Vec<String> {
 fn effective_kratio(c: &Config) -> f64 {
     let (mut s, mut w) = (0.0, 0.0);
     for m in c.minerals.values() {
-        s += m.fraction * m.pb_kratio;
+        s += m.fraction * m.bond.pb_kratio;
         w += m.fraction;
     }
     if w > 0.0 {
