@@ -3,32 +3,14 @@
 //!
 //! The option types that both sides share (the test kind, the modulus and lateral-strain
 //! methods, the joint normal) and the structs (the materials, the joint set, the radius bins)
-//! are the library crates' own, held by the configuration as they are; the rest is mapped here.
+//! are the library crates' own, held by the configuration as they are; the rest is mapped here,
+//! and every value comes from the job file (or its documented default, docs/job-keys.md).
 
 use crate as cfg;
 use feldspar_core::Settings;
 use feldspar_lab::{SlowdownRamp, TestParams};
 use feldspar_specimen::genesis::RadiusDistribution;
 use feldspar_specimen::specimen::{MineralSpec, SpecimenParams, SpecimenShape};
-
-/// Porosity of genesis' initial cloud of disks (PFC `pk_nc`; fistPkg's PB example uses 0.08):
-/// the disks are drawn at this porosity before the relaxation and the grain scaling to the
-/// installation stress.
-pub const CLOUD_POROSITY: f64 = 0.08;
-/// Bonding gap (m): pairs whose gap is at most this are bonded at installation (fistPkg
-/// `pbm_igap` = 0, so only touching pairs are bonded).
-pub const INSTALLATION_GAP: f64 = 0.0;
-/// Whether genesis grows floaters (disks with fewer than three contacts) until they have three,
-/// as fistPkg does before bonding.
-pub const ELIMINATE_FLOATERS: bool = true;
-/// The largest overlap, as a fraction of the smaller radius, before a run stops as numerically
-/// unstable (an overlap of half a radius is far beyond any quasi-static contact).
-pub const MAX_OVERLAP_RATIO: f64 = 0.5;
-/// Steps between the recorded points of a test's curve (curve.csv, the figures, the moduli).
-pub const RECORD_EVERY: u64 = 200;
-/// The adaptive loading's speed-up until the first crack (`test.adaptive_rate`): the platens
-/// move this many times faster, then ramp down to the loading rate (docs/loading-rate.md).
-pub const ADAPTIVE_FAST_FACTOR: f64 = 4.0;
 
 /// Specimen parameters of a job. Minerals come in the configuration's fixed mineral order.
 pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
@@ -75,13 +57,13 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
         rmin,
         rmax_ratio: s.rmax_ratio,
         installation_stress: s.installation_stress,
-        cloud_porosity: CLOUD_POROSITY,
+        cloud_porosity: s.cloud_porosity,
         minerals,
         joint: c.smooth_joint,
         grains,
-        installation_gap: INSTALLATION_GAP,
+        installation_gap: s.installation_gap,
         radii: radius_distribution(s),
-        eliminate_floaters: ELIMINATE_FLOATERS,
+        eliminate_floaters: s.eliminate_floaters,
         packing_relaxation: s.packing_relaxation,
         seed: c.seed,
         settings: Settings {
@@ -92,7 +74,7 @@ pub fn specimen_params(c: &cfg::Config) -> SpecimenParams {
             skin: c.numerics.skin * rmin,
             active_skin: Some(c.numerics.active_skin * rmin),
             fixed_dt: None,
-            max_overlap_ratio: MAX_OVERLAP_RATIO,
+            max_overlap_ratio: c.numerics.max_overlap_ratio,
             track_energy: c.numerics.energy,
         },
     }
@@ -124,9 +106,9 @@ pub fn test_params(c: &cfg::Config) -> Option<TestParams> {
         platen_emod: t.platen_emod,
         platen_fric: t.platen_fric,
         modulus_method: t.modulus_method,
-        record_every: RECORD_EVERY,
+        record_every: t.record_every,
         fast_factor: if t.adaptive_rate {
-            ADAPTIVE_FAST_FACTOR
+            t.adaptive_fast_factor
         } else {
             1.0
         },
@@ -203,5 +185,47 @@ mod tests {
             specimen_params(&c).packing_relaxation,
             PackingRelaxation::LocalDamping
         );
+    }
+
+    /// The genesis, test and numerics settings that were fixed constants are job keys: each
+    /// reaches the library parameters, and a value out of range names its key.
+    #[test]
+    fn genesis_and_test_settings_reach_the_params() {
+        let d = cfg::default_config();
+        let (p, t) = (specimen_params(&d), test_params(&d).unwrap());
+        assert_eq!(
+            (p.cloud_porosity, p.installation_gap, p.eliminate_floaters),
+            (0.08, 0.0, true)
+        );
+        assert_eq!(p.settings.max_overlap_ratio, 0.5);
+        assert_eq!((t.record_every, t.fast_factor), (200, 4.0));
+        let text = "[specimen]\ncloud_porosity = 0.12\ninstallation_gap = \"1 um\"\n\
+                    eliminate_floaters = false\n[test]\nadaptive_fast_factor = 2\n\
+                    record_every = 50\n[numerics]\nmax_overlap_ratio = 0.3\n";
+        let c = cfg::parse_str(text, "set.toml", &[]).unwrap();
+        let (p, t) = (specimen_params(&c), test_params(&c).unwrap());
+        assert_eq!(
+            (p.cloud_porosity, p.installation_gap, p.eliminate_floaters),
+            (0.12, 1e-6, false)
+        );
+        assert_eq!(p.settings.max_overlap_ratio, 0.3);
+        assert_eq!((t.record_every, t.fast_factor), (50, 2.0));
+        // without the adaptive schedule the platens never go faster
+        let c = cfg::parse_str("[test]\nadaptive_rate = false\n", "c.toml", &[]).unwrap();
+        assert_eq!(test_params(&c).unwrap().fast_factor, 1.0);
+        for (set, key) in [
+            ("specimen.cloud_porosity=1", "specimen.cloud_porosity"),
+            (
+                "specimen.installation_gap=-1e-6",
+                "specimen.installation_gap",
+            ),
+            ("test.record_every=0", "test.record_every"),
+            ("test.record_every=2.5", "test.record_every"),
+            ("test.adaptive_fast_factor=0.5", "test.adaptive_fast_factor"),
+            ("numerics.max_overlap_ratio=0", "numerics.max_overlap_ratio"),
+        ] {
+            let e = cfg::parse_str("", "bad.toml", &[set.into()]).unwrap_err();
+            assert!(e.to_string().contains(key), "{set}: {e}");
+        }
     }
 }

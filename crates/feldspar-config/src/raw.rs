@@ -180,6 +180,9 @@ pub(crate) struct RawSpecimen {
     pub installation_stress: Option<Stress>,
     pub packing: Option<Packing>,
     pub packing_relaxation: Option<PackingRelaxation>,
+    pub cloud_porosity: Option<Number>,
+    pub installation_gap: Option<Length>,
+    pub eliminate_floaters: Option<bool>,
     pub load: Option<String>,
 }
 
@@ -321,6 +324,8 @@ pub(crate) struct RawTest {
     pub platen_fric: Option<Number>,
     pub modulus_method: Option<ModulusMethod>,
     pub adaptive_rate: Option<bool>,
+    pub adaptive_fast_factor: Option<Number>,
+    pub record_every: Option<Number>,
     pub adaptive_ramp_steps: Option<Number>,
     pub adaptive_ramp_strain: Option<Number>,
     pub lateral_strain: Option<LateralStrain>,
@@ -340,6 +345,7 @@ pub(crate) struct RawNumerics {
     pub skin: Option<Number>,
     pub active_skin: Option<Number>,
     pub energy: Option<bool>,
+    pub max_overlap_ratio: Option<Number>,
 }
 
 #[derive(Debug, Default, Deserialize)]

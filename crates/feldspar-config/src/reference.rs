@@ -113,6 +113,21 @@ pub(crate) const DESCRIPTIONS: &[(&str, &str)] = &[
         "How the packing relaxes: FIRE, or PFC's local damping.",
     ),
     (
+        "specimen.cloud_porosity",
+        "Porosity of genesis' initial cloud of disks, drawn before the relaxation and the grain \
+         scaling to the installation stress (fistPkg's PB example: 0.08).",
+    ),
+    (
+        "specimen.installation_gap",
+        "Bonding gap (PFC `pbm_igap`): pairs whose gap is at most this are bonded at \
+         installation; 0 bonds touching pairs only.",
+    ),
+    (
+        "specimen.eliminate_floaters",
+        "Whether genesis grows floaters (disks with fewer than three contacts) until they have \
+         three, as fistPkg does before bonding.",
+    ),
+    (
         "specimen.load",
         "A saved specimen (`specimen.bin`) to load instead of generating one; a relative path \
          is taken from the working directory of the run.",
@@ -295,8 +310,18 @@ pub(crate) const DESCRIPTIONS: &[(&str, &str)] = &[
     ),
     (
         "test.adaptive_rate",
-        "Whether the platens move 4x faster until the first crack, then slow down to the \
-         loading rate over the ramp (docs/loading-rate.md).",
+        "Whether the platens move `adaptive_fast_factor` times faster until the first crack, \
+         then slow down to the loading rate over the ramp (docs/loading-rate.md).",
+    ),
+    (
+        "test.adaptive_fast_factor",
+        "With `adaptive_rate`: how many times faster than the loading rate the platens move \
+         until the first crack.",
+    ),
+    (
+        "test.record_every",
+        "Steps between the recorded points of the curve: curve.csv, the figures, and the \
+         points that E and Poisson's ratio are read from.",
     ),
     (
         "test.adaptive_ramp_steps",
@@ -360,6 +385,12 @@ pub(crate) const DESCRIPTIONS: &[(&str, &str)] = &[
     (
         "numerics.energy",
         "Whether the energy terms (strain, kinetic, damping, friction, bond) are tracked.",
+    ),
+    (
+        "numerics.max_overlap_ratio",
+        "The largest overlap, as a fraction of the smaller radius, before a run stops as \
+         numerically unstable (an overlap of half a radius is far beyond any quasi-static \
+         contact).",
     ),
     ("output", "What is written to disk."),
     ("output.png", "Whether the PNG figures are drawn."),

@@ -401,6 +401,9 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         installation_stress: s.installation_stress.map_or(0.1e6, |q| q.0),
         packing,
         packing_relaxation: s.packing_relaxation.unwrap_or(PackingRelaxation::Fire),
+        cloud_porosity: s.cloud_porosity.map_or(0.08, |q| q.0),
+        installation_gap: s.installation_gap.map_or(0.0, |q| q.0),
+        eliminate_floaters: s.eliminate_floaters.unwrap_or(true),
         load: s.load.map(PathBuf::from),
     };
 
@@ -501,6 +504,21 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         // both tests: within 1.3 % of a 4x slower constant rate in the convergence study, in
         // 23 % (UCS) and 70 % (Brazilian) of the steps of the set rate held constant
         adaptive_rate: t.adaptive_rate.unwrap_or(true),
+        adaptive_fast_factor: t.adaptive_fast_factor.map_or(4.0, |q| q.0),
+        record_every: match t.record_every {
+            None => 200,
+            Some(q) if q.0 >= 1.0 && q.0.fract() == 0.0 && q.0 <= 1e12 => q.0 as u64,
+            Some(q) => {
+                return Err(Fault::new(
+                    ErrorKind::OutOfRange,
+                    "test.record_every",
+                    format!(
+                        "{} is out of range: must be a whole number of steps, 1 to 1e12",
+                        q.0
+                    ),
+                ))
+            }
+        },
         adaptive_ramp: match (t.adaptive_ramp_strain, t.adaptive_ramp_steps) {
             (Some(_), Some(_)) => {
                 return Err(Fault::new(
@@ -550,6 +568,7 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         skin: n.skin.map_or(0.5, |q| q.0),
         active_skin: n.active_skin.map_or(0.05, |q| q.0),
         energy: n.energy.unwrap_or(true),
+        max_overlap_ratio: n.max_overlap_ratio.map_or(0.5, |q| q.0),
     };
 
     let o = raw.output;

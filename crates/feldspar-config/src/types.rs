@@ -154,6 +154,16 @@ pub struct SpecimenConfig {
     /// How the packing relaxes. Default `Fire`.
     #[serde(default = "default_relaxation")]
     pub packing_relaxation: PackingRelaxation,
+    /// Porosity of genesis' initial cloud of disks, in (0, 1): the disks are drawn at this
+    /// porosity before the relaxation and the grain scaling to the installation stress.
+    /// Default 0.08 (fistPkg's PB example).
+    pub cloud_porosity: f64,
+    /// Bonding gap (PFC `pbm_igap`), m, >= 0: pairs whose gap is at most this are bonded at
+    /// installation. Default 0 (only touching pairs are bonded, as fistPkg).
+    pub installation_gap: f64,
+    /// Whether genesis grows floaters (disks with fewer than three contacts) until they have
+    /// three, as fistPkg does before bonding. Default true.
+    pub eliminate_floaters: bool,
     /// A saved specimen to load instead of generating one. Default none. A relative path is
     /// kept as written (relative to the working directory of the run).
     pub load: Option<PathBuf>,
@@ -294,6 +304,12 @@ pub struct TestConfig {
     /// loading rate over the ramp [`TestConfig::adaptive_ramp`]. Default true
     /// (docs/loading-rate.md).
     pub adaptive_rate: bool,
+    /// How many times faster than the loading rate the platens move until the first crack
+    /// with [`TestConfig::adaptive_rate`], in [1, 100]. Default 4 (docs/loading-rate.md).
+    pub adaptive_fast_factor: f64,
+    /// Steps between the recorded points of the curve (curve.csv, the figures, and the points
+    /// E and nu are read from), a whole number >= 1. Default 200.
+    pub record_every: u64,
     /// Length of the adaptive schedule's slow-down ramp: `test.adaptive_ramp_strain` (the
     /// default) or `test.adaptive_ramp_steps`.
     pub adaptive_ramp: AdaptiveRamp,
@@ -352,6 +368,10 @@ pub struct NumericsConfig {
     pub active_skin: f64,
     /// Whether energy terms (strain, kinetic, damping, friction, bond) are tracked. Default true.
     pub energy: bool,
+    /// The largest overlap, as a fraction of the smaller radius, before a run stops as
+    /// numerically unstable, in (0, 1]. Default 0.5 (an overlap of half a radius is far beyond
+    /// any quasi-static contact).
+    pub max_overlap_ratio: f64,
 }
 
 /// Output settings.

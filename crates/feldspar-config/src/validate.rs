@@ -137,6 +137,18 @@ impl Config {
             "Pa",
             R::Positive,
         )?;
+        check(
+            "specimen.cloud_porosity",
+            s.cloud_porosity,
+            "",
+            R::Open(0.0, 1.0),
+        )?;
+        check(
+            "specimen.installation_gap",
+            s.installation_gap,
+            "m",
+            R::NonNegative,
+        )?;
         let (smallest, what) = match s.shape {
             Shape::Disk => (s.diameter, "diameter"),
             Shape::Rectangle | Shape::Lattice => (s.width.min(s.height), "width and height"),
@@ -351,6 +363,18 @@ impl Config {
         )?;
         check("numerics.skin", n.skin, "", R::Positive)?;
         check("numerics.active_skin", n.active_skin, "", R::Positive)?;
+        check(
+            "numerics.max_overlap_ratio",
+            n.max_overlap_ratio,
+            "",
+            R::OpenClosed(0.0, 1.0),
+        )?;
+        check(
+            "test.adaptive_fast_factor",
+            self.test.adaptive_fast_factor,
+            "",
+            R::Closed(1.0, 100.0),
+        )?;
 
         check(
             "output.checkpoint_interval",

@@ -46,6 +46,10 @@ impl W {
         self.raw(key, &string(v), comment);
     }
 
+    fn u(&mut self, key: &str, n: u64, comment: &str) {
+        self.raw(key, &n.to_string(), comment);
+    }
+
     fn b(&mut self, key: &str, v: bool, comment: &str) {
         self.raw(key, if v { "true" } else { "false" }, comment);
     }
@@ -105,6 +109,21 @@ impl Config {
             "packing_relaxation",
             &name(&s.packing_relaxation),
             "fire | local_damping",
+        );
+        w.f(
+            "cloud_porosity",
+            s.cloud_porosity,
+            "porosity of genesis' initial cloud",
+        );
+        w.f(
+            "installation_gap",
+            s.installation_gap,
+            "m, pairs this close are bonded (pbm_igap)",
+        );
+        w.b(
+            "eliminate_floaters",
+            s.eliminate_floaters,
+            "grow disks with fewer than 3 contacts",
         );
         if let Some(p) = &s.load {
             w.s("load", &p.to_string_lossy(), "saved specimen to load");
@@ -223,17 +242,23 @@ impl Config {
             "volumetric | crack_count",
         );
         w.b("adaptive_rate", t.adaptive_rate, "");
+        w.f(
+            "adaptive_fast_factor",
+            t.adaptive_fast_factor,
+            "x the loading rate until the first crack",
+        );
+        w.u(
+            "record_every",
+            t.record_every,
+            "steps between the curve's points",
+        );
         match t.adaptive_ramp {
             AdaptiveRamp::Strain(e) => w.f(
                 "adaptive_ramp_strain",
                 e,
                 "axial strain of the slow-down ramp",
             ),
-            AdaptiveRamp::Steps(n) => w.f(
-                "adaptive_ramp_steps",
-                n as f64,
-                "steps of the slow-down ramp",
-            ),
+            AdaptiveRamp::Steps(n) => w.u("adaptive_ramp_steps", n, "steps of the slow-down ramp"),
         }
 
         let n = &self.numerics;
@@ -266,6 +291,11 @@ impl Config {
             "open candidates farther than this sleep (exact), fraction of rmin",
         );
         w.b("energy", n.energy, "track energy terms");
+        w.f(
+            "max_overlap_ratio",
+            n.max_overlap_ratio,
+            "largest overlap / smaller radius before a run stops",
+        );
 
         let o = &self.output;
         w.header("output");
