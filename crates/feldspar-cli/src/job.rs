@@ -65,6 +65,7 @@ impl Signals {
             }
             std::thread::sleep(Duration::from_millis(100));
         });
+        stop_with_parent(&flag);
         Signals(flag)
     }
 
@@ -72,6 +73,30 @@ impl Signals {
     pub fn raised(&self) -> bool {
         self.0.load(Ordering::Relaxed)
     }
+}
+
+/// Environment variable by which a study asks its child run to stop (as on SIGTERM: checkpoint,
+/// exit 130) when the study's process, whose id it holds, exits.
+pub const STOP_WITH_PARENT_ENV: &str = "FELDSPAR_STOP_WITH_PARENT";
+
+/// With [`STOP_WITH_PARENT_ENV`] set (on Linux): SIGTERM when the parent dies
+/// (`PR_SET_PDEATHSIG`); if the parent is already gone, the flag is raised at once.
+fn stop_with_parent(flag: &AtomicBool) {
+    let Some(parent) = std::env::var(STOP_WITH_PARENT_ENV)
+        .ok()
+        .and_then(|v| v.parse::<i32>().ok())
+    else {
+        return;
+    };
+    #[cfg(target_os = "linux")]
+    {
+        let _ = nix::sys::prctl::set_pdeathsig(nix::sys::signal::Signal::SIGTERM);
+        if nix::unistd::getppid().as_raw() != parent {
+            flag.store(true, Ordering::Relaxed);
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (parent, flag);
 }
 
 /// How a job runs.

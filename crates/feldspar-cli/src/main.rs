@@ -6,6 +6,8 @@
 //! (`bench`) and run studies of many runs (`study`). Exit codes: 0 done, 1 runtime failure, 2 bad input (job file, flags, refused
 //! output folder), 130 interrupted after writing a checkpoint.
 
+#![forbid(unsafe_code)]
+
 mod bench;
 mod calibrate;
 mod checkpoint;

@@ -151,10 +151,10 @@ fn progress_message(line: &str) -> Option<String> {
 /// Sends SIGTERM to a child (it writes a checkpoint and exits with code 130).
 fn terminate(child: &Child) {
     if let Ok(pid) = i32::try_from(child.id()) {
-        // SAFETY: signalling a child process of ours by its id.
-        unsafe {
-            libc::kill(pid, libc::SIGTERM);
-        }
+        let _ = nix::sys::signal::kill(
+            nix::unistd::Pid::from_raw(pid),
+            nix::sys::signal::Signal::SIGTERM,
+        );
     }
 }
 
@@ -191,16 +191,12 @@ fn spawn(exe: &Path, dir: &Path, resume: bool, opts: &RunnerOptions) -> Result<C
         use std::os::unix::process::CommandExt;
         // its own process group: a terminal's Ctrl-C reaches the study only, which passes it on
         cmd.process_group(0);
-        #[cfg(target_os = "linux")]
-        // SAFETY: prctl is async-signal-safe; it only sets the signal the child gets when its
-        // parent (this thread of the study) exits.
-        unsafe {
-            cmd.pre_exec(|| {
-                libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
-                Ok(())
-            });
-        }
     }
+    // the run stops (checkpoint, exit 130) when the study's process exits
+    cmd.env(
+        crate::job::STOP_WITH_PARENT_ENV,
+        std::process::id().to_string(),
+    );
     let child = cmd
         .spawn()
         .map_err(|e| CliError::Runtime(format!("cannot start {} run: {e}", exe.display())))?;

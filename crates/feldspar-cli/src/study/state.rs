@@ -195,9 +195,11 @@ pub fn process_alive(pid: u32, marker: &str) -> bool {
     let Ok(p) = i32::try_from(pid) else {
         return false;
     };
-    // SAFETY: kill with signal 0 only checks that the process exists and may be signalled.
-    let exists = unsafe { libc::kill(p, 0) } == 0
-        || std::io::Error::last_os_error().raw_os_error() == Some(libc::EPERM);
+    // kill with no signal only checks that the process exists and may be signalled
+    let exists = match nix::sys::signal::kill(nix::unistd::Pid::from_raw(p), None) {
+        Ok(()) => true,
+        Err(e) => e == nix::errno::Errno::EPERM,
+    };
     if !exists {
         return false;
     }
