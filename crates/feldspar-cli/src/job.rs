@@ -377,7 +377,7 @@ fn specimen_only(
         version: env!("CARGO_PKG_VERSION").into(),
         stop_reason: "test.kind = \"none\": specimen only".into(),
         platen_velocity: config.platen_velocity(),
-        resolution: outputs::resolution_name(config.specimen.resolution).into(),
+        resolution: config.specimen.resolution.name(),
         rmin_mm: config.specimen.rmin * 1e3,
         shape: format!("{:?}", config.specimen.shape).to_lowercase(),
         schedule: None,

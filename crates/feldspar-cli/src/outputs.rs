@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use feldspar_config::{Config, Resolution, Shape};
+use feldspar_config::Config;
 use feldspar_lab::{Crack, CrackCounts, CrackLocation, CrackMode, LabTest, ModulusMethod};
 use feldspar_report::csv::{Cell, CsvTable};
 use feldspar_report::plots::{self, colours, Crack2, MineralMap, PlotAxes, Rose, Series};
@@ -114,22 +114,6 @@ pub struct ScheduleSummary {
     pub moduli_read_speed: Option<f64>,
 }
 
-/// Name of a resolution preset.
-pub fn resolution_name(r: Resolution) -> &'static str {
-    match r {
-        Resolution::Quick => "quick",
-        Resolution::Paper => "paper",
-    }
-}
-
-fn shape_name(s: Shape) -> &'static str {
-    match s {
-        Shape::Rectangle => "rectangle",
-        Shape::Disk => "disk",
-        Shape::Lattice => "lattice",
-    }
-}
-
 /// The conventional colour of a mineral (names as in the configuration, `alkali_feldspar`).
 pub fn mineral_colour(name: &str) -> [u8; 3] {
     let spaced = name.replace('_', " ");
@@ -162,20 +146,6 @@ pub fn crack_type(c: &Crack) -> usize {
         (CrackLocation::Intragrain, CrackMode::Shear) => 1,
         (CrackLocation::Intergrain, CrackMode::Tensile) => 2,
         (CrackLocation::Intergrain, CrackMode::Shear) => 3,
-    }
-}
-
-fn mode_name(m: CrackMode) -> &'static str {
-    match m {
-        CrackMode::Tensile => "tensile",
-        CrackMode::Shear => "shear",
-    }
-}
-
-fn location_name(l: CrackLocation) -> &'static str {
-    match l {
-        CrackLocation::Intragrain => "intragrain",
-        CrackLocation::Intergrain => "intergrain",
     }
 }
 
@@ -357,9 +327,9 @@ pub fn summary(lab: &LabTest, info: &RunInfo) -> Summary {
         version: env!("CARGO_PKG_VERSION").to_string(),
         stop_reason: r.stop_reason.clone(),
         platen_velocity: c.platen_velocity(),
-        resolution: resolution_name(c.specimen.resolution).to_string(),
+        resolution: c.specimen.resolution.name(),
         rmin_mm: c.specimen.rmin * 1e3,
-        shape: shape_name(c.specimen.shape).to_string(),
+        shape: c.specimen.shape.name(),
         schedule: r.schedule.map(|s| ScheduleSummary {
             slowdown_step: s.slowdown_step,
             slowdown_stress_mpa: s.slowdown_stress / 1e6,
@@ -409,7 +379,7 @@ pub fn write_specimen_json(
     let mut v = serde_json::to_value(&specimen.report).expect("a report always serialises");
     if let serde_json::Value::Object(m) = &mut v {
         let (r0, r1) = specimen.report.radius_range;
-        m.insert("shape".into(), shape_name(config.specimen.shape).into());
+        m.insert("shape".into(), config.specimen.shape.name().into());
         m.insert("seed".into(), config.seed.into());
         m.insert("rmin_mm".into(), (config.specimen.rmin * 1e3).into());
         m.insert("rmax_ratio".into(), config.specimen.rmax_ratio.into());
@@ -498,8 +468,8 @@ pub fn write_test_files(dir: &Path, lab: &LabTest, info: &RunInfo) -> Result<(),
             Cell::Num(c.position[1]),
             Cell::Num(c.size),
             Cell::Num(c.inclination_deg),
-            Cell::from(mode_name(c.mode)),
-            Cell::from(location_name(c.location)),
+            Cell::from(c.mode.name()),
+            Cell::from(c.location.name()),
             Cell::from(c.minerals[0].clone()),
             Cell::from(c.minerals[1].clone()),
         ]);

@@ -77,6 +77,13 @@ pub enum Shape {
     Lattice,
 }
 
+impl Shape {
+    /// Its name in job files (`specimen.shape`).
+    pub fn name(self) -> String {
+        variant_name(&self)
+    }
+}
+
 /// Particle resolution preset; sets `rmin` unless `rmin` is given.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case", expecting = "one of \"quick\" or \"paper\"")]
@@ -89,6 +96,11 @@ pub enum Resolution {
 }
 
 impl Resolution {
+    /// Its name in job files (`specimen.resolution`).
+    pub fn name(self) -> String {
+        variant_name(&self)
+    }
+
     /// The minimum particle radius this resolution stands for, in m.
     pub fn rmin(self) -> f64 {
         match self {

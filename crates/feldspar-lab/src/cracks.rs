@@ -22,6 +22,26 @@ pub enum CrackLocation {
     Intergrain,
 }
 
+impl CrackMode {
+    /// The name in tables (cracks.csv): "tensile" or "shear".
+    pub fn name(self) -> &'static str {
+        match self {
+            CrackMode::Tensile => "tensile",
+            CrackMode::Shear => "shear",
+        }
+    }
+}
+
+impl CrackLocation {
+    /// The name in tables (cracks.csv): "intragrain" or "intergrain".
+    pub fn name(self) -> &'static str {
+        match self {
+            CrackLocation::Intragrain => "intragrain",
+            CrackLocation::Intergrain => "intergrain",
+        }
+    }
+}
+
 /// One microcrack.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Crack {
