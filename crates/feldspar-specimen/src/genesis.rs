@@ -5,8 +5,8 @@
 //!    [R_min, R_max], or PFC `ball distribute` bins of given area fractions) until the disks
 //!    cover (1 - n_c) of the vessel (cloud porosity n_c, PFC's `pk_nc`, default 0.08 for grain
 //!    scaling); centres are placed at random, overlaps allowed. The particle count is fixed here.
-//! 2. **Relaxation.** Overlaps are removed geometrically (Jacobi push-apart iterations on a cell
-//!    grid) with all radii scaled by a common factor, shrunk until the cloud relaxes free of
+//! 2. **Relaxation.** Overlaps are removed geometrically (Jacobi push-apart sweeps of
+//!    [`crate::push_apart`]) with all radii scaled by a common factor, shrunk until the cloud relaxes free of
 //!    overlaps. This plays the role of PFC's isotropic relaxation phase (`_mpPackIsoState`) and
 //!    is much cheaper than cycling stiff contacts from a heavily overlapped cloud. The stage
 //!    stops at the first scale that relaxes: pushing the geometric packing towards jamming
@@ -37,7 +37,7 @@
 //! drawn ones times that factor (reported in [`PackingReport::radius_scale`]), as in PFC.
 
 use crate::fire::Fire;
-use feldspar_core::grid::candidate_pairs;
+use crate::push_apart::{push_apart, Containment, PushApart, Region, Share, Sweeps, Tolerance};
 use feldspar_core::{DampingVelocity, Engine, LinearMaterial, Settings, TimestepMethod, Wall};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -574,100 +574,29 @@ pub fn equilibrate(e: &mut Engine, ratio: f64, max_steps: u64) -> Result<u64, Ge
     settle(e, PackingRelaxation::LocalDamping, ratio, max_steps)
 }
 
-/// Jacobi push-apart of overlapping disks inside `[0, w] x [0, h]`; true when the largest overlap
-/// fell below `tol` within `max_iter` iterations. Each iteration computes every disk's new
-/// position from the old ones (in parallel, summing its neighbours in a fixed order), so the
-/// result does not depend on the number of threads.
-fn relax(x: &mut Vec<[f64; 2]>, r: &[f64], w: f64, h: f64, tol: f64, max_iter: usize) -> bool {
-    use feldspar_core::reduce::CHUNK;
-    use rayon::prelude::*;
-    let n = x.len();
-    let rmax = r.iter().cloned().fold(0.0, f64::max);
-    let skin = 0.3 * rmax;
-    let csr = |x: &[[f64; 2]]| {
-        let pairs = candidate_pairs(x, r, skin, |_, _| false);
-        let mut start = vec![0u32; n + 1];
-        for &(i, j) in &pairs {
-            start[i as usize + 1] += 1;
-            start[j as usize + 1] += 1;
-        }
-        for i in 0..n {
-            start[i + 1] += start[i];
-        }
-        let mut fill = start.clone();
-        let mut nb = vec![0u32; start[n] as usize];
-        for &(i, j) in &pairs {
-            nb[fill[i as usize] as usize] = j;
-            fill[i as usize] += 1;
-            nb[fill[j as usize] as usize] = i;
-            fill[j as usize] += 1;
-        }
-        (start, nb)
+/// Share factor of the cloud's Jacobi push-apart: each sweep closes a pair's overlap by this
+/// fraction when both disks move (1 would over-shoot where several overlaps push a disk).
+const CLOUD_STEP: f64 = 0.6;
+
+/// The cloud's push-apart ([`crate::push_apart`]) in the vessel `[0, w] x [0, h]`: Jacobi sweeps
+/// moving disk i by `CLOUD_STEP δ_ij R_j / (R_i + R_j)` per overlap (the smaller disk moves
+/// more), whole disks kept in the vessel, at most `max_iter` sweeps; true when the largest
+/// overlap (or reach out of the vessel) fell below `tol`. The result does not depend on the
+/// number of threads.
+fn relax(x: &mut [[f64; 2]], r: &[f64], w: f64, h: f64, tol: f64, max_iter: usize) -> bool {
+    let problem = PushApart {
+        region: Region::Rect {
+            lo: [0.0, 0.0],
+            hi: [w, h],
+        },
+        containment: Containment::Disk,
+        sweeps: Sweeps::Jacobi { step: CLOUD_STEP },
+        share: Share::Radius,
+        tolerance: Tolerance::Absolute(tol),
+        max_sweeps: max_iter,
+        growth: None,
     };
-    let (mut start, mut nb) = csr(x);
-    let mut anchor = x.clone();
-    let mut next = x.clone();
-    for _ in 0..max_iter {
-        // refresh the neighbour lists when something moved more than skin/2
-        let moved = x
-            .par_iter()
-            .zip(anchor.par_iter())
-            .map(|(a, b)| (a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2))
-            .reduce(|| 0.0, f64::max)
-            .sqrt();
-        if 2.0 * moved > skin {
-            (start, nb) = csr(x);
-            anchor.copy_from_slice(x);
-        }
-        let xs: &[[f64; 2]] = x;
-        let worst = next
-            .par_chunks_mut(CHUNK)
-            .enumerate()
-            .map(|(c, out)| {
-                let mut worst: f64 = 0.0;
-                for (k, o) in out.iter_mut().enumerate() {
-                    let i = c * CHUNK + k;
-                    let mut d = [0.0f64; 2];
-                    for &j in &nb[start[i] as usize..start[i + 1] as usize] {
-                        let j = j as usize;
-                        let dx = xs[j][0] - xs[i][0];
-                        let dy = xs[j][1] - xs[i][1];
-                        let dist = (dx * dx + dy * dy).sqrt();
-                        let ov = r[i] + r[j] - dist;
-                        if ov > 0.0 {
-                            worst = worst.max(ov);
-                            let (nx, ny) = if dist > 0.0 {
-                                (dx / dist, dy / dist)
-                            } else if i < j {
-                                (1.0, 0.0)
-                            } else {
-                                (-1.0, 0.0)
-                            };
-                            // heavier push on the smaller disk
-                            let s = 0.6 * ov * r[j] / (r[i] + r[j]);
-                            d[0] -= s * nx;
-                            d[1] -= s * ny;
-                        }
-                    }
-                    let mut p = [xs[i][0] + d[0], xs[i][1] + d[1]];
-                    worst = worst
-                        .max(r[i] - p[0])
-                        .max(p[0] + r[i] - w)
-                        .max(r[i] - p[1])
-                        .max(p[1] + r[i] - h);
-                    p[0] = p[0].clamp(r[i].min(w / 2.0), (w - r[i]).max(w / 2.0));
-                    p[1] = p[1].clamp(r[i].min(h / 2.0), (h - r[i]).max(h / 2.0));
-                    *o = p;
-                }
-                worst
-            })
-            .reduce(|| 0.0, f64::max);
-        std::mem::swap(x, &mut next);
-        if worst < tol {
-            return true;
-        }
-    }
-    false
+    push_apart(x, r, &problem).converged
 }
 
 #[cfg(test)]

@@ -73,8 +73,8 @@
 //! 80 x 40 mm rectangle); cells cut by the domain boundary are smaller than interior ones.
 
 mod geometry;
-mod grid;
-mod packing;
+pub(crate) mod grid;
+pub(crate) mod packing;
 mod power;
 #[cfg(test)]
 mod tests;
@@ -83,9 +83,10 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::push_apart::Region;
 use geometry::{convex_contains, signed_area, NONE};
 use grid::BinGrid;
-use packing::{draw_diameters, free_covered_sites, relax, shuffle, Sampler, SiteRegion};
+use packing::{draw_diameters, free_covered_sites, relax, shuffle, Sampler};
 
 /// Number of sides of the polygon that stands for a [`Domain::Disk`] (vertices on the circle).
 pub const DISK_DOMAIN_SIDES: usize = 256;
@@ -1107,14 +1108,14 @@ fn tessellate(params: &GrainParams, shares: &[f64]) -> Result<Vec<Grain>, GrainE
         } => {
             let mx = margin.min(0.25 * (xmax - xmin));
             let my = margin.min(0.25 * (ymax - ymin));
-            SiteRegion::Rect {
+            Region::Rect {
                 lo: [xmin + mx, ymin + my],
                 hi: [xmax - mx, ymax - my],
             }
         }
         Domain::Disk { cx, cy, radius } => {
             let r_in = radius * (std::f64::consts::PI / DISK_DOMAIN_SIDES as f64).cos();
-            SiteRegion::Disk {
+            Region::Disk {
                 c: [cx, cy],
                 r: (r_in - margin).max(0.5 * r_in),
             }

@@ -4,6 +4,7 @@ pub mod grains;
 
 pub mod fire;
 pub mod genesis;
+mod push_apart;
 pub mod specimen;
 
 pub use specimen::{

@@ -4,10 +4,13 @@
 //! `rand`'s distributions), so that a seed gives the same structure whatever the `rand` version.
 
 use rand::RngCore;
-use rayon::prelude::*;
 
 use super::grid::BinGrid;
 use super::GrainSizeDistribution;
+use crate::push_apart::{
+    pair_direction, push_apart, Containment, Growth, PushApart, Region, Share, Stats, Sweeps,
+    Tolerance,
+};
 
 /// Uniform float in [0, 1) from the top 53 bits of one `u64`.
 pub(crate) fn unit_f64(rng: &mut impl RngCore) -> f64 {
@@ -122,55 +125,6 @@ pub(crate) fn disk_area(d: f64) -> f64 {
     0.25 * std::f64::consts::PI * d * d
 }
 
-/// Where disk centres may lie: strictly inside the domain.
-#[derive(Debug, Clone, Copy)]
-pub(crate) enum SiteRegion {
-    Rect { lo: [f64; 2], hi: [f64; 2] },
-    Disk { c: [f64; 2], r: f64 },
-}
-
-impl SiteRegion {
-    /// Uniform random point of the region.
-    pub(crate) fn sample(&self, rng: &mut impl RngCore) -> [f64; 2] {
-        match *self {
-            SiteRegion::Rect { lo, hi } => [
-                lo[0] + (hi[0] - lo[0]) * unit_f64(rng),
-                lo[1] + (hi[1] - lo[1]) * unit_f64(rng),
-            ],
-            SiteRegion::Disk { c, r } => loop {
-                let x = 2.0 * unit_f64(rng) - 1.0;
-                let y = 2.0 * unit_f64(rng) - 1.0;
-                if x * x + y * y <= 1.0 {
-                    return [c[0] + r * x, c[1] + r * y];
-                }
-            },
-        }
-    }
-
-    /// Nearest point of the region.
-    pub(crate) fn clamp(&self, p: [f64; 2]) -> [f64; 2] {
-        match *self {
-            SiteRegion::Rect { lo, hi } => [p[0].clamp(lo[0], hi[0]), p[1].clamp(lo[1], hi[1])],
-            SiteRegion::Disk { c, r } => {
-                let d = [p[0] - c[0], p[1] - c[1]];
-                let len = d[0].hypot(d[1]);
-                if len <= r {
-                    p
-                } else {
-                    [c[0] + d[0] * r / len, c[1] + d[1] * r / len]
-                }
-            }
-        }
-    }
-
-    fn bounds(&self) -> ([f64; 2], [f64; 2]) {
-        match *self {
-            SiteRegion::Rect { lo, hi } => (lo, hi),
-            SiteRegion::Disk { c, r } => ([c[0] - r, c[1] - r], [c[0] + r, c[1] + r]),
-        }
-    }
-}
-
 /// Number of push-apart sweeps at most.
 pub(crate) const RELAX_ITERATIONS: usize = 400;
 /// Sweeps over which the disks grow from `GROW_START` of their size to full size.
@@ -183,176 +137,31 @@ const OVER_RELAXATION: f64 = 1.5;
 /// Stop once every overlap is below this fraction of the smaller radius.
 const OVERLAP_TOL: f64 = 1e-3;
 
-/// Result summary of [`relax`].
-#[derive(Debug, Clone, Copy)]
-#[cfg_attr(not(test), allow(dead_code))]
-pub(crate) struct RelaxStats {
-    /// Sweeps done.
-    pub(crate) iterations: usize,
-    /// Largest overlap found in the last sweep, relative to the smaller radius of the pair.
-    pub(crate) max_rel_overlap: f64,
-    /// Mean over the disks of their largest relative overlap in the last sweep.
-    pub(crate) mean_rel_overlap: f64,
+/// The push-apart of the grain disks with centres in `region` ([`crate::push_apart`]): at most
+/// [`RELAX_ITERATIONS`] coloured Gauss-Seidel sweeps over-relaxed by [`OVER_RELAXATION`], shares
+/// in inverse proportion to the disk areas, the disks growing from [`GROW_START`] of their size
+/// over [`GROW_ITERATIONS`] sweeps, until every overlap is below [`OVERLAP_TOL`] of the smaller
+/// radius. Disks may protrude across the boundary: only their centres stay in `region`.
+pub(crate) fn grain_packing(region: Region) -> PushApart {
+    PushApart {
+        region,
+        containment: Containment::Centre,
+        sweeps: Sweeps::ColouredGaussSeidel {
+            over_relaxation: OVER_RELAXATION,
+        },
+        share: Share::Area,
+        tolerance: Tolerance::Relative(OVERLAP_TOL),
+        max_sweeps: RELAX_ITERATIONS,
+        growth: Some(Growth {
+            start: GROW_START,
+            sweeps: GROW_ITERATIONS,
+        }),
+    }
 }
 
-/// Pushes overlapping disks apart and keeps the centres in `region`.
-///
-/// Each sweep is a Gauss-Seidel pass: a disk moves by its share of each of its overlaps (shared in
-/// inverse proportion to the disk areas, times [`OVER_RELAXATION`]) as soon as it is visited. The
-/// disks grow from half size over the first sweeps. Bins are at least one largest diameter wide
-/// and are visited in four colours (by column and row parity): bins of one colour never touch each
-/// other's disks, so the rows of a colour are processed in parallel, reading the other colours
-/// from a snapshot; inside a row the bins, and inside a bin the disks, go in order. The result is
-/// therefore the same for any number of threads.
-pub(crate) fn relax(pos: &mut [[f64; 2]], radii: &[f64], region: &SiteRegion) -> RelaxStats {
-    let n = pos.len();
-    let mut stats = RelaxStats {
-        iterations: 0,
-        max_rel_overlap: 0.0,
-        mean_rel_overlap: 0.0,
-    };
-    if n < 2 {
-        return stats;
-    }
-    let r_max = radii.iter().copied().fold(0.0, f64::max);
-    let (lo, hi) = region.bounds();
-    let mut grid = BinGrid::new(lo, hi, 2.0 * r_max * (1.0 + 1e-9), pos);
-    let (_, ny) = grid.dims();
-    // Positions and radii in bin order, and a snapshot of the positions.
-    let mut work: Vec<[f64; 2]> = vec![[0.0; 2]; n];
-    let mut snap: Vec<[f64; 2]> = vec![[0.0; 2]; n];
-    let mut rad: Vec<f64> = vec![0.0; n];
-    for it in 0..RELAX_ITERATIONS {
-        let scale = (GROW_START + (1.0 - GROW_START) * it as f64 / GROW_ITERATIONS as f64).min(1.0);
-        if it > 0 {
-            grid.fill(pos);
-        }
-        for (k, &i) in grid.items().iter().enumerate() {
-            work[k] = pos[i as usize];
-            rad[k] = radii[i as usize];
-        }
-        let mut worst: f64 = 0.0;
-        let mut sum_worst = 0.0;
-        for colour in 0..4 {
-            let (px, py) = (colour % 2, colour / 2);
-            snap.copy_from_slice(&work);
-            let mut rows: Vec<(usize, &mut [[f64; 2]])> = Vec::with_capacity(ny / 2 + 1);
-            let mut rest: &mut [[f64; 2]] = &mut work;
-            let mut offset = 0;
-            for y in 0..ny {
-                let end = grid.row_range(y).end;
-                let (head, tail) = std::mem::take(&mut rest).split_at_mut(end - offset);
-                if y % 2 == py {
-                    rows.push((y, head));
-                }
-                rest = tail;
-                offset = end;
-            }
-            let sweep = Sweep {
-                grid: &grid,
-                snap: &snap,
-                rad: &rad,
-                scale,
-                region,
-            };
-            let results: Vec<(f64, f64)> = rows
-                .into_par_iter()
-                .map(|(y, row)| sweep.row(y, px, row))
-                .collect();
-            for (w, sw) in results {
-                worst = worst.max(w);
-                sum_worst += sw;
-            }
-        }
-        for (k, &i) in grid.items().iter().enumerate() {
-            pos[i as usize] = work[k];
-        }
-        stats = RelaxStats {
-            iterations: it + 1,
-            max_rel_overlap: worst,
-            mean_rel_overlap: sum_worst / n as f64,
-        };
-        if scale >= 1.0 && worst < OVERLAP_TOL {
-            break;
-        }
-    }
-    stats
-}
-
-/// Shared data of one colour pass, in bin order.
-struct Sweep<'a> {
-    grid: &'a BinGrid,
-    snap: &'a [[f64; 2]],
-    rad: &'a [f64],
-    scale: f64,
-    region: &'a SiteRegion,
-}
-
-impl Sweep<'_> {
-    /// Gauss-Seidel update of the disks of the bins of row `y` with column parity `px`; `row`
-    /// holds the row's positions. Returns the largest relative overlap met and the sum over the
-    /// updated disks of their largest one.
-    fn row(&self, y: usize, px: usize, row: &mut [[f64; 2]]) -> (f64, f64) {
-        let grid = self.grid;
-        let (nx, ny) = grid.dims();
-        let row0 = grid.row_range(y).start;
-        let mut worst: f64 = 0.0;
-        let mut sum_worst = 0.0;
-        for x in (px..nx).step_by(2) {
-            let own = grid.bin_range(x, y);
-            for a in own.clone() {
-                let xi = row[a - row0];
-                let ri = self.rad[a] * self.scale;
-                let wi = self.rad[a] * self.rad[a];
-                let ida = grid.items()[a] as usize;
-                let mut disp = [0.0, 0.0];
-                let mut own_worst: f64 = 0.0;
-                let mut push = |b: usize, xj: [f64; 2]| {
-                    let rj = self.rad[b] * self.scale;
-                    let d = [xi[0] - xj[0], xi[1] - xj[1]];
-                    let sum = ri + rj;
-                    let dist2 = d[0] * d[0] + d[1] * d[1];
-                    if dist2 >= sum * sum {
-                        return;
-                    }
-                    let dist = dist2.sqrt();
-                    let overlap = sum - dist;
-                    let u = if dist > 1e-12 * sum {
-                        [d[0] / dist, d[1] / dist]
-                    } else {
-                        pair_direction(ida, grid.items()[b] as usize)
-                    };
-                    let wj = self.rad[b] * self.rad[b];
-                    let share = overlap * wj / (wi + wj);
-                    disp[0] += u[0] * share;
-                    disp[1] += u[1] * share;
-                    own_worst = own_worst.max(overlap / ri.min(rj));
-                };
-                for yy in y.saturating_sub(1)..(y + 2).min(ny) {
-                    for xx in x.saturating_sub(1)..(x + 2).min(nx) {
-                        if xx == x && yy == y {
-                            for b in own.clone() {
-                                if b != a {
-                                    push(b, row[b - row0]);
-                                }
-                            }
-                        } else {
-                            for b in grid.bin_range(xx, yy) {
-                                push(b, self.snap[b]);
-                            }
-                        }
-                    }
-                }
-                row[a - row0] = self.region.clamp([
-                    xi[0] + OVER_RELAXATION * disp[0],
-                    xi[1] + OVER_RELAXATION * disp[1],
-                ]);
-                worst = worst.max(own_worst);
-                sum_worst += own_worst;
-            }
-        }
-        (worst, sum_worst)
-    }
+/// Pushes the grain disks apart ([`grain_packing`]).
+pub(crate) fn relax(pos: &mut [[f64; 2]], radii: &[f64], region: &Region) -> Stats {
+    push_apart(pos, radii, &grain_packing(*region))
 }
 
 /// Passes of [`free_covered_sites`] at most.
@@ -365,11 +174,7 @@ const FREE_PASSES: usize = 32;
 /// boundary; such a disk is moved out along the line of centres or, if the boundary stops it,
 /// the large disk is moved away instead. Sequential and deterministic; returns the number of
 /// pairs still violating the condition (zero in practice).
-pub(crate) fn free_covered_sites(
-    pos: &mut [[f64; 2]],
-    radii: &[f64],
-    region: &SiteRegion,
-) -> usize {
+pub(crate) fn free_covered_sites(pos: &mut [[f64; 2]], radii: &[f64], region: &Region) -> usize {
     let n = pos.len();
     if n < 2 {
         return 0;
@@ -426,16 +231,6 @@ pub(crate) fn free_covered_sites(
     violations
 }
 
-/// Deterministic unit direction for two coincident centres, opposite for (i, j) and (j, i).
-fn pair_direction(i: usize, j: usize) -> [f64; 2] {
-    let (a, b, sign) = if i < j { (i, j, 1.0) } else { (j, i, -1.0) };
-    let h = (a as u64)
-        .wrapping_mul(0x9E37_79B9_7F4A_7C15)
-        .wrapping_add((b as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F));
-    let angle = (h >> 11) as f64 * (std::f64::consts::TAU / (1u64 << 53) as f64);
-    [sign * angle.cos(), sign * angle.sin()]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -443,16 +238,16 @@ mod tests {
 
     #[test]
     fn two_overlapping_disks_are_separated() {
-        let region = SiteRegion::Rect {
+        let region = Region::Rect {
             lo: [0.0, 0.0],
             hi: [10.0, 10.0],
         };
         let mut pos = vec![[5.0, 5.0], [5.5, 5.0], [5.5, 5.0]];
         let radii = [1.0, 0.5, 0.5];
         let stats = relax(&mut pos, &radii, &region);
-        assert!(stats.iterations < RELAX_ITERATIONS);
-        assert!(stats.max_rel_overlap < OVERLAP_TOL);
-        assert!(stats.mean_rel_overlap <= stats.max_rel_overlap);
+        assert!(stats.sweeps < RELAX_ITERATIONS && stats.converged);
+        assert!(stats.max_overlap < OVERLAP_TOL);
+        assert!(stats.mean_overlap <= stats.max_overlap);
         for a in 0..3 {
             for b in a + 1..3 {
                 let d = ((pos[a][0] - pos[b][0]).powi(2) + (pos[a][1] - pos[b][1]).powi(2)).sqrt();
@@ -467,7 +262,7 @@ mod tests {
 
     #[test]
     fn covered_centre_against_the_wall_is_freed() {
-        let region = SiteRegion::Rect {
+        let region = Region::Rect {
             lo: [0.0, 0.0],
             hi: [10.0, 1.0],
         };
@@ -494,7 +289,7 @@ mod tests {
         let area: f64 = d.iter().map(|&x| disk_area(x)).sum();
         assert!((area - 100.0).abs() <= 0.5 * disk_area(2.0));
         assert!(draw_diameters(&table, 100.0, 10, &mut rng).is_none());
-        let disk = SiteRegion::Disk {
+        let disk = Region::Disk {
             c: [1.0, 2.0],
             r: 3.0,
         };
