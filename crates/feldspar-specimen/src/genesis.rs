@@ -6,12 +6,12 @@
 //!    cover (1 - n_c) of the vessel (cloud porosity n_c, PFC's `pk_nc`, default 0.08 for grain
 //!    scaling); centres are placed at random, overlaps allowed. The particle count is fixed here.
 //! 2. **Relaxation.** Overlaps are removed geometrically (Jacobi push-apart sweeps of
-//!    [`crate::push_apart`]) with all radii scaled by a common factor, shrunk until the cloud relaxes free of
-//!    overlaps. This plays the role of PFC's isotropic relaxation phase (`_mpPackIsoState`) and
-//!    is much cheaper than cycling stiff contacts from a heavily overlapped cloud. The stage
-//!    stops at the first scale that relaxes: pushing the geometric packing towards jamming
-//!    costs more (about 30 s of 56,722 disks) than the extra DEM steps it saves (measured with
-//!    `examples/pack.rs`).
+//!    `push_apart.rs`, the one of the grain structure's packing with other settings) with all
+//!    radii scaled by a common factor, shrunk until the cloud relaxes free of overlaps. This
+//!    plays the role of PFC's isotropic relaxation phase (`_mpPackIsoState`) and is much cheaper
+//!    than cycling stiff contacts from a heavily overlapped cloud. The stage stops at the first
+//!    scale that relaxes: pushing the geometric packing towards jamming costs more (about 30 s of
+//!    56,722 disks) than the extra DEM steps it saves (measured with `examples/pack.rs`).
 //! 3. **Grain scaling to the material pressure P_m** (`pk_procCode = 1`): the DEM with
 //!    frictionless linear contacts in a vessel of frictionless walls; radii are multiplied by
 //!    (1 + alpha), alpha = dim A (P_m - P) / sum_c k_n (R_1 + R_2) d, cycling to equilibrium

@@ -33,8 +33,9 @@
 //!    [`PACKING_FILL`] (0.85) of the domain area, from each mineral's own distribution when given
 //!    ([`MineralTarget::size`]), else from the common one ([`GrainParams::sizes`]).
 //! 2. **Packing.** The disks are placed at random in the domain (centres strictly inside) and
-//!    their overlaps are relaxed by a deterministic geometric push-apart iteration on a bin grid:
-//!    at most [`RELAX_SWEEPS`] Gauss-Seidel sweeps (each disk moves by its area-weighted share of
+//!    their overlaps are relaxed by the deterministic geometric push-apart of
+//!    `push_apart.rs` (the one of genesis' cloud, with other settings): at most
+//!    [`RELAX_SWEEPS`] coloured Gauss-Seidel sweeps (each disk moves by its area-weighted share of
 //!    its overlaps, over-relaxed), the disks growing from half size over the first sweeps. Disks
 //!    may protrude across the domain boundary, as the grains of a specimen cut from a rock do.
 //!    With broad sizes (series C to E in an 80 x 40 mm specimen) the packing ends practically

@@ -20,14 +20,16 @@
 //!   disks); the rows of a colour run in parallel, inside a row the bins and inside a bin the
 //!   disks go in order.
 //!
-//! Both find their neighbours on one [`BinGrid`] of bins `2 R_max` wide, rebinned every sweep,
-//! visiting the 3 x 3 bins around a disk's bin. Coincident centres (`|x_i - x_j| <= 1e-12 (R_i +
-//! R_j)`) are pushed apart along a direction hashed from (i, j), opposite for (j, i). The
-//! largest overlap of a sweep (absolute, and relative to the smaller radius of the pair) is a
-//! maximum, and the mean relative overlap is summed per chunk or row and then in chunk or row
-//! order, so every result is the same for any number of threads. The iteration stops after the
-//! first sweep at full size whose largest overlap is below the [`Tolerance`], or after
-//! [`PushApart::max_sweeps`].
+//! Both find their neighbours on one [`BinGrid`] over the region's bounding box, visiting the
+//! 3 x 3 bins around a disk's bin: Gauss-Seidel with bins `2 R_max` wide, rebinned every sweep;
+//! Jacobi with bins `2 R_max + skin` wide, from which it keeps candidate lists (pairs closer
+//! than `R_i + R_j + skin`, skin [`JACOBI_SKIN`] `R_max`) until a disk has moved more than half
+//! the skin. Coincident centres (`|x_i - x_j| <= 1e-12 (R_i + R_j)`) are pushed apart along a
+//! direction hashed from (i, j), opposite for (j, i). A sweep's largest overlap (as the
+//! [`Tolerance`] measures it) is a maximum, and the mean overlap is summed per chunk or row and
+//! then in chunk or row order, so every result is the same for any number of threads. The
+//! iteration stops after the first sweep at full size whose largest overlap is below the
+//! [`Tolerance`], or after [`PushApart::max_sweeps`].
 
 use feldspar_core::reduce::CHUNK;
 use rand::RngCore;
@@ -295,8 +297,8 @@ impl Kernel {
         })
     }
 
-    /// New centre of a disk at `xi` (drawn radius `ri`) after the sum of its shares `disp`; its
-    /// reach out of the region joins `worst` with [`Containment::Disk`].
+    /// New centre of disk `a` after the sum of its shares `disp`: `x_a + ω disp`, clamped into
+    /// the region; with [`Containment::Disk`] its reach out of the region joins `worst`.
     #[inline(always)]
     fn finish(&self, a: &Visited, disp: [f64; 2], worst: &mut f64) -> [f64; 2] {
         let xi = a.x;
@@ -825,5 +827,67 @@ mod tests {
         assert!((q[0] - 2.5).abs() < 1e-12 && (q[1] - 1.0).abs() < 1e-12);
         assert!((disk.penetration([3.0, 1.0], 0.5) - 0.5).abs() < 1e-12);
         assert_eq!(disk.clamp([1.5, 1.5]), [1.5, 1.5]);
+    }
+
+    /// The measurement of docs/physics.md ("Geometric push-apart"): the genesis cloud (72 %
+    /// coverage of a 40 x 80 mm vessel, radii in [1, 1.55] R_min, tolerance 1 % of R_min) relaxed
+    /// by each schedule. `RAYON_NUM_THREADS=1 cargo test --release -p feldspar-specimen --lib
+    /// schedules_on_the_genesis_cloud -- --ignored --nocapture`
+    #[test]
+    #[ignore]
+    fn schedules_on_the_genesis_cloud() {
+        for rmin in [0.4e-3, 0.15e-3] {
+            let (w, h) = (0.04, 0.08);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+            let mut r = Vec::new();
+            let mut covered = 0.0;
+            while covered < 0.92 * w * h {
+                let ri: f64 = rmin * rng.gen_range(1.0..1.55);
+                covered += std::f64::consts::PI * ri * ri;
+                r.push(ri);
+            }
+            let x0: Vec<[f64; 2]> = r
+                .iter()
+                .map(|_| [rng.gen_range(0.0..w), rng.gen_range(0.0..h)])
+                .collect();
+            let shrink = (0.72 / (covered / (w * h))).sqrt();
+            let r: Vec<f64> = r.iter().map(|ri| ri * shrink).collect();
+            let gs = |over_relaxation| Sweeps::ColouredGaussSeidel { over_relaxation };
+            for (name, sweeps, share) in [
+                (
+                    "Jacobi, step 0.6, radius shares",
+                    Sweeps::Jacobi { step: 0.6 },
+                    Share::Radius,
+                ),
+                (
+                    "Gauss-Seidel, omega 1.0, radius shares",
+                    gs(1.0),
+                    Share::Radius,
+                ),
+                (
+                    "Gauss-Seidel, omega 1.5, radius shares",
+                    gs(1.5),
+                    Share::Radius,
+                ),
+                ("Gauss-Seidel, omega 1.5, area shares", gs(1.5), Share::Area),
+            ] {
+                let p = PushApart {
+                    sweeps,
+                    share,
+                    ..cloud_problem(w, h, 1e-2 * rmin, 2000)
+                };
+                let mut x = x0.clone();
+                let t = std::time::Instant::now();
+                let st = push_apart(&mut x, &r, &p);
+                eprintln!(
+                    "{} disks, {name}: {} sweeps, converged {}, largest overlap {:.4} R_min, {:.2} s",
+                    r.len(),
+                    st.sweeps,
+                    st.converged,
+                    st.max_overlap / rmin,
+                    t.elapsed().as_secs_f64()
+                );
+            }
+        }
     }
 }
