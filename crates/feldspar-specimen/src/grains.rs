@@ -33,8 +33,9 @@
 //!    [`PACKING_FILL`] (0.85) of the domain area, from each mineral's own distribution when given
 //!    ([`MineralTarget::size`]), else from the common one ([`GrainParams::sizes`]).
 //! 2. **Packing.** The disks are placed at random in the domain (centres strictly inside) and
-//!    their overlaps are relaxed by a deterministic geometric push-apart iteration on a bin grid:
-//!    at most [`RELAX_SWEEPS`] Gauss-Seidel sweeps (each disk moves by its area-weighted share of
+//!    their overlaps are relaxed by the deterministic geometric push-apart of
+//!    `push_apart.rs` (the one of genesis' cloud, with other settings): at most
+//!    [`RELAX_SWEEPS`] coloured Gauss-Seidel sweeps (each disk moves by its area-weighted share of
 //!    its overlaps, over-relaxed), the disks growing from half size over the first sweeps. Disks
 //!    may protrude across the domain boundary, as the grains of a specimen cut from a rock do.
 //!    With broad sizes (series C to E in an 80 x 40 mm specimen) the packing ends practically
@@ -73,8 +74,8 @@
 //! 80 x 40 mm rectangle); cells cut by the domain boundary are smaller than interior ones.
 
 mod geometry;
-mod grid;
-mod packing;
+pub(crate) mod grid;
+pub(crate) mod packing;
 mod power;
 #[cfg(test)]
 mod tests;
@@ -83,9 +84,10 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::push_apart::Region;
 use geometry::{convex_contains, signed_area, NONE};
 use grid::BinGrid;
-use packing::{draw_diameters, free_covered_sites, relax, shuffle, Sampler, SiteRegion};
+use packing::{draw_diameters, free_covered_sites, relax, shuffle, Sampler};
 
 /// Number of sides of the polygon that stands for a [`Domain::Disk`] (vertices on the circle).
 pub const DISK_DOMAIN_SIDES: usize = 256;
@@ -1107,14 +1109,14 @@ fn tessellate(params: &GrainParams, shares: &[f64]) -> Result<Vec<Grain>, GrainE
         } => {
             let mx = margin.min(0.25 * (xmax - xmin));
             let my = margin.min(0.25 * (ymax - ymin));
-            SiteRegion::Rect {
+            Region::Rect {
                 lo: [xmin + mx, ymin + my],
                 hi: [xmax - mx, ymax - my],
             }
         }
         Domain::Disk { cx, cy, radius } => {
             let r_in = radius * (std::f64::consts::PI / DISK_DOMAIN_SIDES as f64).cos();
-            SiteRegion::Disk {
+            Region::Disk {
                 c: [cx, cy],
                 r: (r_in - margin).max(0.5 * r_in),
             }
