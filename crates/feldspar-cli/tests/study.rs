@@ -63,7 +63,7 @@ fn a_study_runs_collects_and_keeps_finished_runs() {
     }
     let csv = read(&out.join("study.csv"));
     let head = csv.lines().next().unwrap();
-    assert!(head.starts_with("run,case,test,seed,grains.max_diameter,grains.min_diameter,status,ucs_mpa,bts_mpa,youngs_modulus_gpa,poisson_ratio,ucs_bts_ratio,strain_at_peak,intragrain_tensile,intragrain_shear,intergrain_tensile,intergrain_shear,cracks_total,steps,wall_seconds"), "{head}");
+    assert!(head.starts_with("run,case,test,seed,grains.max_diameter,grains.min_diameter,status,ucs_mpa,bts_mpa,youngs_modulus_gpa,poisson_ratio,ucs_bts_ratio,strain_at_peak,biaxial_peak_mpa,confining_stress_mpa,direct_tension_mpa,crack_initiation_mpa,crack_damage_mpa,intragrain_tensile,intragrain_shear,intergrain_tensile,intergrain_shear,cracks_total,steps,wall_seconds"), "{head}");
     assert_eq!(csv.lines().count(), 5);
     assert!(csv.lines().skip(1).all(|l| l.contains(",done,")), "{csv}");
     let groups = read(&out.join("groups.csv"));
@@ -654,4 +654,39 @@ fn a_biaxial_study_collects_its_failure_envelope() {
         (s3[1] - 4.0).abs() < 0.2 && (s3[2] - 8.0).abs() < 0.4,
         "{s3:?}"
     );
+    // study.csv: a biaxial row has its peak and confinement, a UCS row its UCS and no biaxial
+    // columns; peaks and crack thresholds are those of envelope.csv, run by run
+    let table = read(&out.join("study.csv"));
+    let mut lines = table.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| head.iter().position(|h| *h == name).unwrap();
+    let envelope: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let mut seen = 0;
+    for line in lines {
+        let f: Vec<&str> = line.split(',').collect();
+        let value = |name: &str| f[col(name)].parse::<f64>().ok();
+        // (the two UCS runs are the same specimen and test: the envelope takes one)
+        let Some(e) = envelope.iter().find(|e| e[0] == f[col("run")]) else {
+            assert_eq!(f[col("test")], "ucs", "{line} is not in\n{csv}");
+            continue;
+        };
+        let number = |k: usize| e[k].parse::<f64>().ok();
+        if f[col("test")] == "biaxial" {
+            assert_eq!(value("biaxial_peak_mpa"), number(3), "{line}");
+            assert!(value("confining_stress_mpa").unwrap() > 3.0, "{line}");
+            assert!(value("ucs_mpa").is_none());
+        } else {
+            assert_eq!(value("ucs_mpa"), number(3), "{line}");
+            assert!(value("biaxial_peak_mpa").is_none());
+        }
+        assert_eq!(value("crack_initiation_mpa"), number(4), "{line}");
+        assert_eq!(value("crack_damage_mpa"), number(5), "{line}");
+        assert!(value("direct_tension_mpa").is_none());
+        seen += 1;
+    }
+    assert_eq!(seen, 3);
 }

@@ -11,13 +11,18 @@ use crate::outputs::Summary;
 use super::state::{run_state, runs_dir, stale_runs, Plan, PlanRun, RunState};
 
 /// The per-run quantities, in column order: (column name, label in tables).
-pub const QUANTITIES: [(&str, &str); 13] = [
+pub const QUANTITIES: [(&str, &str); 18] = [
     ("ucs_mpa", "UCS (MPa)"),
     ("bts_mpa", "BTS (MPa)"),
     ("youngs_modulus_gpa", "E (GPa)"),
     ("poisson_ratio", "Poisson's ratio"),
     ("ucs_bts_ratio", "UCS/BTS"),
     ("strain_at_peak", "strain at peak"),
+    ("biaxial_peak_mpa", "biaxial peak (MPa)"),
+    ("confining_stress_mpa", "confining stress (MPa)"),
+    ("direct_tension_mpa", "direct tensile strength (MPa)"),
+    ("crack_initiation_mpa", "crack initiation stress (MPa)"),
+    ("crack_damage_mpa", "crack damage stress (MPa)"),
     ("intragrain_tensile", "intragrain tensile cracks"),
     ("intragrain_shear", "intragrain shear cracks"),
     ("intergrain_tensile", "intergrain tensile cracks"),
@@ -125,6 +130,10 @@ fn values_of(s: &Summary) -> Vec<Option<f64>> {
     let bts = (s.test == "bts")
         .then_some(s.tensile_strength_mpa)
         .flatten();
+    let biaxial = (s.test == "biaxial").then_some(s.peak_stress_mpa).flatten();
+    let tension = (s.test == "tension")
+        .then_some(s.tensile_strength_mpa)
+        .flatten();
     vec![
         ucs,
         bts,
@@ -132,6 +141,11 @@ fn values_of(s: &Summary) -> Vec<Option<f64>> {
         s.poisson_ratio,
         None,
         s.strain_at_peak,
+        biaxial,
+        s.confining_stress_mpa,
+        tension,
+        s.crack_initiation_stress_mpa,
+        s.crack_damage_stress_mpa,
         Some(c.intragrain_tensile as f64),
         Some(c.intragrain_shear as f64),
         Some(c.intergrain_tensile as f64),

@@ -369,7 +369,7 @@ fn decimals(name: &str) -> usize {
     match name {
         "poisson_ratio" => 3,
         "strain_at_peak" => 5,
-        "bts_mpa" => 2,
+        "bts_mpa" | "direct_tension_mpa" => 2,
         "steps" | "intragrain_tensile" | "intragrain_shear" | "intergrain_tensile"
         | "intergrain_shear" | "cracks_total" => 0,
         _ => 1,
