@@ -217,8 +217,9 @@ Examples:
 
 const KEYS_ABOUT: &str = "\
 Prints the reference of every job-file key as Markdown, table by table: the dotted key (as
---set takes it; minerals.NAME.KEY for each mineral, specimen.radius_bins[N].KEY for each
-radius bin), its type and unit (the units a quantity string may carry), the allowed values
+--set takes it; minerals.NAME.KEY for each mineral; specimen.radius_bins[N].KEY names the
+keys of each radius bin, which --set gives as one array, specimen.radius_bins=[{...}, ...]),
+its type and unit (the units a quantity string may carry), the allowed values
 (choices, ranges), the default (with what changes it, e.g. test.kind = \"bts\") and a line on
 what it does. It is generated from the code: the keys, types and choices from the job-file
 schema, the defaults from the resolved default job, the ranges from the validator. The same
