@@ -669,11 +669,10 @@ fn a_biaxial_study_collects_its_failure_envelope() {
     for line in lines {
         let f: Vec<&str> = line.split(',').collect();
         let value = |name: &str| f[col(name)].parse::<f64>().ok();
-        // (the two UCS runs are the same specimen and test: the envelope takes one)
-        let Some(e) = envelope.iter().find(|e| e[0] == f[col("run")]) else {
-            assert_eq!(f[col("test")], "ucs", "{line} is not in\n{csv}");
-            continue;
-        };
+        let e = envelope
+            .iter()
+            .find(|e| e[0] == f[col("run")])
+            .unwrap_or_else(|| panic!("{line} is not in\n{csv}"));
         let number = |k: usize| e[k].parse::<f64>().ok();
         if f[col("test")] == "biaxial" {
             assert_eq!(value("biaxial_peak_mpa"), number(3), "{line}");
@@ -688,5 +687,8 @@ fn a_biaxial_study_collects_its_failure_envelope() {
         assert!(value("direct_tension_mpa").is_none());
         seen += 1;
     }
-    assert_eq!(seen, 3);
+    // the UCS test does not read the confining stress: both cases share one UCS run, so the
+    // study ran three runs for its four rows
+    assert_eq!(seen, 4);
+    assert_eq!(run_dirs(&out).len(), 3, "{table}");
 }

@@ -92,10 +92,11 @@ pub fn parse_str(text: &str, origin: &str, overrides: &[String]) -> Result<Confi
             location: tree::location(text, &at),
         }
     })?;
-    let config = resolve::resolve(raw).map_err(|f| locate(f, text, origin, &root))?;
+    let mut config = resolve::resolve(raw).map_err(|f| locate(f, text, origin, &root))?;
     config
         .faults()
         .map_err(|f| locate(f, text, origin, &root))?;
+    config.clear_other_tests_keys();
     Ok(config)
 }
 

@@ -228,4 +228,31 @@ mod tests {
             assert!(e.to_string().contains(key), "{set}: {e}");
         }
     }
+
+    /// A key only another test kind reads is checked, then 0 in the resolved job: a UCS job
+    /// with a confining stress is the plain UCS job, a biaxial job keeps it.
+    #[test]
+    fn keys_of_other_tests_are_cleared_after_their_checks() {
+        let plain = cfg::default_config();
+        let ucs = |set: &str| cfg::parse_str("", "u.toml", &[set.into()]);
+        assert_eq!(ucs("test.confining_stress=5e6").unwrap(), plain);
+        assert_eq!(ucs("test.grip_length=0.01").unwrap(), plain);
+        assert!(ucs("test.confining_stress=-5e6")
+            .unwrap_err()
+            .to_string()
+            .contains("test.confining_stress"));
+        let biaxial = cfg::parse_str(
+            "[test]\nkind = \"biaxial\"\nconfining_stress = \"5 MPa\"\n",
+            "b.toml",
+            &[],
+        )
+        .unwrap();
+        assert_eq!(biaxial.test.confining_stress, 5e6);
+        assert_eq!(biaxial.test.grip_length, 0.0);
+        let tension = cfg::parse_str("[test]\nkind = \"tension\"\n", "t.toml", &[]).unwrap();
+        assert_eq!(tension.test.grip_length, 0.1 * tension.specimen.height);
+        // the resolved job reads back to itself
+        let again = cfg::parse_str(&biaxial.to_toml_string(), "again.toml", &[]).unwrap();
+        assert_eq!(again, biaxial);
+    }
 }

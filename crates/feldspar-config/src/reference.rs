@@ -340,12 +340,14 @@ pub(crate) const DESCRIPTIONS: &[(&str, &str)] = &[
     (
         "test.confining_stress",
         "Biaxial test: the confining stress sigma_3 held by the side walls (> 0 for \
-         `kind = \"biaxial\"`, unused otherwise).",
+         `kind = \"biaxial\"`); the other tests do not read it, and their resolved job \
+         (`config.toml`) has 0.",
     ),
     (
         "test.grip_length",
         "Direct tension: the length of each rigid grip at either end, below half the height; \
-         by default 10 % of `specimen.height`.",
+         by default 10 % of `specimen.height`. The other tests do not read it, and their \
+         resolved job has 0.",
     ),
     (
         "test.crack_initiation",

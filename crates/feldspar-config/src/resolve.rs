@@ -590,3 +590,19 @@ pub(crate) fn resolve(raw: RawConfig) -> Result<Config, Fault> {
         output,
     })
 }
+
+impl Config {
+    /// Sets the keys that only another test kind reads to 0, after they were checked: a
+    /// biaxial test's `test.confining_stress` and a direct tension test's `test.grip_length`.
+    /// The resolved job then says what its test uses, and two jobs that differ only in such a
+    /// key resolve to the same job: a study whose grid varies the confining stress runs its
+    /// UCS test once, not once per value (docs/studies.md).
+    pub(crate) fn clear_other_tests_keys(&mut self) {
+        if self.test.kind != TestKind::Biaxial {
+            self.test.confining_stress = 0.0;
+        }
+        if self.test.kind != TestKind::Tension {
+            self.test.grip_length = 0.0;
+        }
+    }
+}

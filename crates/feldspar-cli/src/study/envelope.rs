@@ -87,8 +87,8 @@ pub fn envelope(dir: &Path, c: &Collected) -> Option<Envelope> {
             continue;
         };
         let s3 = s.confining_stress_mpa.unwrap_or(0.0);
-        // a grid over test.confining_stress repeats the UCS run (which ignores it) with one
-        // result: a peak already in, of the same test and seed, counts once
+        // a run that several cases share (the UCS run of a grid over test.confining_stress),
+        // or one that repeats another's result, counts once
         if runs
             .iter()
             .zip(&seeds)

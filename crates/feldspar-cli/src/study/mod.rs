@@ -393,7 +393,13 @@ fn run_study(source: &str, a: &StudyArgs, signals: &Signals) -> Result<(), CliEr
         retry_failed: a.retry_failed,
         checkpoint_interval: a.checkpoint_interval,
     };
-    let dirs: Vec<String> = study.runs.iter().map(|r| r.dir.clone()).collect();
+    // one entry per run folder: cases that share a run list it once
+    let mut dirs: Vec<String> = Vec::new();
+    for r in &study.runs {
+        if !dirs.contains(&r.dir) {
+            dirs.push(r.dir.clone());
+        }
+    }
     let outcome = runner::run_all(
         &out,
         &format!("study {}", study.name),

@@ -115,16 +115,18 @@ pub fn submit(
     let dir = std::path::absolute(dir).map_err(|e| io_error(dir, e))?;
     let plan = Plan::load(&dir)?;
     let runs = super::state::runs_dir(&dir);
-    let todo: Vec<&str> = plan
-        .runs
-        .iter()
-        .filter(|r| match run_state(&runs.join(&r.dir)) {
+    let mut todo: Vec<&str> = Vec::new();
+    for r in &plan.runs {
+        let pending = match run_state(&runs.join(&r.dir)) {
             RunState::Done(_) => false,
             RunState::Failed(_) => retry_failed,
             _ => true,
-        })
-        .map(|r| r.dir.as_str())
-        .collect();
+        };
+        // a run that several cases share is one task
+        if pending && !todo.contains(&r.dir.as_str()) {
+            todo.push(&r.dir);
+        }
+    }
     if retry_failed {
         for r in &todo {
             let _ = std::fs::remove_file(runs.join(r).join(super::state::FAILED_FILE));

@@ -798,6 +798,17 @@ pub fn parse(text: &str, origin: &str, dir: &Path, stem: &str) -> Result<Study, 
             }
         }
     }
+    // cases whose jobs resolve alike for a test (a grid over a key that test does not read,
+    // such as the confining stress for the UCS test) share one run, named without a case
+    let shared: Vec<bool> = runs
+        .iter()
+        .map(|r| runs.iter().filter(|o| o.hash == r.hash).count() > 1)
+        .collect();
+    for (r, shared) in runs.iter_mut().zip(shared) {
+        if shared {
+            r.dir = format!("{}-s{}-{}", r.test, r.seed, &r.hash[..12]);
+        }
+    }
     Ok(Study {
         name,
         description: raw.description.unwrap_or_default(),
