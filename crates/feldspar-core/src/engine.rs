@@ -1428,25 +1428,29 @@ impl Engine {
         carried.extend(self.linear.iter().copied());
         carried.sort_unstable_by_key(|c| (c.i, c.j));
         // 2. the partners of persistent contacts (bonds and joints) are excluded from the search.
-        let mut persistent: Vec<(u32, u32)> = Vec::new();
+        // (counted, then filled, straight from the stores: no list of pairs in between)
+        let mut pstart = vec![0u32; n + 1];
         for_each_store!(self, |store, _first| {
             if store.persistent() {
-                persistent.extend((0..store.len()).map(|k| store.ends(k)));
+                for k in 0..store.len() {
+                    pstart[store.ends(k).0 as usize + 1] += 1;
+                }
             }
         });
-        let mut pstart = vec![0u32; n + 1];
-        for &(a, _) in &persistent {
-            pstart[a as usize + 1] += 1;
-        }
         for i in 0..n {
             pstart[i + 1] += pstart[i];
         }
         let mut fill = pstart.clone();
         let mut partners = vec![0u32; pstart[n] as usize];
-        for &(a, b) in &persistent {
-            partners[fill[a as usize] as usize] = b;
-            fill[a as usize] += 1;
-        }
+        for_each_store!(self, |store, _first| {
+            if store.persistent() {
+                for k in 0..store.len() {
+                    let (a, b) = store.ends(k);
+                    partners[fill[a as usize] as usize] = b;
+                    fill[a as usize] += 1;
+                }
+            }
+        });
         let skin = self.settings.skin;
         let pairs = candidate_pairs(&self.particles.x, &self.particles.r, skin, |i, j| {
             partners[pstart[i as usize] as usize..pstart[i as usize + 1] as usize].contains(&j)
@@ -1714,7 +1718,7 @@ impl Engine {
         };
         for_each_store!(self, |store, _first| {
             store.for_each_springs(|s| {
-                if let Some(i) = s.i {
+                if let Some(i) = s.i() {
                     add(i, s.kn, s.ks, s.kb);
                 }
                 add(s.j, s.kn, s.ks, s.kb);

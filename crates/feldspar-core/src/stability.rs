@@ -48,7 +48,7 @@
 //! [`LANCZOS_MARGIN`]. All sums are serial, in index order: the result does not depend on the
 //! number of threads.
 
-use crate::contact::store::{ContactStore, Direction};
+use crate::contact::store::{ContactStore, Layout};
 use crate::engine::{for_each_store, DampingVelocity, Engine};
 use crate::math::*;
 use crate::particles::{FIX_ROTATION, FIX_TRANSLATION};
@@ -192,10 +192,10 @@ impl Engine {
         };
         for_each_store!(self, |store, _first| {
             store.for_each_springs(|s| {
-                let (ends, e) = match (s.direction, s.i) {
-                    (Direction::Wall(w), _) => {
+                let (ends, e) = match s.layout {
+                    Layout::Wall { wall } => {
                         let x = p.x[s.j as usize];
-                        let d = sub(x, self.walls[w as usize].closest_point(x));
+                        let d = sub(x, self.walls[wall as usize].closest_point(x));
                         let dist = norm(d);
                         if dist == 0.0 {
                             return;
@@ -211,12 +211,15 @@ impl Engine {
                         };
                         (ends, n)
                     }
-                    (_, None) => return,
-                    (Direction::CentreLine, Some(i)) => {
+                    Layout::CentreLine { i } => {
                         let (n, d1, d2) = centre_line(i, s.j);
                         (Ends::pair(i, s.j, n, d1, d2), n)
                     }
-                    (Direction::Fixed { normal, lever_arms }, Some(i)) => {
+                    Layout::Fixed {
+                        i,
+                        normal,
+                        lever_arms,
+                    } => {
                         let (n, d1, d2) = centre_line(i, s.j);
                         let (d1, d2) = if lever_arms { (d1, d2) } else { (0.0, 0.0) };
                         (Ends::pair(i, s.j, n, d1, d2), normal)

@@ -21,23 +21,32 @@ use super::sjoint::{joint_energy, JointProps, JointState};
 use super::{LinearContact, WallContact};
 use crate::events::BondModel;
 
-/// Where a contact's normal spring points.
+/// What a contact's end 1 is, and where its normal spring points.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) enum Direction {
-    /// Along the centre line from end 1 to end 2, with lever arms from the centres to the
-    /// contact point halfway across the gap.
-    CentreLine,
-    /// Along a fixed normal (a smooth joint's n_j), the shear spring along its tangent; the
-    /// lever arms are those of the centre line, or none when the contact sees the centres'
-    /// translation alone ([`crate::contact::sjoint::JointKinematics::Centres`]).
+pub(crate) enum Layout {
+    /// End 1 is particle `i`; the normal spring lies along the centre line from end 1 to
+    /// end 2, with lever arms from the centres to the contact point halfway across the gap.
+    CentreLine {
+        /// End 1.
+        i: u32,
+    },
+    /// End 1 is particle `i`; the normal spring lies along a fixed normal (a smooth joint's
+    /// n_j), the shear spring along its tangent; the lever arms are those of the centre line,
+    /// or none when the contact sees the centres' translation alone
+    /// ([`crate::contact::sjoint::JointKinematics::Centres`]).
     Fixed {
+        /// End 1.
+        i: u32,
         /// The unit normal.
         normal: [f64; 2],
         /// Whether the springs act at the contact point (with the centre line's lever arms).
         lever_arms: bool,
     },
-    /// From the wall's closest point to the particle (end 2); end 1 is the wall.
-    Wall(u32),
+    /// End 1 is wall `wall`; the normal spring points from its closest point to the particle.
+    Wall {
+        /// The wall.
+        wall: u32,
+    },
 }
 
 /// A contact's linearised springs: what the critical time step and the stiffness matrix need.
@@ -48,8 +57,6 @@ pub(crate) enum Direction {
 /// rotation (the [`crate::stability`] module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct Springs {
-    /// End 1 (`None` for a wall contact).
-    pub i: Option<u32>,
     /// End 2 (the particle of a wall contact).
     pub j: u32,
     /// Normal stiffness (N/m).
@@ -58,8 +65,18 @@ pub(crate) struct Springs {
     pub ks: f64,
     /// Bending stiffness on the relative rotation (N m/rad): a parallel bond's k_bar_n I.
     pub kb: f64,
-    /// Direction of the normal spring.
-    pub direction: Direction,
+    /// End 1 and the normal spring's direction.
+    pub layout: Layout,
+}
+
+impl Springs {
+    /// End 1 when it is a particle (`None` for a wall).
+    pub fn i(&self) -> Option<u32> {
+        match self.layout {
+            Layout::CentreLine { i } | Layout::Fixed { i, .. } => Some(i),
+            Layout::Wall { .. } => None,
+        }
+    }
 }
 
 /// The model-specific part of a failure event.
@@ -158,12 +175,11 @@ impl ContactStore for BondStore<'_> {
                 (c.kn, c.ks, 0.0)
             };
             f(Springs {
-                i: Some(b.i),
                 j: b.j,
                 kn,
                 ks,
                 kb,
-                direction: Direction::CentreLine,
+                layout: Layout::CentreLine { i: b.i },
             });
         }
     }
@@ -217,12 +233,12 @@ impl ContactStore for JointStore<'_> {
     fn for_each_springs(&self, mut f: impl FnMut(Springs)) {
         for jt in self.props {
             f(Springs {
-                i: Some(jt.i),
                 j: jt.j,
                 kn: jt.kn_a,
                 ks: jt.ks_a,
                 kb: 0.0,
-                direction: Direction::Fixed {
+                layout: Layout::Fixed {
+                    i: jt.i,
                     normal: jt.nj,
                     lever_arms: !jt.centres,
                 },
@@ -295,12 +311,11 @@ impl ContactStore for LinearStore<'_> {
     fn for_each_springs(&self, mut f: impl FnMut(Springs)) {
         for c in self.in_order() {
             f(Springs {
-                i: Some(c.i),
                 j: c.j,
                 kn: c.kn,
                 ks: c.ks,
                 kb: 0.0,
-                direction: Direction::CentreLine,
+                layout: Layout::CentreLine { i: c.i },
             });
         }
     }
@@ -327,12 +342,11 @@ impl ContactStore for WallStore<'_> {
     fn for_each_springs(&self, mut f: impl FnMut(Springs)) {
         for c in self.contacts {
             f(Springs {
-                i: None,
                 j: c.p,
                 kn: c.kn,
                 ks: c.ks,
                 kb: 0.0,
-                direction: Direction::Wall(c.wall),
+                layout: Layout::Wall { wall: c.wall },
             });
         }
     }
