@@ -11,24 +11,17 @@
 //! why and passes.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 mod common;
-use common::{csv_without_wall, SLOW_STUDY, TINY_BTS, TINY_CALIBRATION, TINY_STUDY, TINY_UCS};
-
-const BIN: &str = env!("CARGO_BIN_EXE_feldspar");
+use common::{
+    assert_code, csv_without_wall, feldspar, read, text, BIN, SLOW_STUDY, TINY_BTS,
+    TINY_CALIBRATION, TINY_STUDY, TINY_UCS,
+};
 
 /// How long a job array and its collect job may take before the test fails.
 const JOB_TIMEOUT: Duration = Duration::from_secs(300);
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn read(p: &Path) -> String {
-    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
-}
 
 /// Why this machine cannot run the test, if it cannot.
 fn why_skip() -> Option<String> {
@@ -206,17 +199,6 @@ impl Drop for Work {
     }
 }
 
-#[track_caller]
-fn assert_code(o: &Output, code: i32) {
-    assert_eq!(
-        o.status.code(),
-        Some(code),
-        "stdout:\n{}\nstderr:\n{}",
-        text(&o.stdout),
-        text(&o.stderr)
-    );
-}
-
 /// `feldspar study submit s.toml --slurm --out OUT` in `dir`: what it prints, and the array's
 /// and the collect job's ids from it.
 fn submit(c: &Cluster, dir: &Path, out: &str) -> (String, String, String) {
@@ -237,15 +219,6 @@ fn submit(c: &Cluster, dir: &Path, out: &str) -> (String, String, String) {
         .collect();
     let collect = words.iter().position(|w| *w == "collect").unwrap() + 2;
     (words[3].to_string(), words[collect].to_string(), s)
-}
-
-fn feldspar(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(dir)
-        .stdin(Stdio::null())
-        .output()
-        .unwrap()
 }
 
 #[track_caller]
