@@ -330,12 +330,13 @@ pub struct TestConfig {
     /// the outermost particle of each horizontal band (Feldspar's way before 2026-12-16).
     pub lateral_strain: LateralStrain,
     /// Biaxial test: the confining stress sigma_3 the side walls hold, Pa; > 0 for
-    /// `kind = "biaxial"`, >= 0 otherwise (unused). Default 0.
+    /// `kind = "biaxial"`. Default 0. Other tests do not read it: a value given for them is
+    /// checked (>= 0), then set to 0 in the resolved job.
     #[serde(default)]
     pub confining_stress: f64,
     /// Direct tension: the length of each grip, m, > 0 and below half the height (the
     /// particles within it of either end are moved apart as rigid grips). Default 10 % of
-    /// `specimen.height`.
+    /// `specimen.height`; 0 in the resolved job of any other test.
     #[serde(default)]
     pub grip_length: f64,
     /// How the crack-initiation stress CI of a UCS or biaxial test is read. Default
